@@ -1,0 +1,28 @@
+# Runs myocem on PRM (on RANKS MPI ranks) into OUTPUT and compares
+# OUTPUT/summary.json with REFERENCE.summary.json using numdiff, with the
+# options in REFERENCE.numdiff if that file exists (default: -r 1e-6 -a 1e-10).
+file(REMOVE_RECURSE ${OUTPUT})
+if(RANKS GREATER 1)
+  separate_arguments(flags UNIX_COMMAND "${MPI_FLAGS}")
+  set(command ${MPIEXEC} ${flags} -np ${RANKS} ${MYOCEM} ${PRM} -o ${OUTPUT})
+else()
+  set(command ${MYOCEM} ${PRM} -o ${OUTPUT})
+endif()
+execute_process(COMMAND ${command} RESULT_VARIABLE status)
+if(NOT status EQUAL 0)
+  message(FATAL_ERROR "myocem exited with status ${status}")
+endif()
+set(options -r 1e-6 -a 1e-10)
+if(EXISTS ${REFERENCE}.numdiff)
+  file(READ ${REFERENCE}.numdiff text)
+  string(STRIP "${text}" text)
+  separate_arguments(options UNIX_COMMAND "${text}")
+endif()
+execute_process(COMMAND ${NUMDIFF} -q -s " \t\n,:[]{}" ${options}
+                        ${REFERENCE}.summary.json ${OUTPUT}/summary.json
+                RESULT_VARIABLE status)
+if(NOT status EQUAL 0)
+  execute_process(COMMAND ${NUMDIFF} -s " \t\n,:[]{}" ${options}
+                          ${REFERENCE}.summary.json ${OUTPUT}/summary.json)
+  message(FATAL_ERROR "summary.json differs from the reference ${REFERENCE}.summary.json")
+endif()

@@ -1,0 +1,43 @@
+#ifndef MYOCEM_BASE_OUTPUT_DIRECTORY_H
+#define MYOCEM_BASE_OUTPUT_DIRECTORY_H
+
+#include <string>
+
+namespace myocem
+{
+  /**
+   * The directory that receives every file of a run.
+   *
+   * It is prepared only once all input has been validated. A directory that
+   * already holds a run (it has a used_parameters.prm) is refused unless
+   * overwriting was asked for; then the files of the old run are removed so
+   * that stale VTU/PVD files cannot mislead ParaView. A non-empty directory
+   * that holds no run is never cleared.
+   */
+  class OutputDirectory
+  {
+  public:
+    /// @p requested: value of "Output directory" (empty: default), @p prm_file:
+    /// the parameter file, whose stem names the default output/<stem>.
+    OutputDirectory(const std::string &requested, const std::string &prm_file);
+
+    const std::string &path() const { return dir; }
+
+    /// Path of @p name inside the directory.
+    std::string file(const std::string &name) const;
+
+    /// Creates (or clears, with @p overwrite) the directory; throws
+    /// InputError if it holds a run and @p overwrite is false. Call on one
+    /// MPI rank only.
+    void prepare(bool overwrite) const;
+
+  private:
+    std::string dir;
+  };
+
+  /// Writes @p content to @p path atomically (temporary file, then rename),
+  /// so that an interrupted run never leaves a half-written file.
+  void write_file_atomically(const std::string &path, const std::string &content);
+} // namespace myocem
+
+#endif

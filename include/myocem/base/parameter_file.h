@@ -1,0 +1,65 @@
+#ifndef MYOCEM_BASE_PARAMETER_FILE_H
+#define MYOCEM_BASE_PARAMETER_FILE_H
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace dealii
+{
+  class ParameterHandler;
+}
+
+namespace myocem
+{
+  /**
+   * A .prm file as text: where each entry is set (for messages that name the
+   * line) and the few top-level entries that must be known before the full
+   * set of parameters can be declared (the study type and the shared
+   * libraries that may register more studies).
+   *
+   * Paths are the ParameterHandler's: "Subsection/Subsection/Entry name".
+   */
+  class ParameterFile
+  {
+  public:
+    /// Reads and scans @p filename; throws InputError if it cannot be read.
+    explicit ParameterFile(const std::string &filename);
+
+    const std::string &filename() const { return file; }
+
+    /// Directory of the file, for resolving relative paths given in it.
+    std::string directory() const;
+
+    /// Line (1-based) where @p path is set, or 0 if it is not set in the file.
+    unsigned int line_of(const std::string &path) const;
+
+    /// "FILE:LINE: " for @p path, or "FILE: " if the file does not set it.
+    std::string where(const std::string &path) const;
+
+    /// Value of a top-level entry as written in the file, or @p fallback.
+    std::string top_level_value(const std::string &entry, const std::string &fallback) const;
+
+    /// Parses the file into @p prm, turning deal.II's exceptions into an
+    /// InputError naming file, line and entry.
+    void parse_into(dealii::ParameterHandler &prm) const;
+
+    /// Resolves a file name given in the .prm: absolute paths stay, relative
+    /// ones are taken relative to the directory of the .prm file.
+    std::string resolve_path(const std::string &name) const;
+
+    /// Checks that the file named by entry @p path (already resolved) exists
+    /// and can be read; throws an InputError naming the entry otherwise.
+    void require_readable(const std::string &path, const std::string &resolved) const;
+
+  private:
+    std::string                         file;
+    std::map<std::string, unsigned int> lines;
+    std::map<std::string, std::string>  values;
+  };
+
+  /// Joins a subsection path and an entry name the way ParameterFile does.
+  std::string entry_path(const std::vector<std::string> &subsections, const std::string &entry);
+} // namespace myocem
+
+#endif

@@ -1,0 +1,34 @@
+#ifndef MYOCEM_BASE_PEAK_TRACKER_H
+#define MYOCEM_BASE_PEAK_TRACKER_H
+
+#include <limits>
+
+namespace myocem
+{
+  /**
+   * The maximum of a sampled signal and its time, refined by the parabola
+   * through the largest sample and its two neighbours. Fed at every time
+   * step (output rows are too coarse for a time of peak).
+   */
+  class PeakTracker
+  {
+  public:
+    void add(double t, double value);
+
+    /// Interpolated maximum and its time; NaN before three samples.
+    double peak_value() const { return best_value; }
+    double peak_time() const { return best_time; }
+
+    /// Starts a new window (e.g. at the next stimulus pulse).
+    void reset() { *this = PeakTracker(); }
+
+  private:
+    double      t0 = 0, t1 = 0, v0 = 0, v1 = 0;
+    unsigned    n_samples  = 0;
+    double      best_raw   = -std::numeric_limits<double>::infinity();
+    double      best_value = std::numeric_limits<double>::quiet_NaN();
+    double      best_time  = std::numeric_limits<double>::quiet_NaN();
+  };
+} // namespace myocem
+
+#endif

@@ -1,0 +1,72 @@
+#ifndef MYOCEM_CELL_CELL_MODEL_H
+#define MYOCEM_CELL_CELL_MODEL_H
+
+#include <myocem/cell/generated_model.h>
+
+#include <string>
+#include <vector>
+
+namespace dealii
+{
+  class ParameterHandler;
+}
+
+namespace myocem
+{
+  class ParameterFile;
+}
+
+namespace myocem::cell
+{
+  /**
+   * A cell model chosen in the .prm file: the generated kernels plus the
+   * values of its overridable parameters. Parameters are read from
+   *
+   *   subsection Cell model
+   *     set Model = shorten_2007_fast
+   *     subsection Parameters
+   *       set razumova/T_tot = 140
+   *
+   * where every model's parameters are declared (one subsection entry per
+   * parameter, named component/variable as in the CellML file).
+   */
+  class CellModel
+  {
+  public:
+    /// The model registered as @p name, with default parameters.
+    explicit CellModel(const std::string &name);
+
+    static void declare_parameters(dealii::ParameterHandler &prm);
+    void        parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file);
+
+    const GeneratedModel &kernels() const { return *model; }
+    const std::string     name() const { return model->name; }
+    unsigned              n_states() const { return model->n_states; }
+    unsigned              n_inputs() const { return model->n_inputs; }
+    unsigned              n_outputs() const { return model->n_outputs; }
+    const std::vector<double> &parameters() const { return parameter_values; }
+    std::vector<double>        initial_state() const;
+
+    /// Index of the state with role @p role (Vm, A2, ...); throws if none.
+    unsigned state_index(const std::string &role) const;
+    bool     has_state_role(const std::string &role) const;
+    /// Index of the state called component/variable; throws if none.
+    unsigned state_index_by_name(const std::string &name) const;
+
+    double membrane_capacitance() const
+    {
+      return parameter_values[model->membrane_capacitance_parameter];
+    }
+
+  private:
+    const GeneratedModel *model;
+    std::vector<double>   parameter_values;
+  };
+
+  /// Names of all registered models, sorted.
+  std::vector<std::string> model_names();
+  std::string              model_names_pattern();
+  const GeneratedModel    &find_model(const std::string &name);
+} // namespace myocem::cell
+
+#endif

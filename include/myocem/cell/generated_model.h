@@ -1,0 +1,80 @@
+#ifndef MYOCEM_CELL_GENERATED_MODEL_H
+#define MYOCEM_CELL_GENERATED_MODEL_H
+
+// The interface between myocem and the C++ that its CellML code generator
+// writes (source/cell/codegen). Kept free of other headers so that generated
+// models, built in the tree or as a user's shared library, compile fast.
+
+#include <cstddef>
+
+#if defined(__GNUC__)
+#  define MYOCEM_RESTRICT __restrict__
+#else
+#  define MYOCEM_RESTRICT
+#endif
+
+namespace myocem::cell
+{
+  /// A state with a role (Vm, Ca1, A1, A2, D2, ...) and its index.
+  struct StateRole
+  {
+    const char *role;
+    unsigned    index;
+  };
+
+  /**
+   * Kernels over a batch of n_cells cells stored as structure of arrays:
+   * state k of cell c is y[k * ld + c], input k of cell c is inputs[k * ld + c]
+   * (input 0 is the stimulus current in uA/cm^2), and likewise for the
+   * results. `parameters` holds the model's overridable constants.
+   */
+  using RhsKernel = void (*)(std::size_t n_cells, double t, const double *y, std::size_t ld,
+                             const double *parameters, const double *inputs, double *dydt);
+  /// Right-hand side and the diagonal of its Jacobian, d f_k / d y_k.
+  using RhsDiagonalKernel = void (*)(std::size_t n_cells, double t, const double *y,
+                                     std::size_t ld, const double *parameters,
+                                     const double *inputs, double *dydt, double *jac_diag);
+  /// Output 0 is the ionic current I_ion (uA/cm^2), without stimulus.
+  using OutputKernel = void (*)(std::size_t n_cells, double t, const double *y, std::size_t ld,
+                                const double *parameters, const double *inputs, double *outputs);
+
+  /// Everything the generator knows of one model.
+  struct GeneratedModel
+  {
+    const char *name;
+    const char *description;
+    const char *source_file;
+
+    unsigned           n_states;
+    const char *const *state_names;
+    const char *const *state_units;
+    const double      *initial_state;
+
+    unsigned           n_parameters;
+    const char *const *parameter_names;
+    const char *const *parameter_units;
+    const double      *parameter_defaults;
+
+    unsigned           n_inputs;
+    const char *const *input_names;
+    const char *const *input_units;
+
+    unsigned           n_outputs;
+    const char *const *output_names;
+    const char *const *output_units;
+
+    unsigned         n_state_roles;
+    const StateRole *state_roles;
+
+    unsigned membrane_capacitance_parameter;
+
+    RhsKernel         rhs;
+    RhsDiagonalKernel rhs_and_diagonal;
+    OutputKernel      outputs;
+  };
+
+  /// Adds a model to the registry (called by generated code when loaded).
+  bool register_generated_model(const GeneratedModel &model);
+} // namespace myocem::cell
+
+#endif

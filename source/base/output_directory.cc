@@ -1,0 +1,57 @@
+#include <myocem/base/input_error.h>
+#include <myocem/base/output_directory.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace fs = std::filesystem;
+
+namespace myocem
+{
+  OutputDirectory::OutputDirectory(const std::string &requested, const std::string &prm_file)
+    : dir(requested.empty() ? (fs::path("output") / fs::path(prm_file).stem()).string() : requested)
+  {}
+
+  std::string OutputDirectory::file(const std::string &name) const
+  {
+    return (fs::path(dir) / name).string();
+  }
+
+  void OutputDirectory::prepare(const bool overwrite) const
+  {
+    std::error_code ec;
+    if (fs::exists(dir, ec))
+      {
+        if (!fs::is_directory(dir, ec))
+          throw InputError("Output directory '" + dir + "' exists and is not a directory");
+        const bool holds_run = fs::exists(fs::path(dir) / "used_parameters.prm", ec);
+        const bool empty     = fs::is_empty(dir, ec);
+        if (!empty && !holds_run)
+          throw InputError("Output directory '" + dir +
+                           "' is not empty and holds no myocem run; choose another one");
+        if (holds_run && !overwrite)
+          throw InputError("Output directory '" + dir +
+                           "' already holds a run; pass --overwrite to replace it, or choose "
+                           "another directory with -o DIR");
+        if (holds_run)
+          for (const auto &entry : fs::directory_iterator(dir))
+            fs::remove_all(entry.path());
+      }
+    fs::create_directories(dir, ec);
+    if (ec)
+      throw InputError("Output directory '" + dir + "' cannot be created: " + ec.message());
+  }
+
+  void write_file_atomically(const std::string &path, const std::string &content)
+  {
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream out(tmp, std::ios::binary);
+      out << content;
+      out.close();
+      if (!out)
+        throw RunError("cannot write '" + tmp + "'");
+    }
+    fs::rename(tmp, path);
+  }
+} // namespace myocem

@@ -1,0 +1,121 @@
+#include <myocem/base/input_error.h>
+#include <myocem/base/parameter_file.h>
+#include <myocem/cell/cell_model.h>
+
+#include <deal.II/base/parameter_handler.h>
+
+#include <map>
+
+namespace myocem::cell
+{
+  namespace
+  {
+    std::map<std::string, const GeneratedModel *> &registry()
+    {
+      static std::map<std::string, const GeneratedModel *> models;
+      return models;
+    }
+  } // namespace
+
+  bool register_generated_model(const GeneratedModel &model)
+  {
+    registry()[model.name] = &model;
+    return true;
+  }
+
+  std::vector<std::string> model_names()
+  {
+    std::vector<std::string> names;
+    for (const auto &[name, model] : registry())
+      names.push_back(name);
+    return names;
+  }
+
+  std::string model_names_pattern()
+  {
+    std::string pattern;
+    for (const auto &name : model_names())
+      pattern += (pattern.empty() ? "" : "|") + name;
+    return pattern;
+  }
+
+  const GeneratedModel &find_model(const std::string &name)
+  {
+    const auto it = registry().find(name);
+    if (it == registry().end())
+      throw InputError("unknown cell model '" + name + "'; known: " + model_names_pattern());
+    return *it->second;
+  }
+
+  CellModel::CellModel(const std::string &name)
+    : model(&find_model(name))
+    , parameter_values(model->parameter_defaults, model->parameter_defaults + model->n_parameters)
+  {}
+
+  void CellModel::declare_parameters(dealii::ParameterHandler &prm)
+  {
+    prm.enter_subsection("Cell model");
+    prm.declare_entry("Model", "shorten_2007_fast", dealii::Patterns::Selection(model_names_pattern()),
+                      "The cell model at every point: a model generated from CellML (see "
+                      "doc/cell_models.md; `myocem --list-studies` and models/*.roles).");
+    prm.declare_entry("Initial state file", "", dealii::Patterns::FileName(),
+                      "A state file written by an earlier run (one `name = value` per line). "
+                      "Empty: the model's own initial state.");
+    // Every model's overridable parameters, each in the model's subsection, so
+    // that the .prm file can set those of the model it selects.
+    for (const auto &[name, gm] : registry())
+      {
+        prm.enter_subsection(name);
+        for (unsigned k = 0; k < gm->n_parameters; ++k)
+          prm.declare_entry(gm->parameter_names[k],
+                            dealii::Utilities::to_string(gm->parameter_defaults[k], 17),
+                            dealii::Patterns::Double(),
+                            std::string("Model constant in ") + gm->parameter_units[k] +
+                              " (CellML default).");
+        prm.leave_subsection();
+      }
+    prm.leave_subsection();
+  }
+
+  void CellModel::parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &)
+  {
+    prm.enter_subsection("Cell model");
+    model = &find_model(prm.get("Model"));
+    parameter_values.assign(model->n_parameters, 0.0);
+    prm.enter_subsection(model->name);
+    for (unsigned k = 0; k < model->n_parameters; ++k)
+      parameter_values[k] = prm.get_double(model->parameter_names[k]);
+    prm.leave_subsection();
+    prm.leave_subsection();
+  }
+
+  std::vector<double> CellModel::initial_state() const
+  {
+    return std::vector<double>(model->initial_state, model->initial_state + model->n_states);
+  }
+
+  bool CellModel::has_state_role(const std::string &role) const
+  {
+    for (unsigned r = 0; r < model->n_state_roles; ++r)
+      if (role == model->state_roles[r].role)
+        return true;
+    return false;
+  }
+
+  unsigned CellModel::state_index(const std::string &role) const
+  {
+    for (unsigned r = 0; r < model->n_state_roles; ++r)
+      if (role == model->state_roles[r].role)
+        return model->state_roles[r].index;
+    throw InputError("cell model '" + std::string(model->name) + "' has no state with role '" +
+                     role + "' in its role map");
+  }
+
+  unsigned CellModel::state_index_by_name(const std::string &name) const
+  {
+    for (unsigned k = 0; k < model->n_states; ++k)
+      if (name == model->state_names[k])
+        return k;
+    throw InputError("cell model '" + std::string(model->name) + "' has no state '" + name + "'");
+  }
+} // namespace myocem::cell

@@ -1,0 +1,231 @@
+#include <myocem/base/input_error.h>
+#include <myocem/base/parameter_file.h>
+#include <myocem/base/peak_tracker.h>
+#include <myocem/base/progress_reporter.h>
+#include <myocem/cell/reference_integrator.h>
+#include <myocem/cell/state_file.h>
+#include <myocem/cell/time_integrator.h>
+#include <myocem/io/timeseries_writer.h>
+#include <myocem/studies/single_cell_study.h>
+
+#include <deal.II/base/parameter_handler.h>
+
+#include <cmath>
+#include <ostream>
+
+namespace myocem::studies
+{
+  namespace
+  {
+    // Short unit names for column and key names.
+    std::string unit_suffix(const std::string &cellml_units)
+    {
+      if (cellml_units == "millivolt")
+        return "_mV";
+      if (cellml_units == "micromolar")
+        return "_uM";
+      if (cellml_units == "milliM")
+        return "_mM";
+      if (cellml_units == "dimensionless")
+        return "";
+      return "_" + cellml_units;
+    }
+
+    struct RoleState
+    {
+      std::string              label;  // e.g. A2_uM
+      std::string              suffix; // e.g. _uM
+      std::string              role;   // e.g. A2
+      unsigned                 index;
+      PeakTracker              peak;
+      PeakTracker              pulse_peak;
+      std::vector<double>      pulse_peaks;
+    };
+  } // namespace
+
+  SingleCellStudy::SingleCellStudy()
+    : model("shorten_2007_fast")
+  {}
+
+  void SingleCellStudy::declare_parameters(dealii::ParameterHandler &prm)
+  {
+    cell::CellModel::declare_parameters(prm);
+    cell::Stimulus::declare_parameters(prm);
+    prm.enter_subsection("Time stepping");
+    prm.declare_entry("End time", "60", dealii::Patterns::Double(0), "Simulated time, in ms.");
+    prm.declare_entry("Time step", "1e-4", dealii::Patterns::Double(0),
+                      "Step of the fixed-step schemes, in ms; also the sampling step of the "
+                      "peaks for the reference integrator.");
+    prm.declare_entry("Scheme", "heun",
+                      dealii::Patterns::Selection(cell::TimeIntegrator::scheme_names() + "|cvode"),
+                      "Time integration: a fixed-step scheme, or cvode (SUNDIALS BDF, adaptive, "
+                      "the verification reference).");
+    prm.declare_entry("Relative tolerance", "1e-10", dealii::Patterns::Double(0),
+                      "Relative tolerance of the cvode scheme.");
+    prm.declare_entry("Absolute tolerance", "1e-10", dealii::Patterns::Double(0),
+                      "Absolute tolerance of the cvode scheme (in the states' units).");
+    prm.leave_subsection();
+    prm.enter_subsection("Output");
+    prm.declare_entry("Output interval", "0.1", dealii::Patterns::Double(0),
+                      "Simulated time between rows of timeseries.csv, in ms.");
+    prm.leave_subsection();
+  }
+
+  void SingleCellStudy::parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file)
+  {
+    model.parse_parameters(prm, file);
+    stimulus.parse_parameters(prm, file);
+    prm.enter_subsection("Cell model");
+    const std::string state_file = prm.get("Initial state file");
+    prm.leave_subsection();
+    if (state_file.empty())
+      initial_state = model.initial_state();
+    else
+      {
+        const std::string entry = "Cell model/Initial state file";
+        file.require_readable(entry, file.resolve_path(state_file));
+        initial_state = cell::read_state_file(file.resolve_path(state_file), model);
+      }
+    prm.enter_subsection("Time stepping");
+    end_time_ms = prm.get_double("End time");
+    dt_ms       = prm.get_double("Time step");
+    scheme      = prm.get("Scheme");
+    rtol        = prm.get_double("Relative tolerance");
+    atol        = prm.get_double("Absolute tolerance");
+    prm.leave_subsection();
+    prm.enter_subsection("Output");
+    output_interval_ms = prm.get_double("Output interval");
+    prm.leave_subsection();
+
+    if (dt_ms <= 0 || dt_ms > end_time_ms)
+      throw InputError(file.where("Time stepping/Time step") +
+                       "entry 'Time stepping/Time step': must be > 0 and at most the end time");
+    const double ratio = output_interval_ms / dt_ms;
+    if (output_interval_ms <= 0 || std::fabs(ratio - std::round(ratio)) > 1e-9 * ratio)
+      throw InputError(file.where("Output/Output interval") +
+                       "entry 'Output/Output interval': must be a positive whole multiple of the "
+                       "time step");
+  }
+
+  void SingleCellStudy::run(const RunContext &context)
+  {
+    const auto &gm = model.kernels();
+    std::vector<RoleState> roles;
+    for (unsigned r = 0; r < gm.n_state_roles; ++r)
+      {
+        const unsigned    k      = gm.state_roles[r].index;
+        const std::string suffix = unit_suffix(gm.state_units[k]);
+        roles.push_back({gm.state_roles[r].role + suffix, suffix, gm.state_roles[r].role, k, {}, {}, {}});
+      }
+
+    std::vector<std::string> columns{"time_ms"};
+    for (const auto &r : roles)
+      columns.push_back(r.label);
+    columns.push_back("I_stim_uA_per_cm2");
+
+    // Only rank 0 integrates: a single cell is not worth distributing.
+    if (!context.is_root())
+      return;
+    io::TimeseriesWriter csv(context.output->file("timeseries.csv"), columns);
+
+    const std::size_t n_steps       = static_cast<std::size_t>(std::llround(end_time_ms / dt_ms));
+    const std::size_t output_every  = static_cast<std::size_t>(std::llround(output_interval_ms / dt_ms));
+    const auto        pulse_onsets  = stimulus.onsets(end_time_ms);
+    std::size_t       next_pulse    = 0;
+    ProgressReporter  progress(context.log, end_time_ms);
+
+    cell::CellBatch                            batch(1, model.n_states(), model.n_inputs());
+    std::unique_ptr<cell::TimeIntegrator>      integrator;
+    std::unique_ptr<cell::ReferenceIntegrator> reference;
+    if (scheme == "cvode")
+      {
+        reference = std::make_unique<cell::ReferenceIntegrator>(model, rtol, atol);
+        reference->reset(initial_state, 0.0);
+      }
+    else
+      {
+        integrator = std::make_unique<cell::TimeIntegrator>(model, cell::TimeIntegrator::parse_scheme(scheme), 1);
+        batch.set_all(initial_state);
+      }
+    std::vector<double> inputs(model.n_inputs(), 0.0);
+    auto state = [&](unsigned k) { return reference ? reference->state()[k] : batch.state(k, 0); };
+
+    auto sample = [&](const double t, const std::size_t step) {
+      // A new pulse window starts at every onset (per-pulse peaks).
+      while (next_pulse < pulse_onsets.size() && pulse_onsets[next_pulse] <= t + 0.5 * dt_ms)
+        {
+          if (next_pulse > 0)
+            for (auto &r : roles)
+              r.pulse_peaks.push_back(r.pulse_peak.peak_value());
+          for (auto &r : roles)
+            r.pulse_peak.reset();
+          ++next_pulse;
+        }
+      for (auto &r : roles)
+        {
+          r.peak.add(t, state(r.index));
+          r.pulse_peak.add(t, state(r.index));
+        }
+      if (step % output_every == 0)
+        {
+          std::vector<double> row{t};
+          for (const auto &r : roles)
+            row.push_back(state(r.index));
+          row.push_back(stimulus.current(t + 0.5 * dt_ms));
+          csv.add_row(row);
+        }
+    };
+
+    sample(0.0, 0);
+    for (std::size_t step = 0; step < n_steps; ++step)
+      {
+        const double t = step * dt_ms;
+        // The stimulus is held over a step at its value in the middle of the
+        // step, so that pulse edges on step boundaries are taken exactly.
+        inputs[0] = stimulus.current(t + 0.5 * dt_ms);
+        if (reference)
+          reference->advance(t + dt_ms, inputs);
+        else
+          {
+            batch.input(0, 0) = inputs[0];
+            integrator->step(batch, t, dt_ms);
+          }
+        const double t_new = (step + 1) * dt_ms;
+        for (unsigned k = 0; k < model.n_states(); ++k)
+          if (!std::isfinite(state(k)))
+            throw RunError("state '" + std::string(gm.state_names[k]) + "' is not finite at t = " +
+                           std::to_string(t_new) + " ms (scheme " + scheme +
+                           ", time step " + std::to_string(dt_ms) + " ms); try a smaller time step");
+        sample(t_new, step + 1);
+        progress.update(t_new);
+      }
+    progress.finish(end_time_ms);
+    csv.close();
+
+    std::vector<double> final_state(model.n_states());
+    for (unsigned k = 0; k < model.n_states(); ++k)
+      final_state[k] = state(k);
+    cell::write_state_file(context.output->file("final_state.txt"), model, final_state, end_time_ms);
+
+    for (const auto &r : roles)
+      {
+        context.summary->add("peak_" + r.role + r.suffix, r.peak.peak_value());
+        context.summary->add("time_of_peak_" + r.role + "_ms", r.peak.peak_time());
+      }
+    if (pulse_onsets.size() > 1)
+      for (auto &r : roles)
+        {
+          auto peaks = r.pulse_peaks;
+          peaks.push_back(r.pulse_peak.peak_value());
+          context.summary->add("peak_" + r.role + "_per_pulse" + r.suffix, peaks);
+        }
+    context.summary->add_text("cell_model", model.name());
+    context.summary->add_text("scheme", scheme);
+    if (reference)
+      context.summary->add("reference_steps", static_cast<double>(reference->n_steps()));
+  }
+
+  MYOCEM_REGISTER_STUDY(SingleCellStudy, "single cell",
+                        "One cell of a CellML model under a stimulus protocol: timeseries of the "
+                        "role states, their peaks and times of peak.")
+} // namespace myocem::studies

@@ -1,0 +1,56 @@
+# The test suite, driven by ctest:
+#  - unit/        GoogleTest unit tests (one executable, each test a ctest test)
+#  - regression/  a .prm and the reference summary.json it must reproduce,
+#                 compared with numdiff (tolerances in NAME.numdiff, if any);
+#                 NAME.mpi-N.prm runs on N MPI ranks against NAME's reference
+#  - input_errors/ a .prm that must be refused: exit status 2, the message
+#                 given on its first line (# expect: REGEX), no output written
+
+find_package(GTest REQUIRED)
+find_program(NUMDIFF_EXECUTABLE numdiff REQUIRED)
+find_program(MPIEXEC_EXECUTABLE NAMES mpirun mpiexec REQUIRED)
+
+file(GLOB unit_sources ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cc)
+add_executable(myocem-unit-tests ${unit_sources})
+deal_ii_setup_target(myocem-unit-tests)
+target_link_libraries(myocem-unit-tests myocem GTest::gtest GTest::gtest_main)
+set_target_properties(myocem-unit-tests PROPERTIES CXX_STANDARD 17)
+target_compile_definitions(myocem-unit-tests PRIVATE
+  MYOCEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MYOCEM_BINARY="$<TARGET_FILE:myocem-bin>")
+include(GoogleTest)
+gtest_discover_tests(myocem-unit-tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+
+set(MPI_FLAGS --allow-run-as-root --oversubscribe)
+
+file(GLOB regression_prms ${CMAKE_CURRENT_SOURCE_DIR}/regression/*.prm)
+foreach(prm ${regression_prms})
+  get_filename_component(name ${prm} NAME_WE)
+  get_filename_component(full ${prm} NAME)
+  string(REGEX REPLACE "\\.prm$" "" full ${full})
+  set(ranks 1)
+  set(reference_name ${full})
+  if(full MATCHES "^(.*)\\.mpi-([0-9]+)$")
+    set(reference_name ${CMAKE_MATCH_1})
+    set(ranks ${CMAKE_MATCH_2})
+  endif()
+  add_test(NAME regression/${full}
+    COMMAND ${CMAKE_COMMAND}
+      -DMYOCEM=$<TARGET_FILE:myocem-bin> -DPRM=${prm}
+      -DREFERENCE=${CMAKE_CURRENT_SOURCE_DIR}/regression/${reference_name}
+      -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/regression/${full}
+      -DNUMDIFF=${NUMDIFF_EXECUTABLE} -DRANKS=${ranks}
+      -DMPIEXEC=${MPIEXEC_EXECUTABLE} "-DMPI_FLAGS=${MPI_FLAGS}"
+      -P ${CMAKE_SOURCE_DIR}/cmake/run_regression_test.cmake)
+  set_tests_properties(regression/${full} PROPERTIES LABELS regression PROCESSORS ${ranks})
+endforeach()
+
+file(GLOB error_prms ${CMAKE_CURRENT_SOURCE_DIR}/input_errors/*.prm)
+foreach(prm ${error_prms})
+  get_filename_component(name ${prm} NAME_WE)
+  add_test(NAME input_error/${name}
+    COMMAND ${CMAKE_COMMAND}
+      -DMYOCEM=$<TARGET_FILE:myocem-bin> -DPRM=${prm}
+      -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/input_errors/${name}
+      -P ${CMAKE_SOURCE_DIR}/cmake/run_input_error_test.cmake)
+  set_tests_properties(input_error/${name} PROPERTIES LABELS input_error)
+endforeach()
