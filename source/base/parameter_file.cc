@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 
 namespace myocem
@@ -126,24 +127,19 @@ namespace myocem
       {
         std::ostringstream info;
         e.print_info(info);
-        std::string message = trim(info.str());
-        // deal.II writes "Line <5> of file <a.prm>: ..."; say it the usual way.
-        const std::string key = "Line <";
-        if (message.rfind(key, 0) == 0)
-          {
-            const auto close = message.find('>');
-            const auto colon = message.find(">: ", close + 1);
-            if (close != std::string::npos && colon != std::string::npos)
-              message = file + ":" + message.substr(key.size(), close - key.size()) + ": " +
-                        message.substr(colon + 3);
-          }
-        else
-          message = file + ": " + message;
-        // Collapse the line breaks of deal.II's messages.
+        std::string message = info.str();
         for (auto &c : message)
           if (c == '\n')
             c = ' ';
-        throw InputError(normalize(message));
+        message = normalize(message);
+        // deal.II writes "Line <5> of file <a.prm>: ..."; say it the usual way.
+        static const std::regex located(R"(^Line <([0-9]+)> of file <[^>]*>?:\s*(.*)$)");
+        std::smatch             match;
+        if (std::regex_match(message, match, located))
+          message = file + ":" + match[1].str() + ": " + match[2].str();
+        else
+          message = file + ": " + message;
+        throw InputError(message);
       }
   }
 

@@ -221,8 +221,8 @@ namespace myocem::studies
         }
     context.summary->add_text("cell_model", model.name());
     context.summary->add_text("scheme", scheme);
-    if (reference)
-      context.summary->add("reference_steps", static_cast<double>(reference->n_steps()));
+    if (reference && context.log)
+      *context.log << "myocem: cvode took " << reference->n_steps() << " steps" << std::endl;
   }
 
   MYOCEM_REGISTER_STUDY(SingleCellStudy, "single cell",

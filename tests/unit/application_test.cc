@@ -1,0 +1,75 @@
+// The executable as a user meets it: parameters printed and read back, an
+// output directory that is never silently overwritten.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace fs = std::filesystem;
+
+namespace
+{
+  int run(const std::string &arguments)
+  {
+    const int status = std::system((std::string(MYOCEM_BINARY) + " " + arguments + " > /dev/null 2>&1").c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+
+  std::string scratch(const std::string &name)
+  {
+    const fs::path p = fs::path(testing::TempDir()) / ("myocem_application_" + name);
+    fs::remove_all(p);
+    return p.string();
+  }
+} // namespace
+
+TEST(Application, PrintedParametersAreAcceptedBack)
+{
+  const std::string dir = scratch("print");
+  fs::create_directories(dir);
+  ASSERT_EQ(run("--print-parameters > " + dir + "/all.prm"), 0);
+  // Shorten the run; everything else as printed.
+  std::ofstream(dir + "/all.prm", std::ios::app)
+    << "subsection Time stepping\n  set End time = 20\nend\n";
+  EXPECT_EQ(run(dir + "/all.prm -o " + dir + "/out"), 0);
+  EXPECT_TRUE(fs::exists(dir + "/out/summary.json"));
+  EXPECT_TRUE(fs::exists(dir + "/out/timeseries.csv"));
+  EXPECT_TRUE(fs::exists(dir + "/out/used_parameters.prm"));
+  // The parameters as used are themselves a valid input.
+  EXPECT_EQ(run(dir + "/out/used_parameters.prm -o " + dir + "/again"), 0);
+}
+
+TEST(Application, AnEarlierRunIsOnlyReplacedWithOverwrite)
+{
+  const std::string dir = scratch("overwrite");
+  fs::create_directories(dir);
+  std::ofstream(dir + "/a.prm") << "subsection Time stepping\n  set End time = 20\nend\n";
+  ASSERT_EQ(run(dir + "/a.prm -o " + dir + "/out"), 0);
+  std::ofstream(dir + "/out/stale.vtu") << "old";
+  EXPECT_EQ(run(dir + "/a.prm -o " + dir + "/out"), 2);
+  EXPECT_TRUE(fs::exists(dir + "/out/stale.vtu"));
+  EXPECT_EQ(run(dir + "/a.prm -o " + dir + "/out --overwrite"), 0);
+  EXPECT_FALSE(fs::exists(dir + "/out/stale.vtu"));
+  // A directory with other files in it is never cleared.
+  fs::create_directories(dir + "/foreign");
+  std::ofstream(dir + "/foreign/keep.txt") << "mine";
+  EXPECT_EQ(run(dir + "/a.prm -o " + dir + "/foreign --overwrite"), 2);
+  EXPECT_TRUE(fs::exists(dir + "/foreign/keep.txt"));
+}
+
+TEST(Application, DefaultOutputDirectoryIsNamedAfterThePrmFile)
+{
+  const std::string dir = scratch("default");
+  fs::create_directories(dir);
+  std::ofstream(dir + "/my_study.prm") << "subsection Time stepping\n  set End time = 20\nend\n";
+  ASSERT_EQ(std::system(("cd " + dir + " && " + MYOCEM_BINARY + " my_study.prm > /dev/null").c_str()), 0);
+  EXPECT_TRUE(fs::exists(dir + "/output/my_study/summary.json"));
+}
+
+TEST(Application, UnknownOptionAndMissingFileAreInputErrors)
+{
+  EXPECT_EQ(run("--frobnicate x.prm"), 2);
+  EXPECT_EQ(run("/nonexistent/x.prm"), 2);
+}
