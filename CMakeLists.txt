@@ -40,10 +40,12 @@ foreach(role_map ${MYOCEM_ROLE_MAPS})
   list(APPEND MYOCEM_GENERATED_SOURCES ${generated})
 endforeach()
 
-# Flags of the cell kernels: vector math (glibc's libmvec needs __FAST_MATH__
-# for its SIMD declarations) without giving up NaN and Inf semantics, which
-# the checks for numerical failure rely on.
-set(MYOCEM_KERNEL_FLAGS -O3 -fopenmp-simd -ffast-math -fno-finite-math-only)
+# Flags of the cell kernels: vector math needs __FAST_MATH__ (glibc declares
+# its libmvec SIMD exp/log/pow only then, and -fno-finite-math-only removes
+# it). The checks for NaN and Inf live in other translation units, compiled
+# without these flags; -ffast-math is not used at link time, so the
+# flush-to-zero start-up code of crtfastmath is not linked in.
+set(MYOCEM_KERNEL_FLAGS -O3 -fopenmp-simd -ffast-math)
 if(MYOCEM_NATIVE)
   list(APPEND MYOCEM_KERNEL_FLAGS -march=native)
 endif()

@@ -1,0 +1,124 @@
+// Cost of the generated cell kernels per cell and step, on batches of 1 k to
+// 100 k cells, against a plain cell-by-cell loop of the same model.
+//
+//   build/bin/cell_kernel_benchmark [--benchmark_filter=...]
+//
+// Counters: ns_per_cell_step (per core; the benchmark is single-threaded) and
+// bytes_per_cell_step (the arrays that one step streams through memory, as
+// counted from the scheme: states, stage values and derivatives).
+#include <myocem/cell/cell_model.h>
+#include <myocem/cell/time_integrator.h>
+
+#include <benchmark/benchmark.h>
+
+using namespace myocem::cell;
+
+namespace
+{
+  const char *model_name = "shorten_2007_fast";
+
+  void set_counters(benchmark::State &state, std::size_t n_cells, double arrays_per_step, unsigned n_states)
+  {
+    const double cell_steps = static_cast<double>(state.iterations()) * n_cells;
+    state.counters["ns_per_cell_step"] =
+      benchmark::Counter(cell_steps * 1e-9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+    state.counters["bytes_per_cell_step"] = arrays_per_step * n_states * sizeof(double);
+    state.SetItemsProcessed(static_cast<int64_t>(cell_steps));
+  }
+
+  CellBatch excited_batch(const CellModel &model, std::size_t n)
+  {
+    CellBatch batch(n, model.n_states(), model.n_inputs());
+    batch.set_all(model.initial_state());
+    // Spread the cells over different phases so that no branch or value is
+    // shared: stimulate every 7th cell.
+    for (std::size_t c = 0; c < n; c += 7)
+      batch.input(0, c) = 150.0;
+    return batch;
+  }
+
+  void BM_GeneratedRhs(benchmark::State &state)
+  {
+    const CellModel   model(model_name);
+    const std::size_t n     = state.range(0);
+    CellBatch         batch = excited_batch(model, n);
+    AlignedArray      dydt(model.n_states() * batch.ld());
+    for (auto _ : state)
+      {
+        model.kernels().rhs(n, 0.0, batch.y(), batch.ld(), model.parameters().data(), batch.inputs(),
+                            dydt.data());
+        benchmark::ClobberMemory();
+      }
+    set_counters(state, n, 2, model.n_states());
+  }
+
+  void step_benchmark(benchmark::State &state, TimeIntegrator::Scheme scheme, double arrays)
+  {
+    const CellModel   model(model_name);
+    const std::size_t n     = state.range(0);
+    CellBatch         batch = excited_batch(model, n);
+    TimeIntegrator    integrator(model, scheme, n);
+    double            t = 0;
+    for (auto _ : state)
+      {
+        integrator.step(batch, t, 1e-4);
+        t += 1e-4;
+        benchmark::ClobberMemory();
+      }
+    set_counters(state, n, arrays, model.n_states());
+  }
+
+  // Heun: rhs(y)->k1, y+dt k1->ys, rhs(ys)->k2, y+=...: 11 array passes.
+  void BM_GeneratedHeunStep(benchmark::State &state)
+  {
+    step_benchmark(state, TimeIntegrator::Scheme::heun, 11);
+  }
+
+  // Rush-Larsen: rhs and diagonal (y -> f, J), then y update: 6 array passes.
+  void BM_GeneratedRushLarsenStep(benchmark::State &state)
+  {
+    step_benchmark(state, TimeIntegrator::Scheme::rush_larsen, 6);
+  }
+
+  // The same model integrated cell by cell: each cell's states contiguous
+  // (array of structures) and the kernel called once per cell, as a plain
+  // scalar loop would do.
+  void BM_CellByCellHeunStep(benchmark::State &state)
+  {
+    const CellModel     model(model_name);
+    const std::size_t   n  = state.range(0);
+    const unsigned      ns = model.n_states();
+    std::vector<double> y(n * ns), k1(ns), k2(ns), ys(ns), stim(n, 0.0);
+    for (std::size_t c = 0; c < n; ++c)
+      {
+        for (unsigned k = 0; k < ns; ++k)
+          y[c * ns + k] = model.initial_state()[k];
+        if (c % 7 == 0)
+          stim[c] = 150.0;
+      }
+    const double *p  = model.parameters().data();
+    const double  dt = 1e-4;
+    for (auto _ : state)
+      {
+        for (std::size_t c = 0; c < n; ++c)
+          {
+            double *yc = &y[c * ns];
+            model.kernels().rhs(1, 0.0, yc, 1, p, &stim[c], k1.data());
+            for (unsigned k = 0; k < ns; ++k)
+              ys[k] = yc[k] + dt * k1[k];
+            model.kernels().rhs(1, dt, ys.data(), 1, p, &stim[c], k2.data());
+            for (unsigned k = 0; k < ns; ++k)
+              yc[k] += 0.5 * dt * (k1[k] + k2[k]);
+          }
+        benchmark::ClobberMemory();
+      }
+    set_counters(state, n, 11, ns);
+  }
+} // namespace
+
+BENCHMARK(BM_GeneratedRhs)->Arg(1000)->Arg(10000)->Arg(100000);
+BENCHMARK(BM_GeneratedHeunStep)->Arg(64)->Arg(1000)->Arg(10000)->Arg(100000);
+BENCHMARK(BM_GeneratedRushLarsenStep)->Arg(1000)->Arg(10000)->Arg(100000);
+BENCHMARK(BM_CellByCellHeunStep)->Arg(1000)->Arg(10000);
+
+BENCHMARK_MAIN();

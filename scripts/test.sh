@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Installs, builds and runs the whole test suite with ctest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+./scripts/build.sh
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+ctest --test-dir build -j "$(nproc)" --output-on-failure --timeout 600
