@@ -54,3 +54,14 @@ foreach(prm ${error_prms})
       -P ${CMAKE_SOURCE_DIR}/cmake/run_input_error_test.cmake)
   set_tests_properties(input_error/${name} PROPERTIES LABELS input_error)
 endforeach()
+
+add_test(NAME user_model/import_cellml
+  COMMAND ${CMAKE_COMMAND} -DMYOCEM=$<TARGET_FILE:myocem-bin> -DSOURCE=${CMAKE_SOURCE_DIR}
+    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/user_model -P ${CMAKE_SOURCE_DIR}/cmake/run_user_model_test.cmake)
+set_tests_properties(user_model/import_cellml PROPERTIES LABELS user_model)
+
+# The code generator's own tests (error messages, units, expressions).
+add_test(NAME codegen/python_tests
+  COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/codegen -v)
+set_tests_properties(codegen/python_tests PROPERTIES LABELS codegen
+  ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/source/cell/codegen")

@@ -38,7 +38,8 @@ class RoleMap:
         self.labelled = {"input": [], "state": [], "output": []}
         self.parameters = []
         try:
-            text = open(path, encoding="utf-8").read().splitlines()
+            with open(path, encoding="utf-8") as f:
+                text = f.read().splitlines()
         except OSError as e:
             raise CellMLError(f"{path}: cannot be read: {e.strerror}")
         for lineno, raw in enumerate(text, 1):

@@ -44,7 +44,7 @@ def parse_mathml(element, cname, model):
         name = (element.text or "").strip()
         canonical, scale = model.lookup(cname, name)
         v = ("var", canonical)
-        return v if scale == 1.0 else mul(v, num(1.0 / scale))
+        return v if scale == 1.0 else mul(v, num(scale))
     if tag == "cn":
         return num(_parse_cn(element, where))
     if tag in ("pi",):

@@ -1,0 +1,141 @@
+"""Tests of the CellML code generator: reading, units, errors, expressions."""
+
+import math
+import os
+import tempfile
+import unittest
+
+import expression as ex
+from cellml_model import CellMLError, Model
+from cpp_emitter import System
+import cellml_to_cpp
+
+HEADER = ('<?xml version="1.0"?>\n<model xmlns="http://www.cellml.org/cellml/1.0#" '
+          'xmlns:cellml="http://www.cellml.org/cellml/1.0#" name="t">\n'
+          '<units name="ms"><unit prefix="milli" units="second"/></units>\n'
+          '<units name="per_ms"><unit prefix="milli" units="second" exponent="-1"/></units>\n'
+          '<units name="mV"><unit prefix="milli" units="volt"/></units>\n'
+          '<units name="V"><unit units="volt"/></units>\n')
+MATH = '<math xmlns="http://www.w3.org/1998/Math/MathML">'
+
+
+def write(text):
+    f = tempfile.NamedTemporaryFile("w", suffix=".cellml", delete=False)
+    f.write(text)
+    f.close()
+    return f.name
+
+
+def simple_model(extra_components="", connections="", cell_math=None):
+    cell_math = cell_math or ('<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar><ci>y</ci></apply>'
+                              '<apply><minus/><ci>k</ci></apply></apply>')
+    return (HEADER +
+            '<component name="c">\n'
+            '<variable name="time" units="ms" public_interface="out"/>\n'
+            '<variable name="y" units="mV" initial_value="1" public_interface="out"/>\n'
+            '<variable name="k" units="per_ms" initial_value="2"/>\n'
+            f'{MATH}{cell_math}</math>\n</component>\n' + extra_components + connections + '</model>\n')
+
+
+class Reading(unittest.TestCase):
+    def test_states_constants_and_time(self):
+        m = Model(write(simple_model()))
+        self.assertEqual(m.states, ["c/y"])
+        self.assertEqual(m.constants["c/k"], 2.0)
+        self.assertEqual(m.time, "c/time")
+
+    def test_connection_with_scaled_units_is_converted(self):
+        # d/dt of a variable in volts read through a connection: 1 mV = 1e-3 V.
+        other = ('<component name="d"><variable name="y" units="V" public_interface="in"/>'
+                 '<variable name="z" units="V"/>'
+                 f'{MATH}<apply><eq/><ci>z</ci><apply><times/><cn cellml:units="dimensionless">2</cn>'
+                 '<ci>y</ci></apply></apply></math></component>\n')
+        conn = ('<connection><map_components component_1="c" component_2="d"/>'
+                '<map_variables variable_1="y" variable_2="y"/></connection>\n')
+        m = Model(write(simple_model(other, conn)))
+        self.assertAlmostEqual(m.scale["d/y"], 1e-3)
+        tree = ex.substitute(m.algebraic["d/z"], {"c/y": ex.num(5.0)})  # 5 mV
+        self.assertAlmostEqual(tree[1], 2 * 5e-3)
+
+    def test_dimension_mismatch_is_rejected(self):
+        other = ('<component name="d"><variable name="y" units="ms" public_interface="in"/></component>\n')
+        conn = ('<connection><map_components component_1="c" component_2="d"/>'
+                '<map_variables variable_1="y" variable_2="y"/></connection>\n')
+        with self.assertRaisesRegex(CellMLError, "another dimension"):
+            Model(write(simple_model(other, conn)))
+
+
+class Errors(unittest.TestCase):
+    def test_not_xml(self):
+        with self.assertRaisesRegex(CellMLError, "not well-formed XML"):
+            Model(write("<model><component></model>"))
+
+    def test_unsupported_operator_names_the_element(self):
+        bad = ('<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar><ci>y</ci></apply>'
+               '<apply><csymbol/><ci>k</ci></apply></apply>')
+        with self.assertRaisesRegex(CellMLError, "component 'c'.*<csymbol>"):
+            Model(write(simple_model(cell_math=bad)))
+
+    def test_undeclared_variable(self):
+        bad = ('<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar><ci>y</ci></apply>'
+               '<ci>nope</ci></apply>')
+        with self.assertRaisesRegex(CellMLError, "undeclared variable 'nope'"):
+            Model(write(simple_model(cell_math=bad)))
+
+    def test_undefined_units(self):
+        text = simple_model().replace('units="per_ms" initial_value', 'units="furlongs" initial_value')
+        with self.assertRaisesRegex(CellMLError, "units 'furlongs' are not defined"):
+            Model(write(text))
+
+    def test_algebraic_loop(self):
+        other = ('<component name="d"><variable name="a" units="V"/><variable name="b" units="V"/>'
+                 f'{MATH}<apply><eq/><ci>a</ci><ci>b</ci></apply><apply><eq/><ci>b</ci><ci>a</ci></apply>'
+                 '</math></component>\n')
+        m = Model(write(simple_model(other)))
+        with self.assertRaisesRegex(CellMLError, "algebraic loop"):
+            System(m, [], [])
+
+    def test_role_map_unknown_key_names_the_line(self):
+        f = tempfile.NamedTemporaryFile("w", suffix=".roles", delete=False)
+        f.write("model = x.cellml\nname = t\nmembrane potentail = c/y\n")
+        f.close()
+        with self.assertRaisesRegex(CellMLError, r"\.roles:3: unknown key 'membrane potentail'"):
+            cellml_to_cpp.RoleMap(f.name)
+
+
+class Expressions(unittest.TestCase):
+    def test_folding(self):
+        x = ("var", "x")
+        self.assertEqual(ex.mul(ex.num(1.0), x), x)
+        self.assertEqual(ex.add(x, ex.num(0.0)), x)
+        self.assertEqual(ex.mul(ex.num(2.0), ex.num(3.0)), ex.num(6.0))
+
+    def test_derivative_by_finite_differences(self):
+        x, y = ("var", "x"), ("var", "y")
+        e = ex.div(ex.mul(ex.call("exp", ex.mul(ex.num(0.3), x)), y),
+                   ex.add(ex.num(1.0), ex.power(x, ex.num(2.0))))
+        d = ex.derivative(e, "x", lambda v: ex.NUM_ZERO)
+
+        def value(tree, xv):
+            return ex.substitute(tree, {"x": ex.num(xv), "y": ex.num(1.7)})[1]
+
+        h = 1e-6
+        fd = (value(e, 0.8 + h) - value(e, 0.8 - h)) / (2 * h)
+        self.assertAlmostEqual(value(d, 0.8), fd, places=7)
+
+    def test_piecewise_folds_known_conditions(self):
+        p = ex.piecewise(((ex.num(1.0), ex.num(0.0)), (ex.num(2.0), ex.num(1.0))), ex.num(3.0))
+        self.assertEqual(p, ex.num(2.0))
+
+
+class ShippedModels(unittest.TestCase):
+    def test_shipped_models_read(self):
+        models = os.path.join(os.path.dirname(__file__), "..", "..", "models")
+        counts = {"shorten_ocallaghan_davidson_soboleva_2007.cellml": 56,
+                  "new_slow_TK_2014_12_08.cellml": 57, "hodgkin_huxley_1952.cellml": 4}
+        for name, n in counts.items():
+            self.assertEqual(len(Model(os.path.join(models, name)).states), n, name)
+
+
+if __name__ == "__main__":
+    unittest.main()
