@@ -65,6 +65,15 @@ class Reading(unittest.TestCase):
             Model(write(simple_model(other, conn)))
 
 
+class Inputs(unittest.TestCase):
+    def test_a_constant_replaced_by_an_input_is_not_folded(self):
+        # dy/dt = -k with k a constant of the file: as an input it must stay a variable.
+        m = Model(write(simple_model()))
+        s = System(m, ["c/k"], [])
+        self.assertIn("c/k", ex.variables_of(s.rhs["c/y"]))
+        self.assertEqual(System(m, [], []).rhs["c/y"], ex.num(-2.0))
+
+
 class Errors(unittest.TestCase):
     def test_not_xml(self):
         with self.assertRaisesRegex(CellMLError, "not well-formed XML"):

@@ -76,16 +76,15 @@ class System:
                                      "but it is not a constant of the model")
             self.kinds[p] = "parameter"
         self.kinds[model.time] = "time"
-        folded = {c: ex.num(v) for c, v in model.constants.items() if c not in self.parameters}
+        # Inputs replace constants too (a stimulus that the file sets to 0).
+        folded = {c: ex.num(v) for c, v in model.constants.items()
+                  if c not in self.parameters and c not in self.inputs}
         self.defs = {}
         for a, tree in model.algebraic.items():
             if a in self.inputs:
                 continue
             self.kinds[a] = "algebraic"
             self.defs[a] = ex.substitute(tree, folded)
-        for c in self.inputs:
-            if c in model.constants:
-                del folded[c]
         self.rhs = {s: ex.substitute(model.rhs[s], folded) for s in self.states}
         self._deps = {a: ex.variables_of(t) for a, t in self.defs.items()}
         self._check_cycles()
