@@ -67,11 +67,24 @@ class Reading(unittest.TestCase):
 
 class Inputs(unittest.TestCase):
     def test_a_constant_replaced_by_an_input_is_not_folded(self):
-        # dy/dt = -k with k a constant of the file: as an input it must stay a variable.
-        m = Model(write(simple_model()))
+        # dy/dt = -a, a = k, with k a constant of the file (as the slow-twitch
+        # file sets its stimulus): as an input, k must stay a variable in a.
+        other = ('<component name="d"><variable name="k" units="per_ms" public_interface="in"/>'
+                 '<variable name="a" units="per_ms" public_interface="out"/>'
+                 f'{MATH}<apply><eq/><ci>a</ci><ci>k</ci></apply></math></component>\n')
+        conn = ('<connection><map_components component_1="c" component_2="d"/>'
+                '<map_variables variable_1="k" variable_2="k"/></connection>\n'
+                '<connection><map_components component_1="c" component_2="d"/>'
+                '<map_variables variable_1="a" variable_2="a"/></connection>\n')
+        text = simple_model(other, conn, '<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar><ci>y</ci>'
+                            '</apply><apply><minus/><ci>a</ci></apply></apply>')
+        text = text.replace('<variable name="k" units="per_ms" initial_value="2"/>',
+                            '<variable name="k" units="per_ms" initial_value="2" public_interface="out"/>'
+                            '<variable name="a" units="per_ms" public_interface="in"/>')
+        m = Model(write(text))
         s = System(m, ["c/k"], [])
-        self.assertIn("c/k", ex.variables_of(s.rhs["c/y"]))
-        self.assertEqual(System(m, [], []).rhs["c/y"], ex.num(-2.0))
+        self.assertIn("c/k", ex.variables_of(s.defs["d/a"]))
+        self.assertEqual(System(m, [], []).defs["d/a"], ex.num(2.0))
 
 
 class Errors(unittest.TestCase):
