@@ -1,6 +1,7 @@
 #include <myocem/base/input_error.h>
 #include <myocem/base/parameter_file.h>
 #include <myocem/cell/cell_model.h>
+#include <myocem/io/summary_writer.h>
 
 #include <deal.II/base/parameter_handler.h>
 
@@ -68,7 +69,7 @@ namespace myocem::cell
         prm.enter_subsection(name);
         for (unsigned k = 0; k < gm->n_parameters; ++k)
           prm.declare_entry(gm->parameter_names[k],
-                            dealii::Utilities::to_string(gm->parameter_defaults[k], 17),
+                            io::json_number(gm->parameter_defaults[k]),
                             dealii::Patterns::Double(),
                             std::string("Model constant in ") + gm->parameter_units[k] +
                               " (CellML default).");

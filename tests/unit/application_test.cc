@@ -5,21 +5,33 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <unistd.h>
 #include <string>
 
 namespace fs = std::filesystem;
 
 namespace
 {
-  int run(const std::string &arguments)
+  // Runs myocem; its messages are shown when the exit status is not @p expected.
+  int run(const std::string &arguments, const int expected = 0)
   {
-    const int status = std::system((std::string(MYOCEM_BINARY) + " " + arguments + " > /dev/null 2>&1").c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const std::string log    = testing::TempDir() + "myocem_application_" + std::to_string(getpid()) + ".log";
+    const int         status = std::system((std::string(MYOCEM_BINARY) + " " + arguments + " > " + log + " 2>&1").c_str());
+    const int         code   = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    if (code != expected)
+      {
+        std::ifstream in(log);
+        std::cerr << "myocem " << arguments << " exited with " << code << ":\n" << in.rdbuf() << std::endl;
+      }
+    return code;
   }
 
   std::string scratch(const std::string &name)
   {
-    const fs::path p = fs::path(testing::TempDir()) / ("myocem_application_" + name);
+    // Unique per process: test suites of two build trees may run at once.
+    const fs::path p =
+      fs::path(testing::TempDir()) / ("myocem_application_" + std::to_string(getpid()) + "_" + name);
     fs::remove_all(p);
     return p.string();
   }
@@ -48,14 +60,14 @@ TEST(Application, AnEarlierRunIsOnlyReplacedWithOverwrite)
   std::ofstream(dir + "/a.prm") << "subsection Time stepping\n  set End time = 20\nend\n";
   ASSERT_EQ(run(dir + "/a.prm -o " + dir + "/out"), 0);
   std::ofstream(dir + "/out/stale.vtu") << "old";
-  EXPECT_EQ(run(dir + "/a.prm -o " + dir + "/out"), 2);
+  EXPECT_EQ(run(dir + "/a.prm -o " + dir + "/out", 2), 2);
   EXPECT_TRUE(fs::exists(dir + "/out/stale.vtu"));
   EXPECT_EQ(run(dir + "/a.prm -o " + dir + "/out --overwrite"), 0);
   EXPECT_FALSE(fs::exists(dir + "/out/stale.vtu"));
   // A directory with other files in it is never cleared.
   fs::create_directories(dir + "/foreign");
   std::ofstream(dir + "/foreign/keep.txt") << "mine";
-  EXPECT_EQ(run(dir + "/a.prm -o " + dir + "/foreign --overwrite"), 2);
+  EXPECT_EQ(run(dir + "/a.prm -o " + dir + "/foreign --overwrite", 2), 2);
   EXPECT_TRUE(fs::exists(dir + "/foreign/keep.txt"));
 }
 
@@ -70,6 +82,6 @@ TEST(Application, DefaultOutputDirectoryIsNamedAfterThePrmFile)
 
 TEST(Application, UnknownOptionAndMissingFileAreInputErrors)
 {
-  EXPECT_EQ(run("--frobnicate x.prm"), 2);
-  EXPECT_EQ(run("/nonexistent/x.prm"), 2);
+  EXPECT_EQ(run("--frobnicate x.prm", 2), 2);
+  EXPECT_EQ(run("/nonexistent/x.prm", 2), 2);
 }
