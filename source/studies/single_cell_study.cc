@@ -5,12 +5,14 @@
 #include <myocem/cell/reference_integrator.h>
 #include <myocem/cell/state_file.h>
 #include <myocem/cell/time_integrator.h>
+#include <myocem/io/plot.h>
 #include <myocem/io/timeseries_writer.h>
 #include <myocem/studies/single_cell_study.h>
 
 #include <deal.II/base/parameter_handler.h>
 
 #include <cmath>
+#include <sstream>
 #include <ostream>
 
 namespace myocem::studies
@@ -219,6 +221,22 @@ namespace myocem::studies
           peaks.push_back(r.pulse_peak.peak_value());
           context.summary->add("peak_" + r.role + "_per_pulse" + r.suffix, peaks);
         }
+    // The figure: membrane potential, myoplasmic calcium (if the model has
+    // it) and the other role states (cross-bridges, gates), each on its scale.
+    std::vector<io::PlotPanel> panels{{"membrane potential (mV)", {roles.front().label}}};
+    io::PlotPanel              rest{"other states", {}};
+    for (std::size_t r = 1; r < roles.size(); ++r)
+      if (roles[r].role == "Ca1")
+        panels.push_back({"Ca1 (" + roles[r].suffix.substr(1) + ")", {roles[r].label}});
+      else
+        rest.columns.push_back(roles[r].label);
+    if (!rest.columns.empty())
+      panels.push_back(rest);
+    std::ostringstream title;
+    title << model.name() << ", " << scheme << ", dt = " << dt_ms << " ms";
+    io::write_plot(context.output->file("timeseries.csv"), "timeseries", title.str(), "time (ms)", panels,
+                   context.log);
+
     context.summary->add_text("cell_model", model.name());
     context.summary->add_text("scheme", scheme);
     if (reference && context.log)

@@ -1,0 +1,92 @@
+#include <myocem/base/output_directory.h>
+#include <myocem/io/plot.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <ostream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace myocem::io
+{
+  namespace
+  {
+    std::string header_of(const std::string &csv_file)
+    {
+      std::ifstream in(csv_file);
+      std::string   header;
+      std::getline(in, header);
+      return header;
+    }
+
+    // 1-based column number of @p name in a CSV header, 0 if absent.
+    unsigned column_number(const std::string &header, const std::string &name)
+    {
+      std::istringstream s(header);
+      std::string        column;
+      for (unsigned i = 1; std::getline(s, column, ','); ++i)
+        if (column == name)
+          return i;
+      return 0;
+    }
+
+    // "Vm_mV" -> "Vm (mV)" for the key; underscores would be subscripts.
+    std::string legend(const std::string &column)
+    {
+      const auto u = column.rfind('_');
+      if (u == std::string::npos)
+        return column;
+      std::string unit = column.substr(u + 1), base = column.substr(0, u);
+      for (auto &c : base)
+        if (c == '_')
+          c = ' ';
+      return base + " (" + unit + ")";
+    }
+  } // namespace
+
+  bool write_plot(const std::string &csv_file, const std::string &name, const std::string &title,
+                  const std::string &x_label, const std::vector<PlotPanel> &panels, std::ostream *log)
+  {
+    const fs::path    dir    = fs::path(csv_file).parent_path();
+    const std::string header = header_of(csv_file);
+    std::ostringstream gp;
+    gp << "# Drawn by myocem; edit and run `gnuplot " << name << ".gp` in this directory.\n"
+       << "set datafile separator ','\n"
+       << "set terminal pngcairo size 900," << 250 + 250 * panels.size() << " font 'sans,11'\n"
+       << "set output '" << name << ".png'\n"
+       << "set multiplot layout " << panels.size() << ",1 title '" << title << "' noenhanced\n"
+       << "set grid\nset key outside right\nset key noenhanced\n";
+    for (std::size_t p = 0; p < panels.size(); ++p)
+      {
+        gp << "set ylabel '" << panels[p].y_label << "' noenhanced\n";
+        gp << (p + 1 == panels.size() ? "set xlabel '" + x_label + "' noenhanced\n" : "unset xlabel\n");
+        std::string plot;
+        for (const auto &column : panels[p].columns)
+          if (const unsigned k = column_number(header, column))
+            plot += std::string(plot.empty() ? "plot " : ", ") + "'" +
+                    fs::path(csv_file).filename().string() + "' using 1:" + std::to_string(k) +
+                    " with lines lw 2 title '" + legend(column) + "'";
+        gp << (plot.empty() ? "plot NaN notitle" : plot) << "\n";
+      }
+    gp << "unset multiplot\n";
+    const std::string script = (dir / (name + ".gp")).string();
+    write_file_atomically(script, gp.str());
+
+    if (std::system("command -v gnuplot > /dev/null 2>&1") != 0)
+      {
+        if (log)
+          *log << "myocem: gnuplot not found; " << script << " draws the figure" << std::endl;
+        return false;
+      }
+    const std::string command = "cd '" + dir.string() + "' && gnuplot '" + name + ".gp' > '" + name +
+                                ".gnuplot.log' 2>&1";
+    const bool ok = std::system(command.c_str()) == 0 && fs::exists(dir / (name + ".png"));
+    if (ok)
+      fs::remove(dir / (name + ".gnuplot.log"));
+    else if (log)
+      *log << "myocem: gnuplot failed on " << script << " (see " << name << ".gnuplot.log)" << std::endl;
+    return ok;
+  }
+} // namespace myocem::io
