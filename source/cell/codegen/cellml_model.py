@@ -9,7 +9,6 @@ an error.  Only the standard library is used so that the build needs nothing
 beyond Python 3.
 """
 
-import math
 import xml.etree.ElementTree as ET
 
 CELLML_NS = ("http://www.cellml.org/cellml/1.0#", "http://www.cellml.org/cellml/1.1#")

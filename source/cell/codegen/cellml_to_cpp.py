@@ -151,7 +151,6 @@ def generate(role_path, output_path):
 
     # Outputs: the ionic current (membrane current without stimulus) first.
     cm_tree = ("var", cm)
-    vm_index = model.states.index(vm)
     iion = ex.neg(ex.mul(cm_tree, ex.substitute(system.rhs[vm], {stim: ex.NUM_ZERO})))
     out_targets = [(f"outputs[0 * {ld} + c]", iion)]
     for k, (label, c) in enumerate(outputs, 1):
@@ -163,7 +162,6 @@ def generate(role_path, output_path):
 
     name = roles.get("name")
     description = roles.single.get("description", ("", 0))[0]
-    short = lambda q: q
     state_units = [model.units_of(s) for s in model.states]
     out_labels = ["I_ion"] + [l for l, _ in outputs]
     out_units = ["microA_per_cm2"] + [model.units_of(c) for _, c in outputs]

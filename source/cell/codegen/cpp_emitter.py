@@ -186,7 +186,7 @@ class KernelWriter:
         hoisted = [a for a in order if self._invariant(a, memo)]
         looped = [a for a in order if not self._invariant(a, memo)]
         names = {}
-        for s_index, s in enumerate(self.sys.states):
+        for s in self.sys.states:
             names[s] = identifier(s)
         for i in self.sys.inputs:
             names[i] = identifier(i)
