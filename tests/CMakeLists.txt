@@ -24,7 +24,6 @@ set(MPI_FLAGS --allow-run-as-root --oversubscribe)
 
 file(GLOB regression_prms ${CMAKE_CURRENT_SOURCE_DIR}/regression/*.prm)
 foreach(prm ${regression_prms})
-  get_filename_component(name ${prm} NAME_WE)
   get_filename_component(full ${prm} NAME)
   string(REGEX REPLACE "\\.prm$" "" full ${full})
   set(ranks 1)

@@ -198,6 +198,7 @@ namespace myocem
     const RunContext  context{comm, &output, &file, log, &summary};
     study->run(context);
 
+    int status = 0;
     if (root)
       {
         summary.write(output.file("summary.json"));
@@ -208,10 +209,12 @@ namespace myocem
             for (const auto &key : missing)
               std::cerr << " " << key;
             std::cerr << " (written as null in summary.json)" << std::endl;
-            return 3;
+            status = 3;
           }
-        std::cout << "myocem: done; summary in " << output.file("summary.json") << std::endl;
+        else
+          std::cout << "myocem: done; summary in " << output.file("summary.json") << std::endl;
       }
-    return dealii::Utilities::MPI::broadcast(comm, 0, 0);
+    // Every rank exits with rank 0's verdict, so mpirun reports it too.
+    return dealii::Utilities::MPI::broadcast(comm, status, 0);
   }
 } // namespace myocem

@@ -1,4 +1,5 @@
 #include <myocem/base/input_error.h>
+#include <myocem/base/names.h>
 #include <myocem/base/parameter_file.h>
 #include <myocem/cell/cell_model.h>
 #include <myocem/io/summary_writer.h>
@@ -26,18 +27,12 @@ namespace myocem::cell
 
   std::vector<std::string> model_names()
   {
-    std::vector<std::string> names;
-    for (const auto &[name, model] : registry())
-      names.push_back(name);
-    return names;
+    return keys_of(registry());
   }
 
   std::string model_names_pattern()
   {
-    std::string pattern;
-    for (const auto &name : model_names())
-      pattern += (pattern.empty() ? "" : "|") + name;
-    return pattern;
+    return selection_pattern(model_names());
   }
 
   const GeneratedModel &find_model(const std::string &name)

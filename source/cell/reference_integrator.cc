@@ -19,7 +19,6 @@ namespace myocem::cell
     SUNLinearSolver     solver  = nullptr;
     void               *cvode   = nullptr;
     std::vector<double> inputs;
-    std::vector<double> padded_inputs; // the kernels' layout, ld = 1
     bool                needs_restart = true;
 
     explicit Impl(const CellModel &m)
@@ -30,7 +29,7 @@ namespace myocem::cell
     {
       auto *self = static_cast<Impl *>(data);
       self->model.kernels().rhs(1, t, N_VGetArrayPointer(y), 1, self->model.parameters().data(),
-                                self->padded_inputs.data(), N_VGetArrayPointer(ydot));
+                                self->inputs.data(), N_VGetArrayPointer(ydot));
       return 0;
     }
 
@@ -77,7 +76,6 @@ namespace myocem::cell
     check(CVodeSetLinearSolver(impl->cvode, impl->solver, impl->matrix), "CVodeSetLinearSolver");
     check(CVodeSetMaxNumSteps(impl->cvode, 1000000), "CVodeSetMaxNumSteps");
     impl->inputs.assign(model.n_inputs(), 0.0);
-    impl->padded_inputs.assign(model.n_inputs(), 0.0);
   }
 
   ReferenceIntegrator::~ReferenceIntegrator() = default;
@@ -96,7 +94,6 @@ namespace myocem::cell
     if (inputs != impl->inputs)
       {
         impl->inputs        = inputs;
-        impl->padded_inputs = inputs;
         impl->needs_restart = true;
       }
     if (impl->needs_restart)

@@ -1,7 +1,7 @@
 #include <myocem/base/input_error.h>
+#include <myocem/base/names.h>
 #include <myocem/studies/study.h>
 
-#include <algorithm>
 #include <map>
 
 namespace myocem::studies
@@ -33,17 +33,11 @@ namespace myocem::studies
 
   std::vector<std::string> study_names()
   {
-    std::vector<std::string> names;
-    for (const auto &[name, info] : registry())
-      names.push_back(name);
-    return names;
+    return keys_of(registry());
   }
 
   std::string study_names_pattern()
   {
-    std::string pattern;
-    for (const auto &name : study_names())
-      pattern += (pattern.empty() ? "" : "|") + name;
-    return pattern;
+    return selection_pattern(study_names());
   }
 } // namespace myocem::studies

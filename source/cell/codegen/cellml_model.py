@@ -184,7 +184,6 @@ class Model:
         self.name = root.get("name", "model")
         self.units = UnitSystem(filename)
         self.variables = {}
-        self.component_units = {}
         self._equations = []  # (component, lhs_kind, lhs_qualified, expr_element, eq_element_id)
         for element in root:
             kind = _local(element.tag)
@@ -264,7 +263,6 @@ class Model:
                 q = parent[q]
             return q
 
-        self._links = []
         for connection in root:
             if _local(connection.tag) != "connection":
                 continue
@@ -282,7 +280,6 @@ class Model:
                         raise CellMLError(
                             f"{self.filename}: <map_variables> between '{c1}' and '{c2}' names "
                             f"unknown variable '{q}'")
-                self._links.append((q1, q2))
                 parent[find(q1)] = find(q2)
         self._groups = {}
         for q in self.variables:

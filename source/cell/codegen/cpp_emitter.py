@@ -219,6 +219,14 @@ class KernelWriter:
         pre, body = [], []
         temps = {}
 
+        def bind(e, code, sink, prefix):
+            """Binds `code` (the value of tree e) to a new named temporary."""
+            name = f"{prefix}{len(temps)}"
+            ctype = "bool" if e[0] in ("cmp", "and", "or", "not") else "double"
+            sink.append(f"const {ctype} {name} = {code};")
+            temps[e] = name
+            return name
+
         def emit(e, sink, in_loop):
             kind = e[0]
             if kind == "num":
@@ -228,18 +236,10 @@ class KernelWriter:
             if e in temps:
                 return temps[e]
             if in_loop and tree_invariant(e) and _size(e) > 1:
-                name = f"h{len(temps)}"
-                code = render(e, pre, False)
-                pre.append(f"const double {name} = {code};")
-                temps[e] = name
-                return name
+                return bind(e, render(e, pre, False), pre, "h")
             code = render(e, sink, in_loop)
-            if in_loop and counts.get(e, 0) > 1 and kind not in ("neg",):
-                name = f"t{len(temps)}"
-                sink.append(f"const {'bool' if kind in ('cmp', 'and', 'or', 'not') else 'double'} "
-                            f"{name} = {code};")
-                temps[e] = name
-                return name
+            if in_loop and counts.get(e, 0) > 1 and kind != "neg":
+                return bind(e, code, sink, "t")
             return code
 
         def render(e, sink, in_loop):
@@ -269,10 +269,7 @@ class KernelWriter:
                     if n == int(n) and 2 <= abs(n) <= 4:
                         b = r(base)
                         if base[0] not in ("num", "var") and base not in temps and in_loop:
-                            name = f"t{len(temps)}"
-                            sink.append(f"const double {name} = {b};")
-                            temps[base] = name
-                            b = name
+                            b = bind(base, b, sink, "t")
                         prod = "(" + " * ".join([b] * int(abs(n))) + ")"
                         return prod if n > 0 else f"(1.0 / {prod})"
                     if n == 0.5:
@@ -300,13 +297,9 @@ class KernelWriter:
 
         def value_temp(e, sink, in_loop):
             code = emit(e, sink, in_loop)
-            if e[0] in ("num", "var") or not in_loop or code in temps.values():
+            if e[0] in ("num", "var") or not in_loop or e in temps:
                 return code
-            name = f"t{len(temps)}"
-            boolean = e[0] in ("cmp", "and", "or", "not")
-            sink.append(f"const {'bool' if boolean else 'double'} {name} = {code};")
-            temps[e] = name
-            return name
+            return bind(e, code, sink, "t")
 
         for a in hoisted:
             pre.append(f"const double {names[a]} = {emit(self.defs[a], pre, False)};")

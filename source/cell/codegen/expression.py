@@ -244,7 +244,7 @@ def power(a, b):
 
 def call(f, a):
     if is_num(a) and f in ("exp", "log", "sqrt", "fabs", "log10"):
-        return num(getattr(math, {"fabs": "fabs"}.get(f, f))(a[1]))
+        return num(getattr(math, f)(a[1]))
     return ("call", f, (a,))
 
 
