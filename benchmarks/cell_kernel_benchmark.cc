@@ -52,6 +52,24 @@ namespace
     set_counters(state, n, 2, model.n_states());
   }
 
+  // The kernel of the semi-implicit scheme alone: f, diagonal and block of J.
+  void BM_GeneratedJacobianKernel(benchmark::State &state)
+  {
+    const CellModel   model(model_name);
+    const std::size_t n     = state.range(0);
+    CellBatch         batch = excited_batch(model, n);
+    const unsigned    m     = model.kernels().n_implicit;
+    AlignedArray      dydt(model.n_states() * batch.ld()), diag(model.n_states() * batch.ld()),
+      block(m * m * batch.ld());
+    for (auto _ : state)
+      {
+        model.kernels().rhs_and_jacobian(n, 0.0, batch.y(), batch.ld(), model.parameters().data(),
+                                         batch.inputs(), dydt.data(), diag.data(), block.data());
+        benchmark::ClobberMemory();
+      }
+    set_counters(state, n, 3 + double(m * m) / model.n_states(), model.n_states());
+  }
+
   void step_benchmark(benchmark::State &state, TimeIntegrator::Scheme scheme, double arrays)
   {
     const CellModel   model(model_name);
@@ -78,6 +96,13 @@ namespace
   void BM_GeneratedRushLarsenStep(benchmark::State &state)
   {
     step_benchmark(state, TimeIntegrator::Scheme::rush_larsen, 6);
+  }
+
+  // Semi-implicit ROS2: Jacobian kernel (f, diagonal, block), block LU,
+  // two block solves, one rhs; about 8 array passes plus the block's.
+  void BM_GeneratedSemiImplicitStep(benchmark::State &state)
+  {
+    step_benchmark(state, TimeIntegrator::Scheme::semi_implicit, 10);
   }
 
   // The same model integrated cell by cell: each cell's states contiguous
@@ -117,8 +142,10 @@ namespace
 } // namespace
 
 BENCHMARK(BM_GeneratedRhs)->Arg(1000)->Arg(10000)->Arg(100000);
+BENCHMARK(BM_GeneratedJacobianKernel)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_GeneratedHeunStep)->Arg(64)->Arg(1000)->Arg(10000)->Arg(100000);
 BENCHMARK(BM_GeneratedRushLarsenStep)->Arg(1000)->Arg(10000)->Arg(100000);
+BENCHMARK(BM_GeneratedSemiImplicitStep)->Arg(1000)->Arg(10000)->Arg(100000);
 BENCHMARK(BM_CellByCellHeunStep)->Arg(1000)->Arg(10000);
 
 BENCHMARK_MAIN();

@@ -1,13 +1,14 @@
 #include <myocem/base/input_error.h>
 #include <myocem/cell/time_integrator.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace myocem::cell
 {
   std::string TimeIntegrator::scheme_names()
   {
-    return "explicit euler|heun|rush larsen";
+    return "explicit euler|heun|rush larsen|semi implicit";
   }
 
   TimeIntegrator::Scheme TimeIntegrator::parse_scheme(const std::string &name)
@@ -18,12 +19,14 @@ namespace myocem::cell
       return Scheme::heun;
     if (name == "rush larsen")
       return Scheme::rush_larsen;
+    if (name == "semi implicit")
+      return Scheme::semi_implicit;
     throw InputError("unknown time integration scheme '" + name + "'; known: " + scheme_names());
   }
 
   unsigned TimeIntegrator::order(const Scheme scheme)
   {
-    return scheme == Scheme::heun ? 2 : 1;
+    return (scheme == Scheme::heun || scheme == Scheme::semi_implicit) ? 2 : 1;
   }
 
   TimeIntegrator::TimeIntegrator(const CellModel &model, const Scheme scheme, const std::size_t n_cells)
@@ -32,8 +35,13 @@ namespace myocem::cell
     , ld(((n_cells + 7) / 8) * 8)
     , k1(model.n_states() * ld)
     , k2(model.n_states() * ld)
-    , y_stage(scheme == Scheme::heun ? model.n_states() * ld : 0)
-  {}
+    , jacobian(scheme == Scheme::semi_implicit ? model.n_states() * ld : 0)
+    , block(scheme == Scheme::semi_implicit ? model.kernels().n_implicit * model.kernels().n_implicit * ld : 0)
+    , y_stage((scheme == Scheme::heun || scheme == Scheme::semi_implicit) ? model.n_states() * ld : 0)
+  {
+    if (scheme == Scheme::semi_implicit)
+      plan_factorization();
+  }
 
   void TimeIntegrator::step(CellBatch &batch, const double t, const double dt)
   {
@@ -82,6 +90,163 @@ namespace myocem::cell
               y[i] += dt * a[i] * phi;
             }
           break;
+
+        case Scheme::semi_implicit:
+          {
+            // ROS2: W k1 = f(y), W k2 = f(y + dt k1) - 2 k1,
+            // y += dt (3/2 k1 + 1/2 k2), W = I - gamma dt J~.
+            constexpr double        gamma = 1.7071067811865475;
+            const double            c     = gamma * dt;
+            const unsigned          mi    = m.n_implicit;
+            double *MYOCEM_RESTRICT ys    = y_stage.data();
+            double *MYOCEM_RESTRICT w     = jacobian.data();
+            double *MYOCEM_RESTRICT B     = block.data();
+            m.rhs_and_jacobian(n, t, y, stride, p, batch.inputs(), a, w, B);
+            // Diagonal part, fused with the first solve: outside the block
+            // w <- 1 / (1 - c J_kk) and k1 = w f; the block's rows are solved
+            // with the block below.
+            for (unsigned k = 0; k < m.n_states; ++k)
+              if (!in_block[k])
+                {
+                  double *wk = w + k * stride, *ak = a + k * stride;
+#pragma omp simd
+                  for (std::size_t q = 0; q < n; ++q)
+                    {
+                      wk[q] = 1.0 / (1.0 - c * wk[q]);
+                      ak[q] *= wk[q];
+                    }
+                }
+            // Block part: W = I - c J on the block, then its sparse LU in
+            // place (unit lower factor), as planned in the constructor.
+            for (unsigned e : kernel_entries)
+              {
+                double    *We   = B + e * stride;
+                const bool diag = e / mi == e % mi;
+#pragma omp simd
+                for (std::size_t q = 0; q < n; ++q)
+                  We[q] = (diag ? 1.0 : 0.0) - c * We[q];
+              }
+            for (unsigned e : unit_entries)
+              std::fill(B + e * stride, B + e * stride + n, 1.0);
+            for (unsigned e : fill_entries)
+              std::fill(B + e * stride, B + e * stride + n, 0.0);
+            for (const Operation &op : factorization)
+              {
+                double       *x = B + op.target * stride;
+                const double *l = B + op.left * stride;
+                if (op.right == none)
+                  {
+#pragma omp simd
+                    for (std::size_t q = 0; q < n; ++q)
+                      x[q] /= l[q];
+                  }
+                else
+                  {
+                    const double *r = B + op.right * stride;
+#pragma omp simd
+                    for (std::size_t q = 0; q < n; ++q)
+                      x[q] -= l[q] * r[q];
+                  }
+              }
+            solve_block(a, n, stride); // a = k1
+#pragma omp simd
+            for (std::size_t i = 0; i < total; ++i)
+              ys[i] = y[i] + dt * a[i];
+            m.rhs(n, t + dt, ys, stride, p, batch.inputs(), b);
+            for (unsigned k = 0; k < m.n_states; ++k)
+              {
+                double       *bk = b + k * stride;
+                const double *ak = a + k * stride, *wk = w + k * stride;
+                if (in_block[k])
+#pragma omp simd
+                  for (std::size_t q = 0; q < n; ++q)
+                    bk[q] -= 2.0 * ak[q];
+                else
+#pragma omp simd
+                  for (std::size_t q = 0; q < n; ++q)
+                    bk[q] = (bk[q] - 2.0 * ak[q]) * wk[q];
+              }
+            solve_block(b, n, stride); // b = k2
+#pragma omp simd
+            for (std::size_t i = 0; i < total; ++i)
+              y[i] += dt * (1.5 * a[i] + 0.5 * b[i]);
+            break;
+          }
       }
+  }
+  void TimeIntegrator::plan_factorization()
+  {
+    const GeneratedModel &m  = model.kernels();
+    const unsigned        mi = m.n_implicit;
+    std::vector<bool>     nz(mi * mi);
+    in_block.assign(m.n_states, 0);
+    for (unsigned r = 0; r < mi; ++r)
+      in_block[m.implicit_states[r]] = 1;
+    for (unsigned e = 0; e < mi * mi; ++e)
+      {
+        nz[e] = m.implicit_pattern[e] != 0;
+        if (nz[e])
+          kernel_entries.push_back(e);
+        else if (e / mi == e % mi)
+          unit_entries.push_back(e);
+        nz[e] = nz[e] || e / mi == e % mi;
+      }
+    // Doolittle elimination on the pattern: L_ik = W_ik / U_kk, then
+    // W_ij -= L_ik U_kj, creating fill-in where W_ij was zero.
+    for (unsigned k = 0; k < mi; ++k)
+      for (unsigned i = k + 1; i < mi; ++i)
+        if (nz[i * mi + k])
+          {
+            factorization.push_back({i * mi + k, k * mi + k, none});
+            for (unsigned j = k + 1; j < mi; ++j)
+              if (nz[k * mi + j])
+                {
+                  if (!nz[i * mi + j])
+                    {
+                      nz[i * mi + j] = true;
+                      fill_entries.push_back(i * mi + j);
+                    }
+                  factorization.push_back({i * mi + j, i * mi + k, k * mi + j});
+                }
+          }
+    const unsigned *S = m.implicit_states;
+    for (unsigned i = 1; i < mi; ++i)
+      for (unsigned j = 0; j < i; ++j)
+        if (nz[i * mi + j])
+          forward.push_back({S[i], i * mi + j, S[j]});
+    for (unsigned i = mi; i-- > 0;)
+      {
+        for (unsigned j = i + 1; j < mi; ++j)
+          if (nz[i * mi + j])
+            backward.push_back({S[i], i * mi + j, S[j]});
+        backward.push_back({S[i], i * mi + i, none});
+      }
+  }
+
+  void TimeIntegrator::solve_block(double *MYOCEM_RESTRICT v, const std::size_t n,
+                                   const std::size_t stride) const
+  {
+    const double *MYOCEM_RESTRICT B = block.data();
+    // Forward substitution with the unit lower factor, then back
+    // substitution with the upper one, on the rows of the block.
+    for (const auto *ops : {&forward, &backward})
+      for (const Operation &op : *ops)
+        {
+          double       *x = v + op.target * stride;
+          const double *l = B + op.left * stride;
+          if (op.right == none)
+            {
+#pragma omp simd
+              for (std::size_t q = 0; q < n; ++q)
+                x[q] /= l[q];
+            }
+          else
+            {
+              const double *r = v + op.right * stride;
+#pragma omp simd
+              for (std::size_t q = 0; q < n; ++q)
+                x[q] -= l[q] * r[q];
+            }
+        }
   }
 } // namespace myocem::cell

@@ -76,8 +76,10 @@ TEST(CellIntegrators, ConvergenceOrdersOnHodgkinHuxley)
   const auto      ref  = run_reference(model, stim, end);
   const unsigned  V    = model.state_index("Vm");
   const unsigned  n    = model.state_index("n");
+  // (No implicit block in this model: the semi-implicit scheme runs with the
+  // diagonal W, and a W-method keeps its order 2 for any W.)
   for (auto scheme : {TimeIntegrator::Scheme::explicit_euler, TimeIntegrator::Scheme::heun,
-                      TimeIntegrator::Scheme::rush_larsen})
+                      TimeIntegrator::Scheme::rush_larsen, TimeIntegrator::Scheme::semi_implicit})
     {
       const double dt = 4e-3;
       const auto   a  = run_fixed(model, scheme, stim, end, dt);
@@ -91,6 +93,37 @@ TEST(CellIntegrators, ConvergenceOrdersOnHodgkinHuxley)
           EXPECT_NEAR(observed, TimeIntegrator::order(scheme), 0.15)
             << "scheme " << static_cast<int>(scheme) << " state " << k << " errors " << e1 << " " << e2
             << " " << e3;
+        }
+    }
+}
+
+TEST(CellIntegrators, SemiImplicitSchemeOnShortenIsSecondOrderBeyondTheExplicitLimit)
+{
+  // Steps of 2 to 8 us lie beyond the explicit schemes' limit (Heun and
+  // Euler blow up above about 4e-4 ms): the implicit block (sparse LU of 15
+  // states) carries the stiff Ca exchange. Errors of the Ca and cross-bridge
+  // states at t = 10 ms against CVODE shrink with order 2 (asserted for the
+  // fast model; the slow one's errors at that instant are too close to a
+  // sign change to show an order, so only their size is asserted).
+  for (const char *name : {"shorten_2007_fast", "shorten_2007_slow"})
+    {
+      const CellModel model(name);
+      ASSERT_GT(model.kernels().n_implicit, 0u);
+      const auto stim = Stimulus::from_times(150, 0.5, {0.0});
+      const auto ref  = run_reference(model, stim, 10.0);
+      const auto a    = run_fixed(model, TimeIntegrator::Scheme::semi_implicit, stim, 10.0, 8e-3);
+      const auto b    = run_fixed(model, TimeIntegrator::Scheme::semi_implicit, stim, 10.0, 4e-3);
+      const auto c    = run_fixed(model, TimeIntegrator::Scheme::semi_implicit, stim, 10.0, 2e-3);
+      for (const char *role : {"Ca1", "A2"})
+        {
+          const unsigned k = model.state_index(role);
+          const double   e1 = std::fabs(a[k] - ref[k]), e2 = std::fabs(b[k] - ref[k]),
+                       e3 = std::fabs(c[k] - ref[k]);
+          EXPECT_LT(relative_error(c, ref, k), 2e-3) << name << " " << role;
+          if (std::string(name) != "shorten_2007_fast")
+            continue;
+          EXPECT_NEAR(std::log2(e1 / e2), 2.0, 0.4) << name << " " << role << " " << e1 << " " << e2;
+          EXPECT_NEAR(std::log2(e2 / e3), 2.0, 0.4) << name << " " << role << " " << e2 << " " << e3;
         }
     }
 }

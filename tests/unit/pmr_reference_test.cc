@@ -2,8 +2,8 @@
 // reference figures of the PMR fast-twitch model (the cell-model issue: the
 // PMR model with a converged explicit integrator): Vm peaks at about 35.1 mV
 // at 0.66 ms, Ca1 at about 97.4 uM, A2 rises from 0.230 to about 0.723 uM at
-// about 15.0 ms. Required: within 1 %, with the generated kernel (Heun) and
-// with the CVODE reference.
+// about 15.0 ms. Required: within 1 %, with the generated kernel (Heun and
+// the semi-implicit scheme) and with the CVODE reference.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -68,6 +68,13 @@ TEST(PmrReference, CvodeReferenceIntegrator)
   // 20 ms take in all peaks (A2 at 15 ms) and keep the test short.
   expect_reference_figures(run_study("cvode", "subsection Time stepping\n  set Scheme = cvode\n"
                                               "  set End time = 20\nend\n"));
+}
+
+TEST(PmrReference, SemiImplicitAtFiftyTimesTheStep)
+{
+  // dt = 5e-3 ms, ten times the explicit schemes' stability limit.
+  expect_reference_figures(run_study("semi", "subsection Time stepping\n  set Scheme = semi implicit\n"
+                                             "  set Time step = 5e-3\nend\n"));
 }
 
 TEST(PmrReference, A2StartsFromTheModelsInitialState)

@@ -34,6 +34,14 @@ namespace myocem::cell
   using RhsDiagonalKernel = void (*)(std::size_t n_cells, double t, const double *y,
                                      std::size_t ld, const double *parameters,
                                      const double *inputs, double *dydt, double *jac_diag);
+  /// Right-hand side, the diagonal of its Jacobian and the block of the
+  /// Jacobian of the implicit states: jac_block[(i * m + j) * ld + c] =
+  /// d f_{S_i} / d y_{S_j} with S = implicit_states, m = n_implicit, written
+  /// only where implicit_pattern is 1.
+  using RhsJacobianKernel = void (*)(std::size_t n_cells, double t, const double *y,
+                                     std::size_t ld, const double *parameters,
+                                     const double *inputs, double *dydt, double *jac_diag,
+                                     double *jac_block);
   /// Output 0 is the ionic current I_ion (uA/cm^2), without stimulus.
   using OutputKernel = void (*)(std::size_t n_cells, double t, const double *y, std::size_t ld,
                                 const double *parameters, const double *inputs, double *outputs);
@@ -68,8 +76,17 @@ namespace myocem::cell
 
     unsigned membrane_capacitance_parameter;
 
+    /// States that the semi-implicit scheme couples implicitly (role map
+    /// key `implicit`); may be none.
+    unsigned             n_implicit;
+    const unsigned      *implicit_states;
+    /// m x m, row-major: 1 where d f_{S_i} / d y_{S_j} is not structurally
+    /// zero. The kernel writes jac_block only there.
+    const unsigned char *implicit_pattern;
+
     RhsKernel         rhs;
     RhsDiagonalKernel rhs_and_diagonal;
+    RhsJacobianKernel rhs_and_jacobian;
     OutputKernel      outputs;
   };
 

@@ -5,6 +5,7 @@
 #include <myocem/cell/cell_model.h>
 
 #include <string>
+#include <vector>
 
 namespace myocem::cell
 {
@@ -20,7 +21,18 @@ namespace myocem::cell
    *    advanced by the exact solution of its linearization in itself,
    *    y + f/J (exp(J dt) - 1) with J = df_k/dy_k from the generated
    *    diagonal-Jacobian kernel; exact for gating variables of the
-   *    Hodgkin–Huxley form and stable for any stiff diagonal term.
+   *    Hodgkin–Huxley form and stable for any stiff diagonal term,
+   *  - semi-implicit (order 2): the two-stage Rosenbrock–W method ROS2
+   *    (Verwer, Spee, Blom & Hundsdorfer 1999, gamma = 1 + 1/sqrt 2) with
+   *    W = I - gamma dt J~, where J~ is the exact Jacobian block of the
+   *    model's implicit states (role map key `implicit`: for the Shorten
+   *    models the Ca of myoplasm and SR in both compartments and Ca-ATP)
+   *    and the diagonal of the Jacobian for all other states. The block
+   *    is factorized once per step (Gaussian elimination without
+   *    pivoting: W of an exchange system is column diagonally dominant)
+   *    and used for both stages. One call of the Jacobian kernel and one
+   *    of the right-hand side per step; see doc/verification.md for why
+   *    the block is needed.
    */
   class TimeIntegrator
   {
@@ -29,7 +41,8 @@ namespace myocem::cell
     {
       explicit_euler,
       heun,
-      rush_larsen
+      rush_larsen,
+      semi_implicit
     };
 
     /// "explicit euler|heun|rush larsen"
@@ -46,7 +59,31 @@ namespace myocem::cell
     const CellModel &model;
     Scheme           scheme;
     std::size_t      ld;
-    AlignedArray     k1, k2, y_stage;
+    AlignedArray     k1, k2, jacobian, block, y_stage;
+
+    /**
+     * The sparse LU factorization of the implicit block of W, planned once
+     * from the block's structural pattern (with fill-in): each operation is
+     * one vectorized pass over the cells, a[q] -= b[q] * c[q] or a[q] /= b[q]
+     * on block entries (or, in the solves, on state arrays).
+     */
+    struct Operation
+    {
+      unsigned target, left, right; // right == none: division target /= left
+    };
+    static constexpr unsigned none = ~0u;
+    std::vector<unsigned char> in_block;      // per state: a row of the block?
+    std::vector<unsigned>  kernel_entries;  // written by the kernel: W = I - c J there
+    std::vector<unsigned>  unit_entries;    // diagonal entries the kernel leaves: W = 1
+    std::vector<unsigned>  fill_entries;    // fill-in: W = 0 before the factorization
+    std::vector<Operation> factorization;   // on block entries
+    std::vector<Operation> forward, backward; // solves: targets/lefts are states, rights entries
+
+    void plan_factorization();
+
+    /// Solves with the factorized block for the block's rows of the states'
+    /// arrays @p v, in place (semi-implicit scheme).
+    void solve_block(double *v, std::size_t n_cells, std::size_t stride) const;
   };
 } // namespace myocem::cell
 

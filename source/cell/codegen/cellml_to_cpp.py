@@ -28,6 +28,8 @@ ROLE_KEYS = {
     "state": "LABEL = VARIABLE: a state with a role (A1, A2, D2, Ca1, ...)",
     "output": "LABEL = VARIABLE: an algebraic variable that the kernels can evaluate",
     "parameter": "VARIABLE: a constant that a .prm file may override",
+    "implicit": "VARIABLE, ...: states whose coupled block of the Jacobian the semi-implicit scheme "
+                "treats implicitly (the rest: its diagonal)",
 }
 
 
@@ -37,6 +39,7 @@ class RoleMap:
         self.single = {}
         self.labelled = {"input": [], "state": [], "output": []}
         self.parameters = []
+        self.implicit = []
         try:
             with open(path, encoding="utf-8") as f:
                 text = f.read().splitlines()
@@ -56,10 +59,11 @@ class RoleMap:
                     raise CellMLError(f"{path}:{lineno}: '{words[0]}' needs a label: "
                                       f"'{words[0]} LABEL = component/variable'")
                 self.labelled[words[0]].append((words[1], value, lineno))
-            elif key == "parameter":
+            elif key in ("parameter", "implicit"):
+                target = self.parameters if key == "parameter" else self.implicit
                 for v in value.split(","):
                     if v.strip():
-                        self.parameters.append((v.strip(), lineno))
+                        target.append((v.strip(), lineno))
             elif key in ROLE_KEYS:
                 if key in self.single:
                     raise CellMLError(f"{path}:{lineno}: '{key}' is given twice")
@@ -149,6 +153,28 @@ def generate(role_path, output_path):
            "double *MYOCEM_RESTRICT jac_diag)")
     jac_code = jwriter.write(sig, jac_targets)
 
+    # The implicit block: d f_r / d y_s for r, s in the block, row-major.
+    implicit = []
+    for v, lineno in roles.implicit:
+        c = role(v, "implicit", lineno)
+        if c not in model.states:
+            raise CellMLError(f"{role_path}:{lineno}: implicit state '{v}' is not a state of the model")
+        if c not in implicit:
+            implicit.append(c)
+    block, block_extra = system.jacobian([(r, c) for r in implicit for c in implicit])
+    bwriter = KernelWriter(system, {**extra, **block_extra})
+    m = len(implicit)
+    # Structurally zero entries are neither computed nor stored.
+    pattern = [0 if block[(r, c)] == ex.NUM_ZERO else 1 for r in implicit for c in implicit]
+    block_targets = jac_targets + [(f"jac_block[{i * m + j} * {ld} + c]", block[(r, c)])
+                                   for i, r in enumerate(implicit) for j, c in enumerate(implicit)
+                                   if pattern[i * m + j]]
+    sig = ("void rhs_and_jacobian(const std::size_t n_cells, const double t, const double *MYOCEM_RESTRICT y, "
+           "const std::size_t ld, const double *MYOCEM_RESTRICT parameters, "
+           "const double *MYOCEM_RESTRICT inputs, double *MYOCEM_RESTRICT dydt, "
+           "double *MYOCEM_RESTRICT jac_diag, [[maybe_unused]] double *MYOCEM_RESTRICT jac_block)")
+    block_code = bwriter.write(sig, block_targets)
+
     # Outputs: the ionic current (membrane current without stimulus) first.
     cm_tree = ("var", cm)
     iion = ex.neg(ex.mul(cm_tree, ex.substitute(system.rhs[vm], {stim: ex.NUM_ZERO})))
@@ -188,12 +214,16 @@ namespace
 {c_array("const char *const", "input_units", input_units, c_string)}
 {c_array("const char *const", "output_names", out_labels, c_string)}
 {c_array("const char *const", "output_units", out_units, c_string)}
+{c_array("const unsigned", "implicit_states", [model.states.index(c) for c in implicit], str)}
+{c_array("const unsigned char", "implicit_pattern", pattern, str)}
 {c_array("const myocem::cell::StateRole", "state_roles", state_roles,
          lambda r: "{" + c_string(r[0]) + ", " + str(r[1]) + "}")}
 
 {rhs_code}
 
 {jac_code}
+
+{block_code}
 
 {out_code}
 
@@ -207,7 +237,8 @@ const myocem::cell::GeneratedModel description{{
   {len(out_labels)}, output_names, output_units,
   {len(state_roles)}, state_roles,
   {parameters.index(cm)},
-  &rhs, &rhs_and_diagonal, &outputs}};
+  {m}, implicit_states, implicit_pattern,
+  &rhs, &rhs_and_diagonal, &rhs_and_jacobian, &outputs}};
 
 const bool registered = myocem::cell::register_generated_model(description);
 }} // namespace

@@ -118,12 +118,17 @@ class System:
         memo[name] = any(self.depends_on(d, targets, memo) for d in self._deps[name])
         return memo[name]
 
-    def diagonal_jacobian(self):
-        """Trees of d f_s / d s for every state s, with the chain rule carried
-        through algebraic variables by generated temporaries."""
+    def jacobian(self, entries):
+        """Trees of d f_r / d s for the (row r, column s) state pairs in
+        `entries`, with the chain rule carried through algebraic variables by
+        generated temporaries (shared by all rows of a column). Returns the
+        trees by pair and the temporaries' definitions."""
         extra = {}
         result = {}
-        for s in self.states:
+        columns = {}
+        for r, s in entries:
+            columns.setdefault(s, []).append(r)
+        for s, rows in columns.items():
             memo = {}
             dnames = {}
 
@@ -136,8 +141,14 @@ class System:
                     extra[name] = ex.derivative(self.defs[v], s, dvar)
                 return ("var", dnames[v])
 
-            result[s] = ex.derivative(self.rhs[s], s, dvar)
+            for r in rows:
+                result[(r, s)] = ex.derivative(self.rhs[r], s, dvar)
         return result, extra
+
+    def diagonal_jacobian(self):
+        """Trees of d f_s / d s for every state s."""
+        entries, extra = self.jacobian([(s, s) for s in self.states])
+        return {s: entries[(s, s)] for s in self.states}, extra
 
 
 class KernelWriter:
