@@ -145,6 +145,11 @@ class Expressions(unittest.TestCase):
         fd = (value(e, 0.8 + h) - value(e, 0.8 - h)) / (2 * h)
         self.assertAlmostEqual(value(d, 0.8), fd, places=7)
 
+    def test_piecewise_with_equal_values_folds(self):
+        x = ("var", "x")
+        cond = ("cmp", "<", x, ex.NUM_ZERO)
+        self.assertEqual(ex.piecewise(((ex.NUM_ZERO, cond),), ex.NUM_ZERO), ex.NUM_ZERO)
+
     def test_piecewise_folds_known_conditions(self):
         p = ex.piecewise(((ex.num(1.0), ex.num(0.0)), (ex.num(2.0), ex.num(1.0))), ex.num(3.0))
         self.assertEqual(p, ex.num(2.0))

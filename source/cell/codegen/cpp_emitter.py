@@ -289,7 +289,10 @@ class KernelWriter:
                         return f"(1.0 / {r(base)})"
                 return f"std::pow({r(base)}, {r(exponent)})"
             if kind == "call":
-                return f"std::{e[1]}(" + ", ".join(r(a) for a in e[2]) + ")"
+                # exp is myocem's inline kernel_exp (generated_model.h), the
+                # others glibc's (vectorized through libmvec).
+                f = "myocem::cell::kernel_exp" if e[1] == "exp" else "std::" + e[1]
+                return f"{f}(" + ", ".join(r(a) for a in e[2]) + ")"
             if kind == "cmp":
                 return f"({r(e[2])} {e[1]} {r(e[3])})"
             if kind in ("and", "or"):

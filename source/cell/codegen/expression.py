@@ -258,6 +258,8 @@ def piecewise(pieces, otherwise):
         kept.append((value, cond))
     if not kept:
         return otherwise if otherwise is not None else num(math.nan)
+    if otherwise is not None and all(value == otherwise for value, _ in kept):
+        return otherwise  # the same value whatever the conditions (derivatives of steps)
     return ("pw", tuple(kept), otherwise)
 
 
