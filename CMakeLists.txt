@@ -29,12 +29,18 @@ foreach(role_map ${MYOCEM_ROLE_MAPS})
   get_filename_component(model_name ${role_map} NAME_WE)
   file(STRINGS ${role_map} model_line REGEX "^model *=")
   string(REGEX REPLACE "^model *= *" "" cellml_file "${model_line}")
+  file(STRINGS ${role_map} extension_lines REGEX "^extension *=")
+  set(extension_files)
+  foreach(line ${extension_lines})
+    string(REGEX REPLACE "^extension *= *" "" extension "${line}")
+    list(APPEND extension_files ${CMAKE_SOURCE_DIR}/models/${extension})
+  endforeach()
   set(generated ${CMAKE_BINARY_DIR}/generated/cell_models/${model_name}.cc)
   add_custom_command(
     OUTPUT ${generated}
     COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/generated/cell_models
     COMMAND ${Python3_EXECUTABLE} ${MYOCEM_CODEGEN_DIR}/cellml_to_cpp.py ${role_map} ${generated}
-    DEPENDS ${role_map} ${CMAKE_SOURCE_DIR}/models/${cellml_file} ${MYOCEM_CODEGEN_SOURCES}
+    DEPENDS ${role_map} ${CMAKE_SOURCE_DIR}/models/${cellml_file} ${extension_files} ${MYOCEM_CODEGEN_SOURCES}
     COMMENT "Generating cell model ${model_name} from CellML"
     VERBATIM)
   list(APPEND MYOCEM_GENERATED_SOURCES ${generated})

@@ -107,6 +107,43 @@ namespace myocem::cell
                      role + "' in its role map");
   }
 
+  namespace
+  {
+    unsigned index_in(const char *const *names, const unsigned n, const std::string &name,
+                      const std::string &what, const char *model)
+    {
+      for (unsigned k = 0; k < n; ++k)
+        if (name == names[k])
+          return k;
+      throw InputError("cell model '" + std::string(model) + "' has no " + what + " '" + name + "'");
+    }
+  } // namespace
+
+  unsigned CellModel::parameter_index(const std::string &name) const
+  {
+    return index_in(model->parameter_names, model->n_parameters, name, "parameter", model->name);
+  }
+
+  void CellModel::set_parameter(const std::string &name, const double value)
+  {
+    parameter_values[parameter_index(name)] = value;
+  }
+
+  double CellModel::parameter(const std::string &name) const
+  {
+    return parameter_values[parameter_index(name)];
+  }
+
+  unsigned CellModel::input_index(const std::string &label) const
+  {
+    return index_in(model->input_names, model->n_inputs, label, "input", model->name);
+  }
+
+  unsigned CellModel::output_index(const std::string &label) const
+  {
+    return index_in(model->output_names, model->n_outputs, label, "output", model->name);
+  }
+
   unsigned CellModel::state_index_by_name(const std::string &name) const
   {
     for (unsigned k = 0; k < model->n_states; ++k)

@@ -53,6 +53,15 @@ namespace myocem::cell
     /// Index of the state called component/variable; throws if none.
     unsigned state_index_by_name(const std::string &name) const;
 
+    /// Index of the parameter called component/variable; throws if none.
+    unsigned parameter_index(const std::string &name) const;
+    void     set_parameter(const std::string &name, double value);
+    double   parameter(const std::string &name) const;
+    /// Index of the input (e.g. "sarcomere length") or output (e.g.
+    /// "gamma") with that label; throws InputError naming the model if none.
+    unsigned input_index(const std::string &label) const;
+    unsigned output_index(const std::string &label) const;
+
     double membrane_capacitance() const
     {
       return parameter_values[model->membrane_capacitance_parameter];

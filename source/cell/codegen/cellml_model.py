@@ -168,8 +168,58 @@ class Model:
       time              canonical name of the variable of integration
     """
 
-    def __init__(self, filename):
+    def __init__(self, filename, extensions=(), connections=(), replacements=None, defaults=None):
+        """Reads `filename`. Optionally merges the components of the CellML
+        files `extensions` (the same namespace; their `in` variables are tied
+        to the model by `connections`, pairs of qualified names), replaces in
+        the equations of the original components every reference to a
+        variable by another (`replacements`, qualified name -> qualified
+        name) and sets constants to other values (`defaults`)."""
         self.filename = filename
+        roots = [self._parse(filename)] + [self._parse(f) for f in extensions]
+        root = roots[0]
+        self.name = root.get("name", "model")
+        self.units = UnitSystem(filename)
+        self.variables = {}
+        self._equations = []  # (component, lhs_kind, lhs_qualified, expr_element, eq_element_id)
+        self._extension_components = set()
+        for index, r in enumerate(roots):
+            for element in r:
+                kind = _local(element.tag)
+                if kind == "units":
+                    name = element.get("name")
+                    if index > 0 and (None, name) in self.units.definitions:
+                        before = self.units.resolve(name)
+                        self.units.cache.clear()
+                        self.units.add(None, element)
+                        after = self.units.resolve(name)
+                        if not _same_dimension(before, after) or abs(before[0] - after[0]) > 1e-12 * abs(after[0]):
+                            raise CellMLError(f"{extensions[index - 1]}: units '{name}' differ from the "
+                                              f"model's units of that name")
+                    else:
+                        self.units.add(None, element)
+                elif kind == "import":
+                    raise CellMLError(f"{filename}: <import> is not supported; flatten the model first")
+        for index, r in enumerate(roots):
+            for element in r:
+                if _local(element.tag) == "component":
+                    if index > 0:
+                        name = element.get("name")
+                        if any(q.startswith(name + "/") for q in self.variables):
+                            raise CellMLError(f"{extensions[index - 1]}: component '{name}' exists in the "
+                                              "model already")
+                        self._extension_components.add(name)
+                    self._read_component(element)
+        self._read_connections(roots, connections)
+        self._replacements = dict(replacements or {})
+        self._classify()
+        for q, value in (defaults or {}).items():
+            if q not in self.variables or self.canonical[q] not in self.constants:
+                raise CellMLError(f"{filename}: a default is given for '{q}', which is not a constant")
+            self.constants[self.canonical[q]] = float(value)
+
+    @staticmethod
+    def _parse(filename):
         try:
             tree = ET.parse(filename)
         except ET.ParseError as e:
@@ -181,21 +231,7 @@ class Model:
             raise CellMLError(
                 f"{filename}: root element is <{_local(root.tag)}> in namespace '{_ns(root.tag)}', "
                 "expected a CellML 1.0 or 1.1 <model>")
-        self.name = root.get("name", "model")
-        self.units = UnitSystem(filename)
-        self.variables = {}
-        self._equations = []  # (component, lhs_kind, lhs_qualified, expr_element, eq_element_id)
-        for element in root:
-            kind = _local(element.tag)
-            if kind == "units":
-                self.units.add(None, element)
-            elif kind == "import":
-                raise CellMLError(f"{filename}: <import> is not supported; flatten the model first")
-        for element in root:
-            if _local(element.tag) == "component":
-                self._read_component(element)
-        self._read_connections(root)
-        self._classify()
+        return root
 
     # -- reading --------------------------------------------------------
     def _read_component(self, element):
@@ -254,7 +290,7 @@ class Model:
                 f"{self.filename}: component '{cname}': the left-hand side of an equation must be "
                 "a variable or a time derivative")
 
-    def _read_connections(self, root):
+    def _read_connections(self, roots, extra):
         parent = {q: q for q in self.variables}
 
         def find(q):
@@ -263,7 +299,12 @@ class Model:
                 q = parent[q]
             return q
 
-        for connection in root:
+        for q1, q2 in extra:
+            for q in (q1, q2):
+                if q not in self.variables:
+                    raise CellMLError(f"{self.filename}: connection {q1} = {q2} names unknown variable '{q}'")
+            parent[find(q1)] = find(q2)
+        for connection in (c for r in roots for c in r):
             if _local(connection.tag) != "connection":
                 continue
             comps = [c for c in connection if _local(c.tag) == "map_components"]
@@ -322,10 +363,17 @@ class Model:
         for q, eqs in defined.items():
             if len(eqs) > 1:
                 raise CellMLError(f"{self.filename}: variable '{q}' is defined by more than one equation")
-        from expression import parse_mathml  # local import keeps modules separate
+        from expression import parse_mathml, substitute  # local import keeps modules separate
+        for a, b in self._replacements.items():
+            for q in (a, b):
+                if q not in self.variables:
+                    raise CellMLError(f"{self.filename}: replacement {a} -> {b} names unknown variable '{q}'")
         for (cname, kind, target, rhs, extra) in self._equations:
             q = f"{cname}/{target}"
             expr = parse_mathml(rhs, cname, self)
+            if self._replacements and cname not in self._extension_components:
+                expr = substitute(expr, {self.canonical[a]: ("var", self.canonical[b])
+                                         for a, b in self._replacements.items()})
             if kind == "state":
                 tq = self.canonical[f"{cname}/{extra}"]
                 if self.time is None:

@@ -28,6 +28,10 @@ ROLE_KEYS = {
     "state": "LABEL = VARIABLE: a state with a role (A1, A2, D2, Ca1, ...)",
     "output": "LABEL = VARIABLE: an algebraic variable that the kernels can evaluate",
     "parameter": "VARIABLE: a constant that a .prm file may override",
+    "extension": "a CellML file whose components are added to the model (relative to the role map)",
+    "connect": "VARIABLE = VARIABLE: ties an `in` variable of an extension to a variable of the model",
+    "replace": "VARIABLE = VARIABLE: in the model's own equations, the first is replaced by the second",
+    "default": "VARIABLE = NUMBER: another value of a constant",
     "implicit": "VARIABLE, ...: states whose coupled block of the Jacobian the semi-implicit scheme "
                 "treats implicitly (the rest: its diagonal)",
 }
@@ -37,7 +41,9 @@ class RoleMap:
     def __init__(self, path):
         self.path = path
         self.single = {}
-        self.labelled = {"input": [], "state": [], "output": []}
+        self.labelled = {"input": [], "state": [], "output": [], "connect": [], "replace": [],
+                         "default": []}
+        self.extensions = []
         self.parameters = []
         self.implicit = []
         try:
@@ -59,6 +65,8 @@ class RoleMap:
                     raise CellMLError(f"{path}:{lineno}: '{words[0]}' needs a label: "
                                       f"'{words[0]} LABEL = component/variable'")
                 self.labelled[words[0]].append((words[1], value, lineno))
+            elif key == "extension":
+                self.extensions.append((value, lineno))
             elif key in ("parameter", "implicit"):
                 target = self.parameters if key == "parameter" else self.implicit
                 for v in value.split(","):
@@ -93,7 +101,16 @@ def c_array(ctype, name, values, fmt):
 def generate(role_path, output_path):
     roles = RoleMap(role_path)
     model_path = os.path.join(os.path.dirname(os.path.abspath(role_path)), roles.get("model"))
-    model = Model(model_path)
+    here = os.path.dirname(os.path.abspath(role_path))
+    defaults = {}
+    for q, value, lineno in roles.labelled["default"]:
+        try:
+            defaults[q] = float(value)
+        except ValueError:
+            raise CellMLError(f"{role_path}:{lineno}: the default of '{q}' is not a number: '{value}'")
+    model = Model(model_path, extensions=[os.path.join(here, f) for f, _ in roles.extensions],
+                  connections=[(a, b) for a, b, _ in roles.labelled["connect"]],
+                  replacements={a: b for a, b, _ in roles.labelled["replace"]}, defaults=defaults)
 
     def role(qualified, what, lineno):
         try:
