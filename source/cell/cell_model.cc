@@ -48,10 +48,10 @@ namespace myocem::cell
     , parameter_values(model->parameter_defaults, model->parameter_defaults + model->n_parameters)
   {}
 
-  void CellModel::declare_parameters(dealii::ParameterHandler &prm)
+  void CellModel::declare_parameters(dealii::ParameterHandler &prm, const std::string &default_model)
   {
     prm.enter_subsection("Cell model");
-    prm.declare_entry("Model", "shorten_2007_fast", dealii::Patterns::Selection(model_names_pattern()),
+    prm.declare_entry("Model", default_model, dealii::Patterns::Selection(model_names_pattern()),
                       "The cell model at every point: a model generated from CellML (see "
                       "doc/cell_models.md; `myocem --list-studies` and models/*.roles).");
     prm.declare_entry("Initial state file", "", dealii::Patterns::FileName(),

@@ -32,17 +32,27 @@ namespace myocem::io
       return 0;
     }
 
-    // "Vm_mV" -> "Vm (mV)" for the key; underscores would be subscripts.
+    // "Vm_mV" -> "Vm (mV)" for the key: a known unit suffix goes into
+    // parentheses, other underscores become blanks.
     std::string legend(const std::string &column)
     {
-      const auto u = column.rfind('_');
-      if (u == std::string::npos)
-        return column;
-      std::string unit = column.substr(u + 1), base = column.substr(0, u);
+      static const char *const units[] = {"um_per_ms", "uA_per_cm2", "uM_um", "ms", "mV", "uM", "mM", "um"};
+      std::string              base = column, unit;
+      for (const char *u : units)
+        {
+          const std::string suffix = std::string("_") + u;
+          if (column.size() > suffix.size() &&
+              column.compare(column.size() - suffix.size(), suffix.size(), suffix) == 0)
+            {
+              base = column.substr(0, column.size() - suffix.size());
+              unit = u;
+              break;
+            }
+        }
       for (auto &c : base)
         if (c == '_')
           c = ' ';
-      return base + " (" + unit + ")";
+      return unit.empty() ? base : base + " (" + unit + ")";
     }
   } // namespace
 

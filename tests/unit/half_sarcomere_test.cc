@@ -80,3 +80,29 @@ TEST(HalfSarcomere, CooperativityAndDistortionChangeTheRates)
   EXPECT_GT(output_at(model, "f_0", 2.4), model.parameter("razumova/f_o"));
   EXPECT_NEAR(output_at(model, "g_0", 2.4), model.parameter("razumova/g_o"), 1e-15); // x2 = x0
 }
+
+#include <myocem/cell/active_stress_calibration.h>
+
+TEST(HalfSarcomere, CalibrationIsComputedOncePerModelAndCooperativity)
+{
+  CellModel      model("shorten_2007_fast_heidlauf2014");
+  const auto     scheme = TimeIntegrator::Scheme::semi_implicit;
+  const auto     before = n_computed_calibrations();
+  const auto     a      = calibrate_active_stress(model, scheme, 2e-3, 100, 400, 150, 0.5);
+  const auto     b      = calibrate_active_stress(model, scheme, 2e-3, 100, 400, 150, 0.5);
+  EXPECT_EQ(n_computed_calibrations(), before + 1); // the second came from the cache
+  EXPECT_EQ(a.B_max, b.B_max);
+  // B(0,0) = [A2]_0 x0 of the initial state.
+  EXPECT_NEAR(a.B_rest, model.initial_state()[model.state_index("A2")] * 0.05, 1e-15);
+  // The fast model fatigues under 100 Hz: B peaks inside the run, near 230 ms.
+  EXPECT_GT(a.time_of_B_max, 150);
+  EXPECT_LT(a.time_of_B_max, 350);
+  // Isometric, x2 stays x0, so theta does not change B(fs_max, 0); nu does.
+  model.set_parameter("heidlauf_xb/theta", 2000);
+  EXPECT_NEAR(calibrate_active_stress(model, scheme, 2e-3, 100, 400, 150, 0.5).B_max, a.B_max, 1e-12);
+  model.set_parameter("heidlauf_xb/nu", 1.0);
+  EXPECT_LT(calibrate_active_stress(model, scheme, 2e-3, 100, 400, 150, 0.5).B_max, 0.9 * a.B_max);
+  // gamma vanishes at rest once calibrated.
+  apply_calibration(model, a);
+  EXPECT_NEAR(output_at(model, "gamma", 2.4), 0.0, 1e-15);
+}

@@ -36,7 +36,9 @@ namespace myocem::cell
     /// The model registered as @p name, with default parameters.
     explicit CellModel(const std::string &name);
 
-    static void declare_parameters(dealii::ParameterHandler &prm);
+    /// Declares `subsection Cell model`; @p default_model is the default of `Model`.
+    static void declare_parameters(dealii::ParameterHandler &prm,
+                                   const std::string        &default_model = "shorten_2007_fast");
     void        parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file);
 
     const GeneratedModel &kernels() const { return *model; }
