@@ -70,11 +70,15 @@ namespace
     set_counters(state, n, 3 + double(m * m) / model.n_states(), model.n_states());
   }
 
-  void step_benchmark(benchmark::State &state, TimeIntegrator::Scheme scheme, double arrays)
+  void step_benchmark(benchmark::State &state, TimeIntegrator::Scheme scheme, double arrays,
+                      const char *name = model_name)
   {
-    const CellModel   model(model_name);
+    CellModel         model(name);
     const std::size_t n     = state.range(0);
     CellBatch         batch = excited_batch(model, n);
+    if (model.n_inputs() > 1) // the extended model: at the optimal length
+      for (std::size_t c = 0; c < n; ++c)
+        batch.input(model.input_index("sarcomere length"), c) = 2.4;
     TimeIntegrator    integrator(model, scheme, n);
     double            t = 0;
     for (auto _ : state)
@@ -103,6 +107,17 @@ namespace
   void BM_GeneratedSemiImplicitStep(benchmark::State &state)
   {
     step_benchmark(state, TimeIntegrator::Scheme::semi_implicit, 10);
+  }
+
+  // The Heidlauf & Roehrle 2014 extension (58 states) with the same schemes:
+  // the extension must stay within 15 % of the base model's cost.
+  void BM_ExtendedHeunStep(benchmark::State &state)
+  {
+    step_benchmark(state, TimeIntegrator::Scheme::heun, 11, "shorten_2007_fast_heidlauf2014");
+  }
+  void BM_ExtendedSemiImplicitStep(benchmark::State &state)
+  {
+    step_benchmark(state, TimeIntegrator::Scheme::semi_implicit, 10, "shorten_2007_fast_heidlauf2014");
   }
 
   // The same model integrated cell by cell: each cell's states contiguous
@@ -146,6 +161,8 @@ BENCHMARK(BM_GeneratedJacobianKernel)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_GeneratedHeunStep)->Arg(64)->Arg(1000)->Arg(10000)->Arg(100000);
 BENCHMARK(BM_GeneratedRushLarsenStep)->Arg(1000)->Arg(10000)->Arg(100000);
 BENCHMARK(BM_GeneratedSemiImplicitStep)->Arg(1000)->Arg(10000)->Arg(100000);
+BENCHMARK(BM_ExtendedHeunStep)->Arg(1000)->Arg(10000);
+BENCHMARK(BM_ExtendedSemiImplicitStep)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_CellByCellHeunStep)->Arg(1000)->Arg(10000);
 
 BENCHMARK_MAIN();
