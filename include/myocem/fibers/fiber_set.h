@@ -1,0 +1,46 @@
+#ifndef MYOCEM_FIBERS_FIBER_SET_H
+#define MYOCEM_FIBERS_FIBER_SET_H
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace myocem::fibers
+{
+  using Point = std::array<double, 3>; ///< cm
+
+  /// One muscle fiber: a polyline of nodes in the reference configuration.
+  struct Fiber
+  {
+    std::vector<Point> nodes;       ///< reference positions, cm
+    double             nmj = 0;     ///< arc length of the neuromuscular junction from node 0, cm
+    unsigned           type = 2;    ///< fiber type: 1 (slow twitch) or 2 (fast twitch)
+    unsigned           compartment = 0;
+    unsigned           motor_unit  = 0;
+
+    /// Reference arc length of node i from node 0, cm.
+    std::vector<double> arc_lengths() const;
+  };
+
+  /**
+   * The fibers of a box-shaped muscle in the reference configuration: the
+   * long edge (x, length L) is the fiber direction; n_y x n_z fibers across
+   * the section at the centres of a regular grid; the length split into
+   * n_compartments equal compartments in series whose fibers meet end to end
+   * without electrical coupling (SPA: 1, SER·n: n). Nodes are spaced by at
+   * most ds; each fiber's junction lies at @p nmj_fraction of its length.
+   */
+  struct BoxFibers
+  {
+    double   length = 12, width = 2, height = 2; ///< cm
+    unsigned n_y = 1, n_z = 1;
+    double   ds             = 0.01; ///< cm
+    unsigned n_compartments = 1;
+    double   nmj_fraction   = 0.5;
+    unsigned type           = 2;
+  };
+
+  std::vector<Fiber> make_box_fibers(const BoxFibers &box);
+} // namespace myocem::fibers
+
+#endif

@@ -1,0 +1,107 @@
+#ifndef MYOCEM_FIBERS_MONODOMAIN_H
+#define MYOCEM_FIBERS_MONODOMAIN_H
+
+#include <myocem/cell/cell_batch.h>
+#include <myocem/cell/cell_model.h>
+#include <myocem/cell/stimulus.h>
+#include <myocem/cell/time_integrator.h>
+#include <myocem/fibers/fiber_set.h>
+
+#include <functional>
+#include <memory>
+#include <vector>
+
+namespace myocem::fibers
+{
+  /**
+   * The monodomain (cable) equation along every fiber (Heidlauf & Roehrle
+   * 2014, eq. 9),
+   *
+   *   d/ds (sigma dVm/ds) = Am (Cm dVm/dt + I_ion),
+   *
+   * with the cell model at every node, split into
+   *  - 0D: all states of every node by the cell model (its own ionic and
+   *    stimulus currents), with fixed steps dt_0D;
+   *  - 1D: dVm/dt = sigma / (Am Cm) d^2 Vm/ds^2, linear finite elements with a
+   *    lumped mass, Crank–Nicolson, one tridiagonal solve per fiber and step
+   *    dt_1D, no flux through the fiber ends;
+   * by Strang splitting (0D dt/2, 1D dt, 0D dt/2; order 2) or Godunov (0D dt,
+   * 1D dt; order 1), dt = dt_splitting. Each fiber goes through a whole
+   * splitting step before the next one, so its states stay in cache.
+   *
+   * Units: sigma mS/cm, Am 1/cm, Cm uF/cm^2 (mS/uF = 1/ms), s cm, t ms.
+   * Element lengths are those of the current (deformed) fiber; until the
+   * mechanics provides them, set_stretch() imposes a uniform one.
+   */
+  class MonodomainSolver
+  {
+  public:
+    enum class Splitting
+    {
+      strang,
+      godunov
+    };
+
+    struct Parameters
+    {
+      double                       conductivity       = 3.828; ///< sigma, mS/cm
+      double                       surface_to_volume  = 500;   ///< Am, 1/cm
+      double                       dt_0d              = 1e-3;  ///< ms
+      double                       dt_1d              = 1e-3;  ///< ms
+      double                       dt_splitting       = 2e-3;  ///< ms
+      Splitting                    splitting          = Splitting::strang;
+      cell::TimeIntegrator::Scheme scheme             = cell::TimeIntegrator::Scheme::semi_implicit;
+      double                       stimulus_width     = 0.1;   ///< cm, centred on the junction
+      double                       activation_threshold = 0.0; ///< mV
+    };
+
+    /// Number of 0D and 1D substeps, checked for whole-number ratios;
+    /// throws RunError with what is wrong otherwise.
+    static void check_time_steps(const Parameters &p);
+
+    MonodomainSolver(const cell::CellModel &model, std::vector<Fiber> fibers, const Parameters &p);
+
+    /// Whether fiber @p f is stimulated (compartment or motor-unit patterns).
+    void set_firing(std::function<bool(const Fiber &)> fires);
+    void set_stimulus(const cell::Stimulus &stimulus) { protocol = stimulus; }
+
+    /// Uniform fiber stretch lambda: element lengths lambda times the
+    /// reference ones (diffusion on the deformed fiber).
+    void set_stretch(double lambda);
+    /// Element lengths of fiber @p f (cm), e.g. from the deformed 3D body.
+    void set_element_lengths(std::size_t f, const std::vector<double> &lengths);
+
+    /// Advances every fiber by one splitting step from time @p t.
+    void step(double t);
+
+    std::size_t         n_fibers() const { return fibers.size(); }
+    const Fiber        &fiber(std::size_t f) const { return fibers[f]; }
+    std::size_t         n_nodes(std::size_t f) const { return fibers[f].nodes.size(); }
+    double              membrane_potential(std::size_t f, std::size_t node) const;
+    const cell::CellBatch &cells(std::size_t f) const { return *batches[f]; }
+    /// First time (ms) Vm of a node crossed the threshold upwards, NaN if never.
+    const std::vector<double> &activation_times(std::size_t f) const { return activation[f]; }
+    /// Evaluates the model's outputs of fiber @p f (one array per output, stride ld).
+    void outputs(std::size_t f, double t, std::vector<double> &values) const;
+
+  private:
+    void advance_cells(std::size_t f, double t, double duration);
+    void diffuse(std::size_t f, double duration);
+
+    const cell::CellModel                         &model;
+    std::vector<Fiber>                             fibers;
+    Parameters                                     parameters;
+    cell::Stimulus                                 protocol;
+    std::function<bool(const Fiber &)>             fires;
+    std::vector<std::unique_ptr<cell::CellBatch>>  batches;
+    std::unique_ptr<cell::TimeIntegrator>          integrator;
+    std::vector<std::vector<double>>               reference_lengths, element_lengths;
+    std::vector<std::vector<unsigned>>             stimulated_nodes;
+    std::vector<std::vector<double>>               activation;
+    std::vector<double>                            lower, diagonal, upper, rhs, previous_vm; // scratch
+    unsigned                                       vm;
+    double                                         diffusivity; ///< sigma / (Am Cm), cm^2/ms
+  };
+} // namespace myocem::fibers
+
+#endif

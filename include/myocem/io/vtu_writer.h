@@ -1,0 +1,40 @@
+#ifndef MYOCEM_IO_VTU_WRITER_H
+#define MYOCEM_IO_VTU_WRITER_H
+
+#include <mpi.h>
+
+#include <array>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace myocem::io
+{
+  /// Polylines with point data, for ParaView.
+  struct PolylineData
+  {
+    std::vector<std::array<double, 3>> points;
+    std::vector<std::size_t>           line_sizes; ///< points per polyline, in order
+    std::vector<std::pair<std::string, std::vector<double>>> fields; ///< one value per point
+  };
+
+  /**
+   * A time series of VTU files: every rank writes its piece NAME_STEP.RANK.vtu,
+   * rank 0 the NAME_STEP.pvtu that joins them and NAME.pvd that lists all
+   * steps with their times (rewritten atomically after each step, so that an
+   * interrupted run leaves a readable series).
+   */
+  class PolylineSeries
+  {
+  public:
+    PolylineSeries(std::string directory, std::string name, MPI_Comm comm);
+    void write(double time_ms, const PolylineData &data);
+
+  private:
+    std::string                                    directory, name;
+    MPI_Comm                                       comm;
+    std::vector<std::pair<double, std::string>>    steps;
+  };
+} // namespace myocem::io
+
+#endif

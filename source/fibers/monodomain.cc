@@ -1,0 +1,201 @@
+#include <myocem/base/input_error.h>
+#include <myocem/fibers/monodomain.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace myocem::fibers
+{
+  namespace
+  {
+    bool whole_ratio(const double a, const double b)
+    {
+      const double r = a / b;
+      return r >= 1 - 1e-9 && std::fabs(r - std::round(r)) < 1e-9 * r;
+    }
+  } // namespace
+
+  void MonodomainSolver::check_time_steps(const Parameters &p)
+  {
+    const double split_0d = p.splitting == Splitting::strang ? 0.5 * p.dt_splitting : p.dt_splitting;
+    if (!(p.dt_0d > 0 && p.dt_1d > 0 && p.dt_splitting > 0))
+      throw InputError("the time steps must be > 0");
+    if (!whole_ratio(split_0d, p.dt_0d))
+      throw InputError(std::string("the 0D step must divide ") +
+                       (p.splitting == Splitting::strang ? "half the splitting step (Strang)" : "the splitting step") +
+                       " a whole number of times: " + std::to_string(split_0d) + " ms / " +
+                       std::to_string(p.dt_0d) + " ms");
+    if (!whole_ratio(p.dt_splitting, p.dt_1d))
+      throw InputError("the 1D step must divide the splitting step a whole number of times: " +
+                       std::to_string(p.dt_splitting) + " ms / " + std::to_string(p.dt_1d) + " ms");
+  }
+
+  MonodomainSolver::MonodomainSolver(const cell::CellModel &m, std::vector<Fiber> f, const Parameters &p)
+    : model(m)
+    , fibers(std::move(f))
+    , parameters(p)
+    , fires([](const Fiber &) { return true; })
+    , vm(m.state_index("Vm"))
+    , diffusivity(p.conductivity / (p.surface_to_volume * m.membrane_capacitance()))
+  {
+    check_time_steps(p);
+    std::size_t largest = 0;
+    for (const Fiber &fiber : fibers)
+      {
+        const std::size_t n = fiber.nodes.size();
+        if (n < 2)
+          throw InputError("a fiber needs at least two nodes");
+        largest = std::max(largest, n);
+        batches.push_back(std::make_unique<cell::CellBatch>(n, m.n_states(), m.n_inputs()));
+        batches.back()->set_all(m.initial_state());
+        const auto          s = fiber.arc_lengths();
+        std::vector<double> h(n - 1);
+        for (std::size_t e = 0; e + 1 < n; ++e)
+          h[e] = s[e + 1] - s[e];
+        reference_lengths.push_back(h);
+        element_lengths.push_back(h);
+        // The stimulus acts on the nodes within half the width of the
+        // junction, at least the one nearest to it (a physical length, so
+        // that it does not depend on the resolution).
+        std::vector<unsigned> stimulated;
+        std::size_t           nearest = 0;
+        for (std::size_t i = 0; i < n; ++i)
+          {
+            if (std::fabs(s[i] - fiber.nmj) <= 0.5 * p.stimulus_width + 1e-12)
+              stimulated.push_back(i);
+            if (std::fabs(s[i] - fiber.nmj) < std::fabs(s[nearest] - fiber.nmj))
+              nearest = i;
+          }
+        if (stimulated.empty())
+          stimulated.push_back(nearest);
+        stimulated_nodes.push_back(stimulated);
+        activation.emplace_back(n, std::numeric_limits<double>::quiet_NaN());
+      }
+    integrator = std::make_unique<cell::TimeIntegrator>(m, p.scheme, largest);
+    lower.resize(largest);
+    diagonal.resize(largest);
+    upper.resize(largest);
+    rhs.resize(largest);
+    previous_vm.resize(largest);
+  }
+
+  void MonodomainSolver::set_firing(std::function<bool(const Fiber &)> f)
+  {
+    fires = std::move(f);
+  }
+
+  void MonodomainSolver::set_stretch(const double lambda)
+  {
+    for (std::size_t f = 0; f < fibers.size(); ++f)
+      for (std::size_t e = 0; e < element_lengths[f].size(); ++e)
+        element_lengths[f][e] = lambda * reference_lengths[f][e];
+  }
+
+  void MonodomainSolver::set_element_lengths(const std::size_t f, const std::vector<double> &lengths)
+  {
+    if (lengths.size() != element_lengths[f].size())
+      throw RunError("fiber " + std::to_string(f) + ": " + std::to_string(lengths.size()) +
+                     " element lengths for " + std::to_string(element_lengths[f].size()) + " elements");
+    element_lengths[f] = lengths;
+  }
+
+  double MonodomainSolver::membrane_potential(const std::size_t f, const std::size_t node) const
+  {
+    return batches[f]->state(vm, node);
+  }
+
+  void MonodomainSolver::advance_cells(const std::size_t f, const double t, const double duration)
+  {
+    cell::CellBatch &batch   = *batches[f];
+    const bool       firing  = fires(fibers[f]);
+    const double     dt      = parameters.dt_0d;
+    const long       n_steps = std::lround(duration / dt);
+    for (long k = 0; k < n_steps; ++k)
+      {
+        const double ts = t + k * dt;
+        const double I  = firing ? protocol.current(ts + 0.5 * dt) : 0.0;
+        for (unsigned i : stimulated_nodes[f])
+          batch.input(0, i) = I;
+        integrator->step(batch, ts, dt);
+      }
+  }
+
+  void MonodomainSolver::diffuse(const std::size_t f, const double duration)
+  {
+    // (M + dt/2 D K) V+ = (M - dt/2 D K) V with the lumped mass M_i =
+    // (h_{i-1} + h_i)/2 and the stiffness of linear elements, 1/h.
+    cell::CellBatch           &batch = *batches[f];
+    const std::size_t          n     = batch.n_cells();
+    const std::vector<double> &h     = element_lengths[f];
+    double                    *V     = batch.y() + vm * batch.ld();
+    const double               dt    = parameters.dt_1d;
+    const long                 steps = std::lround(duration / dt);
+    const double               c     = 0.5 * dt * diffusivity;
+    for (long k = 0; k < steps; ++k)
+      {
+        for (std::size_t i = 0; i < n; ++i)
+          {
+            const double left  = i > 0 ? 1.0 / h[i - 1] : 0.0;
+            const double right = i + 1 < n ? 1.0 / h[i] : 0.0;
+            const double mass  = 0.5 * ((i > 0 ? h[i - 1] : 0.0) + (i + 1 < n ? h[i] : 0.0));
+            lower[i]           = -c * left;
+            upper[i]           = -c * right;
+            diagonal[i]        = mass + c * (left + right);
+            rhs[i]             = (mass - c * (left + right)) * V[i] + (i > 0 ? c * left * V[i - 1] : 0.0) +
+                     (i + 1 < n ? c * right * V[i + 1] : 0.0);
+          }
+        // Thomas algorithm (the matrix is symmetric positive definite and
+        // diagonally dominant: no pivoting).
+        for (std::size_t i = 1; i < n; ++i)
+          {
+            const double w = lower[i] / diagonal[i - 1];
+            diagonal[i] -= w * upper[i - 1];
+            rhs[i] -= w * rhs[i - 1];
+          }
+        V[n - 1] = rhs[n - 1] / diagonal[n - 1];
+        for (std::size_t i = n - 1; i-- > 0;)
+          V[i] = (rhs[i] - upper[i] * V[i + 1]) / diagonal[i];
+      }
+  }
+
+  void MonodomainSolver::step(const double t)
+  {
+    const double dt = parameters.dt_splitting;
+    for (std::size_t f = 0; f < fibers.size(); ++f)
+      {
+        const cell::CellBatch &batch = *batches[f];
+        const std::size_t      n     = batch.n_cells();
+        for (std::size_t i = 0; i < n; ++i)
+          previous_vm[i] = batch.state(vm, i);
+        if (parameters.splitting == Splitting::strang)
+          {
+            advance_cells(f, t, 0.5 * dt);
+            diffuse(f, dt);
+            advance_cells(f, t + 0.5 * dt, 0.5 * dt);
+          }
+        else
+          {
+            advance_cells(f, t, dt);
+            diffuse(f, dt);
+          }
+        // Activation: the first upward crossing of the threshold, linear in time.
+        const double theta = parameters.activation_threshold;
+        for (std::size_t i = 0; i < n; ++i)
+          {
+            const double v = batch.state(vm, i);
+            if (std::isnan(activation[f][i]) && previous_vm[i] < theta && v >= theta)
+              activation[f][i] = t + dt * (theta - previous_vm[i]) / (v - previous_vm[i]);
+          }
+      }
+  }
+
+  void MonodomainSolver::outputs(const std::size_t f, const double t, std::vector<double> &values) const
+  {
+    const cell::CellBatch &batch = *batches[f];
+    values.resize(model.n_outputs() * batch.ld());
+    model.kernels().outputs(batch.n_cells(), t, batch.y(), batch.ld(), model.parameters().data(),
+                            batch.inputs(), values.data());
+  }
+} // namespace myocem::fibers

@@ -1,0 +1,77 @@
+#include <myocem/base/output_directory.h>
+#include <myocem/io/vtu_writer.h>
+
+#include <deal.II/base/mpi.h>
+
+#include <cstdio>
+#include <sstream>
+
+namespace myocem::io
+{
+  PolylineSeries::PolylineSeries(std::string dir, std::string n, MPI_Comm c)
+    : directory(std::move(dir))
+    , name(std::move(n))
+    , comm(c)
+  {}
+
+  void PolylineSeries::write(const double time_ms, const PolylineData &data)
+  {
+    const unsigned    rank  = dealii::Utilities::MPI::this_mpi_process(comm);
+    const unsigned    ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
+    char              stem[64];
+    std::snprintf(stem, sizeof(stem), "%s_%05zu", name.c_str(), steps.size());
+    std::ostringstream vtu;
+    vtu.precision(10);
+    vtu << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" "
+           "byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n<Piece NumberOfPoints=\""
+        << data.points.size() << "\" NumberOfCells=\"" << data.line_sizes.size() << "\">\n";
+    vtu << "<PointData>\n";
+    for (const auto &[field, values] : data.fields)
+      {
+        vtu << "<DataArray type=\"Float64\" Name=\"" << field << "\" format=\"ascii\">\n";
+        for (double v : values)
+          vtu << v << ' ';
+        vtu << "\n</DataArray>\n";
+      }
+    vtu << "</PointData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+    for (const auto &p : data.points)
+      vtu << p[0] << ' ' << p[1] << ' ' << p[2] << '\n';
+    vtu << "</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
+    for (std::size_t i = 0; i < data.points.size(); ++i)
+      vtu << i << ' ';
+    vtu << "\n</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
+    std::size_t offset = 0;
+    for (std::size_t n : data.line_sizes)
+      vtu << (offset += n) << ' ';
+    vtu << "\n</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n";
+    for (std::size_t i = 0; i < data.line_sizes.size(); ++i)
+      vtu << "4 "; // VTK_POLY_LINE
+    vtu << "\n</DataArray>\n</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
+    const std::string piece = std::string(stem) + "." + std::to_string(rank) + ".vtu";
+    write_file_atomically(directory + "/" + piece, vtu.str());
+    dealii::Utilities::MPI::sum(0, comm); // every piece is written before the pvtu names it
+
+    if (rank == 0)
+      {
+        std::ostringstream pvtu;
+        pvtu << "<?xml version=\"1.0\"?>\n<VTKFile type=\"PUnstructuredGrid\" version=\"0.1\" "
+                "byte_order=\"LittleEndian\">\n<PUnstructuredGrid GhostLevel=\"0\">\n<PPointData>\n";
+        for (const auto &field : data.fields)
+          pvtu << "<PDataArray type=\"Float64\" Name=\"" << field.first << "\"/>\n";
+        pvtu << "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
+        for (unsigned r = 0; r < ranks; ++r)
+          pvtu << "<Piece Source=\"" << stem << "." << r << ".vtu\"/>\n";
+        pvtu << "</PUnstructuredGrid>\n</VTKFile>\n";
+        write_file_atomically(directory + "/" + stem + ".pvtu", pvtu.str());
+        steps.emplace_back(time_ms, std::string(stem) + ".pvtu");
+        std::ostringstream pvd;
+        pvd << "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n";
+        for (const auto &[t, file] : steps)
+          pvd << "<DataSet timestep=\"" << t << "\" group=\"\" part=\"0\" file=\"" << file << "\"/>\n";
+        pvd << "</Collection>\n</VTKFile>\n";
+        write_file_atomically(directory + "/" + name + ".pvd", pvd.str());
+      }
+    else
+      steps.emplace_back(time_ms, "");
+  }
+} // namespace myocem::io
