@@ -1,6 +1,10 @@
 #include <myocem/fibers/fiber_set.h>
 
+#include <myocem/base/input_error.h>
+
 #include <cmath>
+#include <fstream>
+#include <sstream>
 
 namespace myocem::fibers
 {
@@ -34,6 +38,89 @@ namespace myocem::fibers
             f.compartment = c;
             fibers.push_back(f);
           }
+    return fibers;
+  }
+  std::vector<Fiber> read_fiber_file(const std::string &path)
+  {
+    std::ifstream in(path);
+    if (!in)
+      throw InputError(path + ": the fiber file cannot be opened");
+    std::vector<Fiber>  fibers;
+    std::vector<double> junctions;
+    std::string         line;
+    unsigned            number = 0;
+    const auto          close_fiber = [&](unsigned at) {
+      if (!fibers.empty() && fibers.back().nodes.size() < 2)
+        throw InputError(path + ":" + std::to_string(at) + ": a fiber needs at least two nodes");
+    };
+    while (std::getline(in, line))
+      {
+        ++number;
+        const std::string where = path + ":" + std::to_string(number) + ": ";
+        line                    = line.substr(0, line.find('#'));
+        std::istringstream words(line);
+        std::string        first;
+        if (!(words >> first))
+          continue;
+        if (first == "fiber")
+          {
+            close_fiber(number);
+            Fiber       f;
+            double      junction = 0.5;
+            std::string item;
+            while (words >> item)
+              {
+                const auto eq = item.find('=');
+                if (eq == std::string::npos)
+                  throw InputError(where + "expected key=value, found '" + item + "'");
+                const std::string key = item.substr(0, eq), value = item.substr(eq + 1);
+                try
+                  {
+                    if (key == "type")
+                      f.type = std::stoul(value);
+                    else if (key == "junction")
+                      junction = std::stod(value);
+                    else if (key == "compartment")
+                      f.compartment = std::stoul(value);
+                    else if (key == "motor_unit")
+                      f.motor_unit = std::stoul(value);
+                    else
+                      throw InputError(where + "unknown key '" + key +
+                                       "' (known: type, junction, compartment, motor_unit)");
+                  }
+                catch (const std::logic_error &)
+                  {
+                    throw InputError(where + "the value of '" + key + "' is not a number: '" + value + "'");
+                  }
+              }
+            if (f.type != 1 && f.type != 2)
+              throw InputError(where + "the fiber type must be 1 or 2");
+            if (!(junction >= 0 && junction <= 1))
+              throw InputError(where + "the junction must lie between 0 and 1 (a fraction of the length)");
+            fibers.push_back(f);
+            junctions.push_back(junction);
+            continue;
+          }
+        if (fibers.empty())
+          throw InputError(where + "a node before the first 'fiber' line");
+        Point              p;
+        std::istringstream coordinates(line);
+        std::string        rest;
+        if (!(coordinates >> p[0] >> p[1] >> p[2]) || (coordinates >> rest))
+          throw InputError(where + "expected three coordinates 'x y z' in cm");
+        if (!fibers.back().nodes.empty())
+          {
+            const Point &q = fibers.back().nodes.back();
+            if (p == q)
+              throw InputError(where + "a node repeats the one before it");
+          }
+        fibers.back().nodes.push_back(p);
+      }
+    close_fiber(number);
+    if (fibers.empty())
+      throw InputError(path + ": no fibers in the file");
+    for (std::size_t f = 0; f < fibers.size(); ++f)
+      fibers[f].nmj = junctions[f] * fibers[f].arc_lengths().back();
     return fibers;
   }
 } // namespace myocem::fibers

@@ -36,7 +36,7 @@ namespace myocem::fibers
     : model(m)
     , fibers(std::move(f))
     , parameters(p)
-    , fires([](const Fiber &) { return true; })
+    , stimuli(fibers.size())
     , vm(m.state_index("Vm"))
     , diffusivity(p.conductivity / (p.surface_to_volume * m.membrane_capacitance()))
   {
@@ -81,9 +81,16 @@ namespace myocem::fibers
     previous_vm.resize(largest);
   }
 
-  void MonodomainSolver::set_firing(std::function<bool(const Fiber &)> f)
+  void MonodomainSolver::set_stimulus(const cell::Stimulus &stimulus)
   {
-    fires = std::move(f);
+    stimuli.assign(fibers.size(), stimulus);
+  }
+
+  void MonodomainSolver::set_firing(const std::function<bool(const Fiber &)> &fires)
+  {
+    for (std::size_t f = 0; f < fibers.size(); ++f)
+      if (!fires(fibers[f]))
+        stimuli[f] = cell::Stimulus();
   }
 
   void MonodomainSolver::set_stretch(const double lambda)
@@ -109,13 +116,13 @@ namespace myocem::fibers
   void MonodomainSolver::advance_cells(const std::size_t f, const double t, const double duration)
   {
     cell::CellBatch &batch   = *batches[f];
-    const bool       firing  = fires(fibers[f]);
+    const auto      &protocol = stimuli[f];
     const double     dt      = parameters.dt_0d;
     const long       n_steps = std::lround(duration / dt);
     for (long k = 0; k < n_steps; ++k)
       {
         const double ts = t + k * dt;
-        const double I  = firing ? protocol.current(ts + 0.5 * dt) : 0.0;
+        const double I  = protocol.current(ts + 0.5 * dt);
         for (unsigned i : stimulated_nodes[f])
           batch.input(0, i) = I;
         integrator->step(batch, ts, dt);

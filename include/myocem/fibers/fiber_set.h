@@ -41,6 +41,23 @@ namespace myocem::fibers
   };
 
   std::vector<Fiber> make_box_fibers(const BoxFibers &box);
+
+  /**
+   * Reads fibers from a text file (doc/fibers.md):
+   *
+   *   # comment
+   *   fiber type=2 junction=0.5 compartment=0 motor_unit=3
+   *   0.0 1.0 1.0
+   *   0.01 1.0 1.0
+   *   ...
+   *   fiber type=1 ...
+   *
+   * One `fiber` line per fiber (all keys optional: type 2, junction at the
+   * middle, as a fraction of the fiber's length, compartment 0, motor unit 0)
+   * followed by its nodes, x y z in cm in the reference configuration.
+   * Errors name the file and line; throws InputError.
+   */
+  std::vector<Fiber> read_fiber_file(const std::string &path);
 } // namespace myocem::fibers
 
 #endif

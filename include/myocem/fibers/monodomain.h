@@ -52,7 +52,7 @@ namespace myocem::fibers
       Splitting                    splitting          = Splitting::strang;
       cell::TimeIntegrator::Scheme scheme             = cell::TimeIntegrator::Scheme::semi_implicit;
       double                       stimulus_width     = 0.1;   ///< cm, centred on the junction
-      double                       activation_threshold = 0.0; ///< mV
+      double                       activation_threshold = -20.0; ///< mV
     };
 
     /// Number of 0D and 1D substeps, checked for whole-number ratios;
@@ -61,9 +61,12 @@ namespace myocem::fibers
 
     MonodomainSolver(const cell::CellModel &model, std::vector<Fiber> fibers, const Parameters &p);
 
-    /// Whether fiber @p f is stimulated (compartment or motor-unit patterns).
-    void set_firing(std::function<bool(const Fiber &)> fires);
-    void set_stimulus(const cell::Stimulus &stimulus) { protocol = stimulus; }
+    /// The same stimulus protocol for every fiber.
+    void set_stimulus(const cell::Stimulus &stimulus);
+    /// Fibers for which @p fires is false get no stimulus (compartment patterns).
+    void set_firing(const std::function<bool(const Fiber &)> &fires);
+    /// Fiber @p f's own protocol (motor units with their discharge times).
+    void set_fiber_stimulus(std::size_t f, const cell::Stimulus &stimulus) { stimuli[f] = stimulus; }
 
     /// Uniform fiber stretch lambda: element lengths lambda times the
     /// reference ones (diffusion on the deformed fiber).
@@ -91,8 +94,7 @@ namespace myocem::fibers
     const cell::CellModel                         &model;
     std::vector<Fiber>                             fibers;
     Parameters                                     parameters;
-    cell::Stimulus                                 protocol;
-    std::function<bool(const Fiber &)>             fires;
+    std::vector<cell::Stimulus>                    stimuli; ///< per fiber
     std::vector<std::unique_ptr<cell::CellBatch>>  batches;
     std::unique_ptr<cell::TimeIntegrator>          integrator;
     std::vector<std::vector<double>>               reference_lengths, element_lengths;
