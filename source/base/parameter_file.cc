@@ -153,6 +153,12 @@ namespace myocem
     return (std::filesystem::path(directory()) / p).lexically_normal().string();
   }
 
+  void ParameterFile::check(const bool ok, const std::string &path, const std::string &what) const
+  {
+    if (!ok)
+      throw InputError(where(path) + "entry '" + path + "': " + what);
+  }
+
   void ParameterFile::require_readable(const std::string &path, const std::string &resolved) const
   {
     std::ifstream in(resolved);

@@ -6,6 +6,32 @@
 
 namespace myocem::cell
 {
+  namespace
+  {
+    // One operation of the planned elimination or solves over a batch:
+    // x /= l, or x -= l r (l from the factor, x and r from @p on_x / @p on_r).
+    template <typename Operation>
+    void apply(const Operation &op, double *on_x, const double *factor, const double *on_r,
+               const std::size_t n, const std::size_t stride, const unsigned none)
+    {
+      double *MYOCEM_RESTRICT       x = on_x + op.target * stride;
+      const double *MYOCEM_RESTRICT l = factor + op.left * stride;
+      if (op.right == none)
+        {
+#pragma omp simd
+          for (std::size_t q = 0; q < n; ++q)
+            x[q] /= l[q];
+        }
+      else
+        {
+          const double *MYOCEM_RESTRICT r = on_r + op.right * stride;
+#pragma omp simd
+          for (std::size_t q = 0; q < n; ++q)
+            x[q] -= l[q] * r[q];
+        }
+    }
+  } // namespace
+
   std::string TimeIntegrator::scheme_names()
   {
     return "explicit euler|heun|rush larsen|semi implicit";
@@ -131,23 +157,7 @@ namespace myocem::cell
             for (unsigned e : fill_entries)
               std::fill(B + e * stride, B + e * stride + n, 0.0);
             for (const Operation &op : factorization)
-              {
-                double       *x = B + op.target * stride;
-                const double *l = B + op.left * stride;
-                if (op.right == none)
-                  {
-#pragma omp simd
-                    for (std::size_t q = 0; q < n; ++q)
-                      x[q] /= l[q];
-                  }
-                else
-                  {
-                    const double *r = B + op.right * stride;
-#pragma omp simd
-                    for (std::size_t q = 0; q < n; ++q)
-                      x[q] -= l[q] * r[q];
-                  }
-              }
+              apply(op, B, B, B, n, stride, none);
             solve_block(a, n, stride); // a = k1
 #pragma omp simd
             for (std::size_t i = 0; i < total; ++i)
@@ -231,22 +241,6 @@ namespace myocem::cell
     // substitution with the upper one, on the rows of the block.
     for (const auto *ops : {&forward, &backward})
       for (const Operation &op : *ops)
-        {
-          double       *x = v + op.target * stride;
-          const double *l = B + op.left * stride;
-          if (op.right == none)
-            {
-#pragma omp simd
-              for (std::size_t q = 0; q < n; ++q)
-                x[q] /= l[q];
-            }
-          else
-            {
-              const double *r = v + op.right * stride;
-#pragma omp simd
-              for (std::size_t q = 0; q < n; ++q)
-                x[q] -= l[q] * r[q];
-            }
-        }
+        apply(op, v, B, v, n, stride, none);
   }
 } // namespace myocem::cell

@@ -32,7 +32,7 @@ namespace myocem::fibers
             Fiber f;
             const double y = (j + 0.5) * box.width / box.n_y, z = (k + 0.5) * box.height / box.n_z;
             for (unsigned i = 0; i <= elements; ++i)
-              f.nodes.push_back({c * piece + piece * i / elements, y, z});
+              f.nodes.push_back({{c * piece + piece * i / elements, y, z}});
             f.nmj         = box.nmj_fraction * piece;
             f.type        = box.type;
             f.compartment = c;

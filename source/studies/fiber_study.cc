@@ -202,8 +202,7 @@ namespace myocem::studies
         throw InputError(file.where("Monodomain/0D time step") + "subsection 'Monodomain': " + e.what());
       }
     const auto check = [&](bool ok, const std::string &entry, const std::string &what) {
-      if (!ok)
-        throw InputError(file.where(entry) + "entry '" + entry + "': " + what);
+      file.check(ok, entry, what);
     };
     const double piece = box.length / box.n_compartments;
     check(!file_fibers.empty() || (box.ds > 0 && box.ds <= 0.5 * piece), "Fibers/Node spacing",
@@ -299,7 +298,7 @@ namespace myocem::studies
               for (std::size_t i = 0; i < fiber.nodes.size(); ++i)
                 {
                   // Drawn stretched along x (the fiber direction of the box).
-                  data.points.push_back({fiber.nodes[i][0] * stretch, fiber.nodes[i][1], fiber.nodes[i][2]});
+                  data.points.push_back({{fiber.nodes[i][0] * stretch, fiber.nodes[i][1], fiber.nodes[i][2]}});
                   vm_values.push_back(g.solver->membrane_potential(f, i));
                   gamma_values.push_back(
                     has_gamma ? output_values[g.model->output_index("gamma") * g.solver->cells(f).ld() + i] : 0.0);

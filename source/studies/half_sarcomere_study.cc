@@ -151,8 +151,7 @@ namespace myocem::studies
     prm.leave_subsection();
 
     const auto check = [&](bool ok, const std::string &entry, const std::string &what) {
-      if (!ok)
-        throw InputError(file.where(entry) + "entry '" + entry + "': " + what);
+      file.check(ok, entry, what);
     };
     check(dt_ms > 0, "Time stepping/Time step", "must be > 0");
     check(frequency_hz > 0 && 1000.0 / frequency_hz > stimulus.duration(),

@@ -99,14 +99,11 @@ namespace myocem::studies
     output_interval_ms = prm.get_double("Output interval");
     prm.leave_subsection();
 
-    if (dt_ms <= 0 || dt_ms > end_time_ms)
-      throw InputError(file.where("Time stepping/Time step") +
-                       "entry 'Time stepping/Time step': must be > 0 and at most the end time");
+    file.check(dt_ms > 0 && dt_ms <= end_time_ms, "Time stepping/Time step",
+               "must be > 0 and at most the end time");
     const double ratio = output_interval_ms / dt_ms;
-    if (output_interval_ms <= 0 || std::fabs(ratio - std::round(ratio)) > 1e-9 * ratio)
-      throw InputError(file.where("Output/Output interval") +
-                       "entry 'Output/Output interval': must be a positive whole multiple of the "
-                       "time step");
+    file.check(output_interval_ms > 0 && std::fabs(ratio - std::round(ratio)) <= 1e-9 * ratio,
+               "Output/Output interval", "must be a positive whole multiple of the time step");
   }
 
   void SingleCellStudy::run(const RunContext &context)

@@ -48,6 +48,10 @@ namespace myocem
     /// ones are taken relative to the directory of the .prm file.
     std::string resolve_path(const std::string &name) const;
 
+    /// Throws an InputError "FILE:LINE: entry 'PATH': WHAT" unless @p ok: the
+    /// cross-field checks of parse_parameters().
+    void check(bool ok, const std::string &path, const std::string &what) const;
+
     /// Checks that the file named by entry @p path (already resolved) exists
     /// and can be read; throws an InputError naming the entry otherwise.
     void require_readable(const std::string &path, const std::string &resolved) const;

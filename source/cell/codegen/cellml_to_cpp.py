@@ -126,13 +126,19 @@ def generate(role_path, output_path):
 
     input_labels = ["stimulus current"] + [l for l, _, _ in roles.labelled["input"]]
     inputs = [stim] + [role(v, l, n) for l, v, n in roles.labelled["input"]]
-    parameters = []
-    for p, lineno in roles.parameters:
-        c = role(p, "parameter", lineno)
-        if c not in model.constants:
-            raise CellMLError(f"{role_path}:{lineno}: parameter '{p}' is not a constant of the model")
-        if c not in parameters:
-            parameters.append(c)
+    def resolve_list(entries, allowed, what):
+        """Canonical names of a role-map list, each once, each in `allowed`."""
+        names = []
+        for v, lineno in entries:
+            c = role(v, what, lineno)
+            if c not in allowed:
+                raise CellMLError(f"{role_path}:{lineno}: {what} '{v}' is not a "
+                                  f"{'constant' if allowed is model.constants else 'state'} of the model")
+            if c not in names:
+                names.append(c)
+        return names
+
+    parameters = resolve_list(roles.parameters, model.constants, "parameter")
     if cm not in parameters:
         parameters.append(cm)  # needed at run time for the monodomain
     system = System(model, inputs, parameters)
@@ -171,13 +177,7 @@ def generate(role_path, output_path):
     jac_code = jwriter.write(sig, jac_targets)
 
     # The implicit block: d f_r / d y_s for r, s in the block, row-major.
-    implicit = []
-    for v, lineno in roles.implicit:
-        c = role(v, "implicit", lineno)
-        if c not in model.states:
-            raise CellMLError(f"{role_path}:{lineno}: implicit state '{v}' is not a state of the model")
-        if c not in implicit:
-            implicit.append(c)
+    implicit = resolve_list(roles.implicit, model.states, "implicit state")
     block, block_extra = system.jacobian([(r, c) for r in implicit for c in implicit])
     bwriter = KernelWriter(system, {**extra, **block_extra})
     m = len(implicit)
