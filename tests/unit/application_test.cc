@@ -5,9 +5,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <iostream>
 #include <unistd.h>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -27,6 +30,14 @@ namespace
     return code;
   }
 
+  // Writes `myocem --print-parameters STUDY` to @p path; the status of the command.
+  int print_parameters(const std::string &study, const std::string &path)
+  {
+    const int status =
+      std::system((std::string(MYOCEM_BINARY) + " --print-parameters " + study + " > " + path + " 2> /dev/null").c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+
   std::string scratch(const std::string &name)
   {
     // Unique per process: test suites of two build trees may run at once.
@@ -41,7 +52,8 @@ TEST(Application, PrintedParametersAreAcceptedBack)
 {
   const std::string dir = scratch("print");
   fs::create_directories(dir);
-  ASSERT_EQ(run("--print-parameters > " + dir + "/all.prm"), 0);
+  ASSERT_EQ(print_parameters("", dir + "/all.prm"), 0);
+  ASSERT_GT(fs::file_size(dir + "/all.prm"), 1000u); // the whole listing, with documentation
   // Shorten the run; everything else as printed.
   std::ofstream(dir + "/all.prm", std::ios::app)
     << "subsection Time stepping\n  set End time = 20\nend\n";
@@ -51,6 +63,28 @@ TEST(Application, PrintedParametersAreAcceptedBack)
   EXPECT_TRUE(fs::exists(dir + "/out/used_parameters.prm"));
   // The parameters as used are themselves a valid input.
   EXPECT_EQ(run(dir + "/out/used_parameters.prm -o " + dir + "/again"), 0);
+}
+
+TEST(Application, PrintedParametersOfEveryStudyAreAcceptedBack)
+{
+  // Each study's complete parameter listing, with a shorter run appended.
+  const std::vector<std::pair<std::string, std::string>> studies{
+    {"half sarcomere", "subsection Time stepping\n  set End time = 20\nend\n"},
+    {"fibers", "subsection Fibers\n  set Length = 0.5\nend\nsubsection Time stepping\n  set End time = 2\nend\n"
+               "subsection Fibers\n  set Probe positions = 0.7, 0.9\nend\n"}};
+  for (const auto &[study, shorter] : studies)
+    {
+      const std::string dir = scratch("print_" + study.substr(0, study.find(' ')));
+      fs::create_directories(dir);
+      ASSERT_EQ(print_parameters(study, dir + "/all.prm"), 0) << study;
+      std::ifstream     listing(dir + "/all.prm");
+      const std::string text((std::istreambuf_iterator<char>(listing)), std::istreambuf_iterator<char>());
+      ASSERT_NE(text.find("set Study type"), std::string::npos) << study;
+      ASSERT_NE(text.find("= " + study), std::string::npos) << study;
+      std::ofstream(dir + "/all.prm", std::ios::app) << shorter;
+      EXPECT_EQ(run(dir + "/all.prm -o " + dir + "/out"), 0) << study;
+      EXPECT_TRUE(fs::exists(dir + "/out/summary.json")) << study;
+    }
 }
 
 TEST(Application, AnEarlierRunIsOnlyReplacedWithOverwrite)
