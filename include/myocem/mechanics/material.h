@@ -1,0 +1,67 @@
+#ifndef MYOCEM_MECHANICS_MATERIAL_H
+#define MYOCEM_MECHANICS_MATERIAL_H
+
+#include <deal.II/base/tensor.h>
+#include <deal.II/differentiation/ad.h>
+
+namespace dealii
+{
+  class ParameterHandler;
+}
+
+namespace myocem::mechanics
+{
+  /// The number type of the automatically differentiated residual.
+  using ADNumber = dealii::Differentiation::AD::NumberTraits<
+    double, dealii::Differentiation::AD::NumberTypes::sacado_dfad>::ad_type;
+
+  /**
+   * A hyperelastic material of the muscle tissue: the second Piola–Kirchhoff
+   * stress without the hydrostatic part, S(C) (the solver adds −p J C⁻¹), as
+   * a function of the right Cauchy–Green tensor C, the referential fiber
+   * direction a0 and the normalized active stress gamma. Stresses in kPa.
+   * Differentiated automatically (Sacado) for the consistent tangent.
+   */
+  class Material
+  {
+  public:
+    virtual ~Material() = default;
+    virtual dealii::Tensor<2, 3, ADNumber> stress(const dealii::Tensor<2, 3, ADNumber> &C,
+                                                  const dealii::Tensor<1, 3>           &a0,
+                                                  double                                gamma) const = 0;
+    /// The pressure (kPa) at which S - p C^-1 vanishes at F = I.
+    virtual double reference_pressure() const = 0;
+    /// Shear modulus mu (kPa) at F = I, for scaling the pressure block.
+    virtual double shear_modulus() const = 0;
+  };
+
+  /**
+   * Heidlauf & Roehrle (2014), eqs. 1–2: S = S_iso + S_ani + S_act with
+   *   S_iso = 2 c10 I + 2 c01 (I1 I − C)           (Mooney–Rivlin),
+   *   S_ani = b1 (λf^(d1−2) − λf^−2) a0 ⊗ a0       (fibers),
+   *   S_act = λf^−1 Pmax γ a0 ⊗ a0                 (active),
+   * λf = sqrt(a0 · C a0). Table 2: c10 = 6.352e-10 kPa, c01 = 3.627 kPa,
+   * b1 = 2.756e-5 kPa, d1 = 43.373, Pmax = 73 kPa (= 7.3 N/cm²). The
+   * reference pressure is p0 = 2 c10 + 4 c01.
+   */
+  class TransverselyIsotropicMuscle : public Material
+  {
+  public:
+    static void declare_parameters(dealii::ParameterHandler &prm);
+    void        parse_parameters(dealii::ParameterHandler &prm);
+
+    dealii::Tensor<2, 3, ADNumber> stress(const dealii::Tensor<2, 3, ADNumber> &C,
+                                          const dealii::Tensor<1, 3> &a0, double gamma) const override;
+    double                         reference_pressure() const override { return 2 * c10 + 4 * c01; }
+    double                         shear_modulus() const override { return 2 * (c10 + c01); }
+
+    /// The nominal stress (kPa) of the homogeneous uniaxial stretch lambda
+    /// along the fibers with free lateral faces, passive: the closed form
+    /// P11 = 2 c10 (λ − λ⁻²) + 2 c01 (1 − λ⁻³) + b1 (λ^(d1−1) − λ⁻¹).
+    double uniaxial_nominal_stress(double lambda) const;
+
+    double c10 = 6.352e-10, c01 = 3.627, b1 = 2.756e-5, d1 = 43.373, p_max = 73.0; // kPa
+  };
+} // namespace myocem::mechanics
+
+#endif

@@ -1,0 +1,247 @@
+#include <myocem/base/input_error.h>
+#include <myocem/mechanics/quasi_static_solver.h>
+
+#include <deal.II/base/function.h>
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/dofs/dof_renumbering.h>
+#include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_q.h>
+#include <deal.II/fe/fe_values.h>
+#include <deal.II/fe/mapping_q1.h>
+#include <deal.II/grid/grid_generator.h>
+#include <deal.II/lac/dynamic_sparsity_pattern.h>
+#include <deal.II/lac/sparse_direct.h>
+#include <deal.II/numerics/vector_tools.h>
+
+#include <cmath>
+#include <map>
+#include <ostream>
+
+namespace myocem::mechanics
+{
+  using namespace dealii;
+
+  namespace
+  {
+    using ADHelper = Differentiation::AD::ResidualLinearization<Differentiation::AD::NumberTypes::sacado_dfad, double>;
+    static_assert(std::is_same<ADHelper::ad_type, ADNumber>::value, "one AD number type");
+
+    const FEValuesExtractors::Vector displacement(0);
+    const FEValuesExtractors::Scalar pressure(3);
+    const Tensor<1, 3>               fiber_direction({1.0, 0.0, 0.0});
+
+    // Boundary ids of the colorized box: 0 x = 0, 1 x = L, 2 y = 0, 3 y = W, 4 z = 0, 5 z = H.
+    ComponentMask component(const unsigned c)
+    {
+      std::vector<bool> mask(4, false);
+      mask[c] = true;
+      return ComponentMask(mask);
+    }
+  } // namespace
+
+  QuasiStaticSolver::QuasiStaticSolver(const Material &m, const Parameters &p)
+    : material(m)
+    , parameters(p)
+    , fe(FE_Q<3>(2), 3, FE_Q<3>(1), 1)
+    , dof_handler(triangulation)
+  {
+    setup();
+  }
+
+  void QuasiStaticSolver::setup()
+  {
+    GridGenerator::subdivided_hyper_rectangle(triangulation,
+                                              {parameters.cells_x, parameters.cells_y, parameters.cells_z},
+                                              Point<3>(0, 0, 0),
+                                              Point<3>(parameters.length, parameters.width, parameters.height),
+                                              /*colorize=*/true);
+    dof_handler.distribute_dofs(fe);
+    DoFRenumbering::component_wise(dof_handler);
+    make_constraints(0);
+    DynamicSparsityPattern dsp(dof_handler.n_dofs());
+    DoFTools::make_sparsity_pattern(dof_handler, dsp, constraints, false);
+    sparsity.copy_from(dsp);
+    tangent.reinit(sparsity);
+    solution.reinit(dof_handler.n_dofs());
+    residual.reinit(dof_handler.n_dofs());
+    update.reinit(dof_handler.n_dofs());
+    unconstrained_residual.reinit(dof_handler.n_dofs());
+    // Reference x of the dofs of u_x, for the predictor of each load step.
+    std::vector<Point<3>> support(dof_handler.n_dofs());
+    DoFTools::map_dofs_to_support_points(MappingQ1<3>(), dof_handler, support);
+    const IndexSet axial = DoFTools::extract_dofs(dof_handler, component(0));
+    x_of_axial_dofs.assign(dof_handler.n_dofs(), std::nan(""));
+    for (const auto i : axial)
+      x_of_axial_dofs[i] = support[i][0];
+    // The stress-free reference state has p = p0, not 0.
+    const IndexSet pressure_dofs = DoFTools::extract_dofs(dof_handler, component(3));
+    for (const auto i : pressure_dofs)
+      solution[i] = material.reference_pressure();
+  }
+
+  void QuasiStaticSolver::make_constraints(const double end_displacement)
+  {
+    // The solution takes the prescribed values; the Newton updates are
+    // constrained to zero on the same dofs.
+    std::map<types::global_dof_index, double> values;
+    VectorTools::interpolate_boundary_values(dof_handler, 0, Functions::ZeroFunction<3>(4), values, component(0));
+    VectorTools::interpolate_boundary_values(dof_handler, 1, Functions::ConstantFunction<3>(end_displacement, 4),
+                                             values, component(0));
+    VectorTools::interpolate_boundary_values(dof_handler, 2, Functions::ZeroFunction<3>(4), values, component(1));
+    VectorTools::interpolate_boundary_values(dof_handler, 4, Functions::ZeroFunction<3>(4), values, component(2));
+    constraints.clear();
+    for (const auto &[dof, value] : values)
+      {
+        constraints.add_line(dof);
+        if (solution.size() == dof_handler.n_dofs())
+          solution[dof] = value;
+      }
+    constraints.close();
+  }
+
+  void QuasiStaticSolver::assemble(const bool with_matrix)
+  {
+    const QGauss<3>    quadrature(3);
+    FEValues<3>        fe_values(fe, quadrature, update_values | update_gradients | update_JxW_values);
+    const unsigned     n_dofs = fe.n_dofs_per_cell(), n_q = quadrature.size();
+    FullMatrix<double> cell_matrix(n_dofs, n_dofs);
+    Vector<double>     cell_residual(n_dofs);
+    std::vector<types::global_dof_index> dof_indices(n_dofs);
+    if (with_matrix)
+      tangent = 0;
+    residual               = 0;
+    unconstrained_residual = 0;
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      {
+        fe_values.reinit(cell);
+        cell->get_dof_indices(dof_indices);
+        ADHelper ad(n_dofs, n_dofs);
+        ad.register_dof_values(solution, dof_indices);
+        const std::vector<ADNumber> &values = ad.get_sensitive_dof_values();
+        std::vector<Tensor<2, 3, ADNumber>> grad_u(n_q);
+        std::vector<ADNumber>               p(n_q);
+        fe_values[displacement].get_function_gradients_from_local_dof_values(values, grad_u);
+        fe_values[pressure].get_function_values_from_local_dof_values(values, p);
+        std::vector<ADNumber> r(n_dofs, ADNumber(0.0));
+        for (unsigned q = 0; q < n_q; ++q)
+          {
+            const Tensor<2, 3, ADNumber> F = unit_symmetric_tensor<3>() + grad_u[q];
+            const Tensor<2, 3, ADNumber> C = transpose(F) * F;
+            const ADNumber               J = determinant(F);
+            const ADNumber               pJ   = p[q] * J;
+            const Tensor<2, 3, ADNumber> Cinv = invert(C);
+            const Tensor<2, 3, ADNumber> S    = material.stress(C, fiber_direction, active) - pJ * Cinv;
+            const Tensor<2, 3, ADNumber> P = F * S;
+            for (unsigned i = 0; i < n_dofs; ++i)
+              {
+                const Tensor<2, 3> grad_phi = fe_values[displacement].gradient(i, q);
+                ADNumber           contribution = -(J - 1.0) * fe_values[pressure].value(i, q);
+                for (unsigned a = 0; a < 3; ++a)
+                  for (unsigned b = 0; b < 3; ++b)
+                    contribution += P[a][b] * grad_phi[a][b];
+                r[i] += contribution * fe_values.JxW(q);
+              }
+          }
+        ad.register_residual_vector(r);
+        ad.compute_residual(cell_residual);
+        for (unsigned i = 0; i < n_dofs; ++i)
+          unconstrained_residual[dof_indices[i]] += cell_residual[i];
+        if (with_matrix)
+          {
+            ad.compute_linearization(cell_matrix);
+            constraints.distribute_local_to_global(cell_matrix, cell_residual, dof_indices, tangent, residual);
+          }
+        else
+          constraints.distribute_local_to_global(cell_residual, dof_indices, residual);
+      }
+  }
+
+  double QuasiStaticSolver::residual_norm() const
+  {
+    return residual.l2_norm();
+  }
+
+  unsigned QuasiStaticSolver::solve_stretch(const double target, std::ostream *log)
+  {
+    // Predictor: the axial displacement grows linearly along the fibers, as
+    // in a homogeneous stretch; Newton corrects the rest.
+    for (std::size_t i = 0; i < x_of_axial_dofs.size(); ++i)
+      if (!std::isnan(x_of_axial_dofs[i]))
+        solution[i] += (target - lambda) * x_of_axial_dofs[i];
+    lambda = target;
+    make_constraints((target - 1.0) * parameters.length);
+    assemble(true);
+    const double r0 = residual_norm();
+    double       r  = r0;
+    if (log)
+      *log << "    lambda = " << target << ": |R| = " << r;
+    for (unsigned it = 0; it < parameters.max_newton_iterations; ++it)
+      {
+        if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
+          {
+            if (log)
+              *log << "  (" << it << " Newton iterations)" << std::endl;
+            return it;
+          }
+        SparseDirectUMFPACK direct;
+        direct.initialize(tangent);
+        Vector<double> rhs(residual);
+        rhs *= -1.0;
+        direct.vmult(update, rhs);
+        constraints.distribute(update);
+        // Backtracking on |R|: full Newton steps near the solution.
+        const Vector<double> start(solution);
+        double               step = 1.0, trial = 0;
+        for (unsigned k = 0; k < 10; ++k, step *= 0.5)
+          {
+            solution = start;
+            solution.add(step, update);
+            assemble(false);
+            trial = residual_norm();
+            if (std::isfinite(trial) && trial < (1 - 1e-4 * step) * r)
+              break;
+          }
+        r = trial;
+        if (log)
+          *log << " " << r;
+        assemble(true);
+      }
+    throw RunError("Newton did not converge at stretch " + std::to_string(target) + " (|R| = " +
+                   std::to_string(r) + " after " + std::to_string(parameters.max_newton_iterations) +
+                   " iterations)");
+  }
+
+  double QuasiStaticSolver::reaction_force() const
+  {
+    const IndexSet end = DoFTools::extract_boundary_dofs(dof_handler, component(0), {1});
+    double         sum = 0;
+    for (const auto i : end)
+      sum += unconstrained_residual[i];
+    return sum;
+  }
+
+  double QuasiStaticSolver::reaction_force_at_start() const
+  {
+    const IndexSet start = DoFTools::extract_boundary_dofs(dof_handler, component(0), {0});
+    double         sum   = 0;
+    for (const auto i : start)
+      sum += unconstrained_residual[i];
+    return sum;
+  }
+
+  double QuasiStaticSolver::max_volume_change() const
+  {
+    const QGauss<3>          quadrature(3);
+    FEValues<3>              fe_values(fe, quadrature, update_gradients);
+    std::vector<Tensor<2, 3>> grad_u(quadrature.size());
+    double                   worst = 0;
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      {
+        fe_values.reinit(cell);
+        fe_values[displacement].get_function_gradients(solution, grad_u);
+        for (const auto &g : grad_u)
+          worst = std::max(worst, std::fabs(determinant(unit_symmetric_tensor<3>() + g) - 1.0));
+      }
+    return worst;
+  }
+} // namespace myocem::mechanics

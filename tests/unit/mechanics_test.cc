@@ -1,0 +1,64 @@
+// The mixed u-p solver against the closed-form homogeneous uniaxial stretch.
+#include <myocem/mechanics/material.h>
+#include <myocem/mechanics/quasi_static_solver.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace myocem::mechanics;
+
+namespace
+{
+  QuasiStaticSolver::Parameters small_box()
+  {
+    QuasiStaticSolver::Parameters p;
+    p.cells_x = 2;
+    p.cells_y = 1;
+    p.cells_z = 1;
+    return p;
+  }
+} // namespace
+
+TEST(Mechanics, ClosedFormOfTheUniaxialStretch)
+{
+  // 2c10 (l - l^-2) + 2c01 (1 - l^-3) + b1 (l^(d1-1) - l^-1) in kPa; the
+  // issue quotes 0.312, 4.748 and -0.691 N/cm^2 at 1.2, 1.4 and 0.8.
+  const TransverselyIsotropicMuscle m;
+  EXPECT_NEAR(0.1 * m.uniaxial_nominal_stress(1.2), 0.312, 5e-4);
+  EXPECT_NEAR(0.1 * m.uniaxial_nominal_stress(1.4), 4.748, 5e-4);
+  EXPECT_NEAR(0.1 * m.uniaxial_nominal_stress(0.8), -0.691, 5e-4);
+  EXPECT_EQ(m.uniaxial_nominal_stress(1.0), 0.0);
+  EXPECT_DOUBLE_EQ(m.reference_pressure(), 2 * m.c10 + 4 * m.c01);
+}
+
+TEST(Mechanics, HomogeneousStretchToSolverTolerance)
+{
+  const TransverselyIsotropicMuscle m;
+  for (const double lambda : {1.2, 0.8})
+    {
+      QuasiStaticSolver solver(m, small_box());
+      unsigned          last = 0;
+      for (int k = 1; k <= 4; ++k)
+        last = solver.solve_stretch(1 + (lambda - 1) * k / 4.0);
+      EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(lambda),
+                  1e-9 * std::fabs(m.uniaxial_nominal_stress(lambda)));
+      // Equal and opposite reactions on the two end faces.
+      EXPECT_NEAR(solver.reaction_force() + solver.reaction_force_at_start(), 0.0,
+                  1e-9 * std::fabs(solver.reaction_force()));
+      EXPECT_LT(solver.max_volume_change(), 1e-10);
+      EXPECT_LE(last, 6u); // quadratic convergence from the predictor
+    }
+}
+
+TEST(Mechanics, ActiveStressAddsPmaxGamma)
+{
+  // In the homogeneous state the active term adds Pmax gamma to the nominal
+  // stress along the fibers (S_act = lambda^-1 Pmax gamma a0 x a0).
+  const TransverselyIsotropicMuscle m;
+  QuasiStaticSolver                 solver(m, small_box());
+  solver.set_active_stress(0.5);
+  for (int k = 1; k <= 4; ++k)
+    solver.solve_stretch(1 + 0.2 * k / 4.0);
+  EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(1.2) + 0.5 * m.p_max, 1e-8);
+}
