@@ -13,7 +13,11 @@
 #include <deal.II/lac/sparse_direct.h>
 #include <deal.II/numerics/vector_tools.h>
 
+#include <deal.II/numerics/data_out.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <ostream>
 
@@ -87,8 +91,16 @@ namespace myocem::mechanics
     VectorTools::interpolate_boundary_values(dof_handler, 0, Functions::ZeroFunction<3>(4), values, component(0));
     VectorTools::interpolate_boundary_values(dof_handler, 1, Functions::ConstantFunction<3>(end_displacement, 4),
                                              values, component(0));
-    VectorTools::interpolate_boundary_values(dof_handler, 2, Functions::ZeroFunction<3>(4), values, component(1));
-    VectorTools::interpolate_boundary_values(dof_handler, 4, Functions::ZeroFunction<3>(4), values, component(2));
+    if (parameters.clamped_ends)
+      for (const unsigned face : {0u, 1u})
+        for (const unsigned c : {1u, 2u})
+          VectorTools::interpolate_boundary_values(dof_handler, face, Functions::ZeroFunction<3>(4), values,
+                                                   component(c));
+    else
+      {
+        VectorTools::interpolate_boundary_values(dof_handler, 2, Functions::ZeroFunction<3>(4), values, component(1));
+        VectorTools::interpolate_boundary_values(dof_handler, 4, Functions::ZeroFunction<3>(4), values, component(2));
+      }
     constraints.clear();
     for (const auto &[dof, value] : values)
       {
@@ -115,9 +127,16 @@ namespace myocem::mechanics
       {
         fe_values.reinit(cell);
         cell->get_dof_indices(dof_indices);
-        ADHelper ad(n_dofs, n_dofs);
-        ad.register_dof_values(solution, dof_indices);
-        const std::vector<ADNumber> &values = ad.get_sensitive_dof_values();
+        // With the tangent: dof values that carry derivatives; for a residual
+        // alone, AD numbers without derivative components (values only).
+        ADHelper              ad(n_dofs, n_dofs);
+        std::vector<ADNumber> plain;
+        if (with_matrix)
+          ad.register_dof_values(solution, dof_indices);
+        else
+          for (const auto i : dof_indices)
+            plain.emplace_back(solution[i]);
+        const std::vector<ADNumber> &values = with_matrix ? ad.get_sensitive_dof_values() : plain;
         std::vector<Tensor<2, 3, ADNumber>> grad_u(n_q);
         std::vector<ADNumber>               p(n_q);
         fe_values[displacement].get_function_gradients_from_local_dof_values(values, grad_u);
@@ -142,8 +161,14 @@ namespace myocem::mechanics
                 r[i] += contribution * fe_values.JxW(q);
               }
           }
-        ad.register_residual_vector(r);
-        ad.compute_residual(cell_residual);
+        if (with_matrix)
+          {
+            ad.register_residual_vector(r);
+            ad.compute_residual(cell_residual);
+          }
+        else
+          for (unsigned i = 0; i < n_dofs; ++i)
+            cell_residual[i] = Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(r[i]);
         for (unsigned i = 0; i < n_dofs; ++i)
           unconstrained_residual[dof_indices[i]] += cell_residual[i];
         if (with_matrix)
@@ -227,6 +252,66 @@ namespace myocem::mechanics
     for (const auto i : start)
       sum += unconstrained_residual[i];
     return sum;
+  }
+
+  void QuasiStaticSolver::write_vtu(const std::string &filename) const
+  {
+    const QGauss<3>           quadrature(3);
+    FEValues<3>               fe_values(fe, quadrature, update_gradients | update_values);
+    std::vector<Tensor<2, 3>> grad_u(quadrature.size());
+    std::vector<double>       p(quadrature.size());
+    const unsigned            n_cells = triangulation.n_active_cells();
+    Vector<double>            J(n_cells), fiber_stretch(n_cells), gamma(n_cells);
+    std::vector<Vector<double>> cauchy(6, Vector<double>(n_cells));
+    const unsigned             pairs[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      {
+        fe_values.reinit(cell);
+        fe_values[displacement].get_function_gradients(solution, grad_u);
+        fe_values[pressure].get_function_values(solution, p);
+        const unsigned c = cell->active_cell_index();
+        for (unsigned q = 0; q < quadrature.size(); ++q)
+          {
+            const Tensor<2, 3> F = unit_symmetric_tensor<3>() + grad_u[q];
+            const double       j = determinant(F);
+            Tensor<2, 3, ADNumber> C_ad;
+            const Tensor<2, 3>     C = transpose(F) * F;
+            for (unsigned a = 0; a < 3; ++a)
+              for (unsigned b = 0; b < 3; ++b)
+                C_ad[a][b] = C[a][b];
+            const Tensor<2, 3, ADNumber> S_ad = material.stress(C_ad, fiber_direction, active);
+            Tensor<2, 3>                 S;
+            for (unsigned a = 0; a < 3; ++a)
+              for (unsigned b = 0; b < 3; ++b)
+                S[a][b] = Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(S_ad[a][b]);
+            S -= p[q] * j * invert(C);
+            const Tensor<2, 3> sigma = F * S * transpose(F) / j;
+            J[c] += j / quadrature.size();
+            fiber_stretch[c] += std::sqrt(fiber_direction * (C * fiber_direction)) / quadrature.size();
+            for (unsigned k = 0; k < 6; ++k)
+              cauchy[k][c] += sigma[pairs[k][0]][pairs[k][1]] / quadrature.size();
+          }
+        gamma[c] = active;
+      }
+    DataOut<3> out;
+    out.attach_dof_handler(dof_handler);
+    std::vector<std::string> names{"u", "u", "u", "p_kPa"};
+    std::vector<DataComponentInterpretation::DataComponentInterpretation> kinds(
+      3, DataComponentInterpretation::component_is_part_of_vector);
+    kinds.push_back(DataComponentInterpretation::component_is_scalar);
+    out.add_data_vector(solution, names, DataOut<3>::type_dof_data, kinds);
+    out.add_data_vector(J, "J");
+    out.add_data_vector(fiber_stretch, "fiber_stretch");
+    out.add_data_vector(gamma, "gamma");
+    const char *const labels[6] = {"cauchy_xx_kPa", "cauchy_yy_kPa", "cauchy_zz_kPa",
+                                   "cauchy_xy_kPa", "cauchy_xz_kPa", "cauchy_yz_kPa"};
+    for (unsigned k = 0; k < 6; ++k)
+      out.add_data_vector(cauchy[k], labels[k]);
+    out.build_patches(2);
+    std::ofstream file(filename + ".tmp");
+    out.write_vtu(file);
+    file.close();
+    std::filesystem::rename(filename + ".tmp", filename);
   }
 
   double QuasiStaticSolver::max_volume_change() const

@@ -1,4 +1,5 @@
 #include <myocem/base/input_error.h>
+#include <myocem/base/output_directory.h>
 #include <myocem/base/parameter_file.h>
 #include <myocem/io/plot.h>
 #include <myocem/io/timeseries_writer.h>
@@ -8,6 +9,7 @@
 #include <deal.II/base/utilities.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <map>
 #include <ostream>
@@ -23,6 +25,13 @@ namespace myocem::studies
     prm.declare_entry("Height", "2", dealii::Patterns::Double(0), "z, cm.");
     prm.declare_entry("Cells", "4, 2, 2", dealii::Patterns::List(dealii::Patterns::Integer(1), 3, 3),
                       "Hexahedra along x, y, z (Taylor-Hood Q2-Q1 elements).");
+    prm.declare_entry("Refinements", "0", dealii::Patterns::List(dealii::Patterns::Integer(0, 4)),
+                      "Mesh levels to run: level k has 2^k times the cells in each direction. Several "
+                      "give a mesh-convergence table; the summary's main figures are the finest level's.");
+    prm.declare_entry("Boundary conditions", "sliding ends", dealii::Patterns::Selection("sliding ends|clamped ends"),
+                      "sliding ends: the paper's (end faces constrain the displacement along the fibers "
+                      "only, symmetry on y = 0 and z = 0; homogeneous exact solution); clamped ends: both "
+                      "end faces fully fixed (non-homogeneous).");
     prm.leave_subsection();
     prm.enter_subsection("Passive stretch");
     prm.declare_entry("Stretches", "0.75, 0.76, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.35, 1.375, 1.4",
@@ -46,6 +55,10 @@ namespace myocem::studies
     geometry.cells_x = std::stoi(cells[0]);
     geometry.cells_y = std::stoi(cells[1]);
     geometry.cells_z = std::stoi(cells[2]);
+    refinements.clear();
+    for (const auto &r : dealii::Utilities::split_string_list(prm.get("Refinements")))
+      refinements.push_back(std::stoi(r));
+    geometry.clamped_ends = prm.get("Boundary conditions") == "clamped ends";
     prm.leave_subsection();
     prm.enter_subsection("Passive stretch");
     stretches.clear();
@@ -63,36 +76,69 @@ namespace myocem::studies
   {
     if (!context.is_root())
       return; // the serial mechanics solver runs on rank 0
-    // Up from lambda = 1 through the stretches above 1, and down from the
-    // reference state through those below, in load steps of at most the
-    // maximum increment.
+    // Per mesh level: up from lambda = 1 through the stretches above 1, and
+    // down from the reference state through those below, in load steps of at
+    // most the maximum increment.
     std::map<double, std::pair<double, double>> stress; // lambda -> (nominal stress kPa, max |J - 1|)
-    std::map<double, unsigned>                  iterations;
-    for (const int direction : {+1, -1})
+    std::vector<double>                         per_level_stress, per_level_dofs, per_level_balance, per_level_j;
+    std::vector<std::pair<double, std::string>> series; // (stretch, file) of body.pvd
+    for (const unsigned level : refinements)
       {
-        mechanics::QuasiStaticSolver solver(material, geometry);
-        std::vector<double>          targets;
-        for (double s : stretches)
-          if ((direction > 0 && s >= 1) || (direction < 0 && s < 1))
-            targets.push_back(s);
-        std::sort(targets.begin(), targets.end());
-        if (direction < 0)
-          std::reverse(targets.begin(), targets.end());
-        double current = 1;
-        for (double target : targets)
+        mechanics::QuasiStaticSolver::Parameters g = geometry;
+        g.cells_x <<= level;
+        g.cells_y <<= level;
+        g.cells_z <<= level;
+        stress.clear();
+        double dofs = 0, balance = 0;
+        for (const int direction : {+1, -1})
           {
-            const int    steps = std::max(1, static_cast<int>(std::ceil(std::fabs(target - current) / max_increment - 1e-9)));
-            const double from  = current;
-            unsigned     n     = 0;
-            for (int k = 1; k <= steps; ++k)
-              n = solver.solve_stretch(from + (target - from) * k / steps, context.log);
-            current            = target;
-            stress[target]     = {solver.nominal_stress(), solver.max_volume_change()};
-            iterations[target] = n;
+            mechanics::QuasiStaticSolver solver(material, g);
+            std::vector<double>          targets;
+            for (double s : stretches)
+              if ((direction > 0 && s >= 1) || (direction < 0 && s < 1))
+                targets.push_back(s);
+            std::sort(targets.begin(), targets.end());
+            if (direction < 0)
+              std::reverse(targets.begin(), targets.end());
+            double current = 1;
+            for (double target : targets)
+              {
+                const int steps = std::max(1, int(std::ceil(std::fabs(target - current) / max_increment - 1e-9)));
+                for (int k = 1; k <= steps; ++k)
+                  solver.solve_stretch(current + (target - current) * k / steps, context.log);
+                current        = target;
+                stress[target] = {solver.nominal_stress(), solver.max_volume_change()};
+                if (level == refinements.back())
+                  {
+                    // The deformed body at each stretch, one file per stretch.
+                    char name[64];
+                    std::snprintf(name, sizeof(name), "body_%05zu.vtu", series.size());
+                    solver.write_vtu(context.output->file(name));
+                    series.emplace_back(target, name);
+                  }
+                // Equal and opposite end reactions (kPa cm^2, against 1e-3 at rest).
+                balance = std::max(balance, std::fabs(solver.reaction_force() + solver.reaction_force_at_start()) /
+                                              std::max(std::fabs(solver.reaction_force()), 1e-3));
+              }
+            dofs = solver.n_dofs();
           }
         if (context.log)
-          *context.log << "  " << solver.n_dofs() << " degrees of freedom" << std::endl;
+          *context.log << "  level " << level << ": " << dofs << " degrees of freedom" << std::endl;
+        per_level_stress.push_back(0.1 * stress[stretches.back()].first);
+        per_level_dofs.push_back(dofs);
+        per_level_balance.push_back(balance);
+        double j = 0;
+        for (const auto &entry : stress)
+          j = std::max(j, entry.second.second);
+        per_level_j.push_back(j);
       }
+
+    // body.pvd: the deformed body per stretch, in increasing stretch (ParaView's "time").
+    std::sort(series.begin(), series.end());
+    std::string pvd = "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n";
+    for (const auto &[lambda_value, file] : series)
+      pvd += "<DataSet timestep=\"" + std::to_string(lambda_value) + "\" group=\"\" part=\"0\" file=\"" + file + "\"/>\n";
+    write_file_atomically(context.output->file("body.pvd"), pvd + "</Collection>\n</VTKFile>\n");
 
     io::TimeseriesWriter csv(context.output->file("stretch.csv"),
                              {"stretch", "nominal_stress_N_per_cm2", "closed_form_N_per_cm2"});
@@ -124,6 +170,11 @@ namespace myocem::studies
     context.summary->add("closed_form_nominal_stress_N_per_cm2", exact);
     context.summary->add("max_relative_difference", worst_error);
     context.summary->add("max_volume_change", worst_j);
+    context.summary->add_text("boundary_conditions", geometry.clamped_ends ? "clamped ends" : "sliding ends");
+    context.summary->add("dofs_per_refinement", per_level_dofs);
+    context.summary->add("last_stretch_nominal_stress_per_refinement_N_per_cm2", per_level_stress);
+    context.summary->add("end_reaction_imbalance_per_refinement", per_level_balance);
+    context.summary->add("max_volume_change_per_refinement", per_level_j);
   }
 
   MYOCEM_REGISTER_STUDY(PassiveStretchStudy, "passive stretch",

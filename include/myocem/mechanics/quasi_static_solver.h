@@ -45,6 +45,10 @@ namespace myocem::mechanics
       unsigned cells_x = 4, cells_y = 2, cells_z = 2;
       double   newton_tolerance = 1e-10; ///< on the residual, relative to the first one of a load step
       unsigned max_newton_iterations = 30;
+      /// false: the paper's conditions (end faces constrain u_x only,
+      /// symmetry on y = 0 and z = 0); true: both end faces fully clamped
+      /// (a non-homogeneous solution).
+      bool clamped_ends = false;
     };
 
     QuasiStaticSolver(const Material &material, const Parameters &p);
@@ -64,6 +68,11 @@ namespace myocem::mechanics
     /// max |J − 1| over the quadrature points.
     double max_volume_change() const;
     std::size_t n_dofs() const { return dof_handler.n_dofs(); }
+
+    /// Writes the deformed body for ParaView (use Warp By Vector on u):
+    /// displacement u (cm), pressure p (kPa), and per cell the averages of
+    /// J, the fiber stretch and the Cauchy stress (kPa).
+    void write_vtu(const std::string &filename) const;
 
     /// A uniform normalized active stress gamma (until the coupling exists).
     void set_active_stress(double gamma) { active = gamma; }

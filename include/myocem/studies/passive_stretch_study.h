@@ -29,6 +29,7 @@ namespace myocem::studies
     mechanics::QuasiStaticSolver::Parameters geometry;
     std::vector<double>                     stretches;
     double                                  max_increment = 0.05;
+    std::vector<unsigned>                   refinements{0};
   };
 } // namespace myocem::studies
 
