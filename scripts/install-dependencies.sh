@@ -9,6 +9,7 @@ packages=(
   libdeal.ii-dev
   libgtest-dev libbenchmark-dev
   numdiff
+  libopenblas0-pthread
   python3 gnuplot-nox
 )
 
