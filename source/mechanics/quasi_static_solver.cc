@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <ostream>
 
 namespace myocem::mechanics
@@ -113,6 +114,9 @@ namespace myocem::mechanics
 
   void QuasiStaticSolver::assemble(const bool with_matrix)
   {
+    std::unique_ptr<TimerOutput::Scope> scope;
+    if (timer)
+      scope = std::make_unique<TimerOutput::Scope>(*timer, with_matrix ? "assemble tangent" : "assemble residual");
     const QGauss<3>    quadrature(3);
     FEValues<3>        fe_values(fe, quadrature, update_values | update_gradients | update_JxW_values);
     const unsigned     n_dofs = fe.n_dofs_per_cell(), n_q = quadrature.size();
@@ -209,10 +213,20 @@ namespace myocem::mechanics
             return it;
           }
         SparseDirectUMFPACK direct;
-        direct.initialize(tangent);
+        {
+          std::unique_ptr<TimerOutput::Scope> scope;
+          if (timer)
+            scope = std::make_unique<TimerOutput::Scope>(*timer, "factorize");
+          direct.initialize(tangent);
+        }
         Vector<double> rhs(residual);
         rhs *= -1.0;
-        direct.vmult(update, rhs);
+        {
+          std::unique_ptr<TimerOutput::Scope> scope;
+          if (timer)
+            scope = std::make_unique<TimerOutput::Scope>(*timer, "solve");
+          direct.vmult(update, rhs);
+        }
         constraints.distribute(update);
         // Backtracking on |R|: full Newton steps near the solution.
         const Vector<double> start(solution);

@@ -4,6 +4,7 @@
 #include <myocem/mechanics/material.h>
 
 #include <deal.II/base/tensor.h>
+#include <deal.II/base/timer.h>
 #include <deal.II/dofs/dof_handler.h>
 #include <deal.II/fe/fe_system.h>
 #include <deal.II/grid/tria.h>
@@ -74,6 +75,10 @@ namespace myocem::mechanics
     /// J, the fiber stretch and the Cauchy stress (kPa).
     void write_vtu(const std::string &filename) const;
 
+    /// Times assembly, factorization and solves in @p timer's sections
+    /// ("assemble tangent", "assemble residual", "factorize", "solve").
+    void set_timer(dealii::TimerOutput *t) { timer = t; }
+
     /// A uniform normalized active stress gamma (until the coupling exists).
     void set_active_stress(double gamma) { active = gamma; }
 
@@ -98,6 +103,7 @@ namespace myocem::mechanics
     std::vector<double>               x_of_axial_dofs; ///< reference x of each dof of u_x (NaN for others)
     double                            active = 0;
     double                            lambda = 1;
+    dealii::TimerOutput              *timer  = nullptr;
   };
 } // namespace myocem::mechanics
 
