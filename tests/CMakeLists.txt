@@ -64,3 +64,12 @@ add_test(NAME codegen/python_tests
   COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/codegen -v)
 set_tests_properties(codegen/python_tests PROPERTIES LABELS codegen
   ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/source/cell/codegen")
+
+# Every shipped study must stay valid input (examples that do not rot): the
+# quick ones run in the regression tests, all of them are checked here.
+file(GLOB_RECURSE shipped_prms ${CMAKE_SOURCE_DIR}/prm/*.prm)
+foreach(prm ${shipped_prms})
+  file(RELATIVE_PATH name ${CMAKE_SOURCE_DIR}/prm ${prm})
+  add_test(NAME shipped_prm/${name} COMMAND $<TARGET_FILE:myocem-bin> --check ${prm})
+  set_tests_properties(shipped_prm/${name} PROPERTIES LABELS shipped_prm PASS_REGULAR_EXPRESSION "is valid")
+endforeach()

@@ -31,6 +31,7 @@ namespace myocem
       "  --print-parameters [STUDY]  print every parameter of STUDY (default: single cell),\n"
       "                              documented, as a .prm file that myocem accepts back\n"
       "  --list-studies              list the study types\n"
+      "  --check                     read and check FILE.prm (and the files it names), run nothing\n"
       "  -h, --help                  show this text\n"
       "\n"
       "Exit status: 0 success, 2 bad input (nothing written), 3 the run failed or a\n"
@@ -85,6 +86,8 @@ namespace myocem
           cl.overwrite = true;
         else if (a == "--list-studies")
           cl.list_studies = true;
+        else if (a == "--check")
+          cl.check_only = true;
         else if (a == "--print-parameters")
           {
             cl.print_parameters = true;
@@ -180,6 +183,12 @@ namespace myocem
       prm.set("Output directory", cl.output_directory);
     std::unique_ptr<Study> study = info->create();
     study->parse_parameters(prm, file);
+    if (cl.check_only)
+      {
+        if (root)
+          std::cout << "myocem: " << cl.parameter_file << " is valid (study '" << study_name << "')" << std::endl;
+        return 0;
+      }
 
     // 2. Prepare the output directory and record the parameters as used.
     const OutputDirectory output(prm.get("Output directory"), cl.parameter_file);

@@ -114,6 +114,17 @@ TEST(Application, DefaultOutputDirectoryIsNamedAfterThePrmFile)
   EXPECT_TRUE(fs::exists(dir + "/output/my_study/summary.json"));
 }
 
+TEST(Application, CheckReadsTheInputAndWritesNothing)
+{
+  const std::string dir = scratch("check");
+  fs::create_directories(dir);
+  std::ofstream(dir + "/a.prm") << "subsection Time stepping\n  set End time = 20\nend\n";
+  EXPECT_EQ(run("--check " + dir + "/a.prm -o " + dir + "/out"), 0);
+  EXPECT_FALSE(fs::exists(dir + "/out"));
+  std::ofstream(dir + "/b.prm") << "subsection Time stepping\n  set End tiem = 20\nend\n";
+  EXPECT_EQ(run("--check " + dir + "/b.prm", 2), 2);
+}
+
 TEST(Application, UnknownOptionAndMissingFileAreInputErrors)
 {
   EXPECT_EQ(run("--frobnicate x.prm", 2), 2);

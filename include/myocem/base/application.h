@@ -18,6 +18,7 @@ namespace myocem
     std::string print_study; ///< study for --print-parameters, empty: the default
     bool        help         = false;
     bool        list_studies = false;
+    bool        check_only   = false; ///< --check: validate the input, run nothing
   };
 
   /// Parses argv; throws InputError on unknown options.
