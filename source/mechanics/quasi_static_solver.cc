@@ -28,8 +28,6 @@ namespace myocem::mechanics
 
   namespace
   {
-    using ADHelper = Differentiation::AD::ResidualLinearization<Differentiation::AD::NumberTypes::sacado_dfad, double>;
-    static_assert(std::is_same<ADHelper::ad_type, ADNumber>::value, "one AD number type");
 
     const FEValuesExtractors::Vector displacement(0);
     const FEValuesExtractors::Scalar pressure(3);
@@ -127,59 +125,93 @@ namespace myocem::mechanics
       tangent = 0;
     residual               = 0;
     unconstrained_residual = 0;
+    // Shape data by dof: its component, and the gradient (u) or value (p).
+    std::vector<unsigned>     comp(n_dofs);
+    std::vector<Tensor<1, 3>> grad(n_dofs);
+    std::vector<double>       value(n_dofs);
+    std::vector<Tensor<2, 3>> grad_u(n_q), B(n_dofs);
+    std::vector<double>       p(n_q);
+    for (unsigned i = 0; i < n_dofs; ++i)
+      comp[i] = fe.system_to_component_index(i).first;
     for (const auto &cell : dof_handler.active_cell_iterators())
       {
         fe_values.reinit(cell);
         cell->get_dof_indices(dof_indices);
-        // With the tangent: dof values that carry derivatives; for a residual
-        // alone, AD numbers without derivative components (values only).
-        ADHelper              ad(n_dofs, n_dofs);
-        std::vector<ADNumber> plain;
-        if (with_matrix)
-          ad.register_dof_values(solution, dof_indices);
-        else
-          for (const auto i : dof_indices)
-            plain.emplace_back(solution[i]);
-        const std::vector<ADNumber> &values = with_matrix ? ad.get_sensitive_dof_values() : plain;
-        std::vector<Tensor<2, 3, ADNumber>> grad_u(n_q);
-        std::vector<ADNumber>               p(n_q);
-        fe_values[displacement].get_function_gradients_from_local_dof_values(values, grad_u);
-        fe_values[pressure].get_function_values_from_local_dof_values(values, p);
-        std::vector<ADNumber> r(n_dofs, ADNumber(0.0));
+        fe_values[displacement].get_function_gradients(solution, grad_u);
+        fe_values[pressure].get_function_values(solution, p);
+        cell_residual = 0;
+        cell_matrix   = 0;
         for (unsigned q = 0; q < n_q; ++q)
           {
-            const Tensor<2, 3, ADNumber> F = unit_symmetric_tensor<3>() + grad_u[q];
-            const Tensor<2, 3, ADNumber> C = transpose(F) * F;
-            const ADNumber               J = determinant(F);
+            // P(F) = F (S(C) - p J C^-1) at the point, with dP/dF by automatic
+            // differentiation over the nine components of F (the tangent is
+            // then contracted with the shape gradients here, not differentiated
+            // through all dofs of the cell).
+            Tensor<2, 3, ADNumber> F;
+            for (unsigned a = 0; a < 3; ++a)
+              for (unsigned b = 0; b < 3; ++b)
+                {
+                  const double v = (a == b ? 1.0 : 0.0) + grad_u[q][a][b];
+                  F[a][b]        = with_matrix ? ADNumber(9, 3 * a + b, v) : ADNumber(v);
+                }
+            const Tensor<2, 3, ADNumber> C    = transpose(F) * F;
+            const ADNumber               J    = determinant(F);
             const ADNumber               pJ   = p[q] * J;
             const Tensor<2, 3, ADNumber> Cinv = invert(C);
             const Tensor<2, 3, ADNumber> S    = material.stress(C, fiber_direction, active) - pJ * Cinv;
-            const Tensor<2, 3, ADNumber> P = F * S;
+            const Tensor<2, 3, ADNumber> P_ad = F * S;
+            Tensor<2, 3>                 P, F_value;
+            Tensor<4, 3>                 A; // dP_ab / dF_cd
+            for (unsigned a = 0; a < 3; ++a)
+              for (unsigned b = 0; b < 3; ++b)
+                {
+                  P[a][b]       = P_ad[a][b].val();
+                  F_value[a][b] = F[a][b].val();
+                  if (with_matrix)
+                    for (unsigned c = 0; c < 3; ++c)
+                      for (unsigned d = 0; d < 3; ++d)
+                        A[a][b][c][d] = P_ad[a][b].dx(3 * c + d);
+                }
+            const double       j      = J.val();
+            const Tensor<2, 3> JFinvT = j * transpose(invert(F_value)); // d J / d F
+            const double       dx     = fe_values.JxW(q);
             for (unsigned i = 0; i < n_dofs; ++i)
-              {
-                const Tensor<2, 3> grad_phi = fe_values[displacement].gradient(i, q);
-                ADNumber           contribution = -(J - 1.0) * fe_values[pressure].value(i, q);
+              if (comp[i] < 3)
+                grad[i] = fe_values.shape_grad_component(i, q, comp[i]);
+              else
+                value[i] = fe_values.shape_value_component(i, q, 3);
+            for (unsigned i = 0; i < n_dofs; ++i)
+              cell_residual[i] += (comp[i] < 3 ? grad[i] * P[comp[i]] : -(j - 1.0) * value[i]) * dx;
+            if (!with_matrix)
+              continue;
+            // B_j = A : grad(phi_j), for each displacement dof j.
+            for (unsigned jd = 0; jd < n_dofs; ++jd)
+              if (comp[jd] < 3)
                 for (unsigned a = 0; a < 3; ++a)
                   for (unsigned b = 0; b < 3; ++b)
-                    contribution += P[a][b] * grad_phi[a][b];
-                r[i] += contribution * fe_values.JxW(q);
-              }
+                    {
+                      double sum = 0;
+                      for (unsigned d = 0; d < 3; ++d)
+                        sum += A[a][b][comp[jd]][d] * grad[jd][d];
+                      B[jd][a][b] = sum;
+                    }
+            for (unsigned i = 0; i < n_dofs; ++i)
+              for (unsigned jd = 0; jd < n_dofs; ++jd)
+                {
+                  double k = 0;
+                  if (comp[i] < 3 && comp[jd] < 3)
+                    k = grad[i] * B[jd][comp[i]];
+                  else if (comp[i] < 3) // d R_u / d p = -J F^-T : grad(phi)
+                    k = -(grad[i] * JFinvT[comp[i]]) * value[jd];
+                  else if (comp[jd] < 3) // d R_p / d u = -(J F^-T : grad(phi)) phi_p
+                    k = -(grad[jd] * JFinvT[comp[jd]]) * value[i];
+                  cell_matrix(i, jd) += k * dx;
+                }
           }
-        if (with_matrix)
-          {
-            ad.register_residual_vector(r);
-            ad.compute_residual(cell_residual);
-          }
-        else
-          for (unsigned i = 0; i < n_dofs; ++i)
-            cell_residual[i] = Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(r[i]);
         for (unsigned i = 0; i < n_dofs; ++i)
           unconstrained_residual[dof_indices[i]] += cell_residual[i];
         if (with_matrix)
-          {
-            ad.compute_linearization(cell_matrix);
-            constraints.distribute_local_to_global(cell_matrix, cell_residual, dof_indices, tangent, residual);
-          }
+          constraints.distribute_local_to_global(cell_matrix, cell_residual, dof_indices, tangent, residual);
         else
           constraints.distribute_local_to_global(cell_residual, dof_indices, residual);
       }
