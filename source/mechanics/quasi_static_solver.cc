@@ -231,11 +231,17 @@ namespace myocem::mechanics
         solution[i] += (target - lambda) * x_of_axial_dofs[i];
     lambda = target;
     make_constraints((target - 1.0) * parameters.length);
-    assemble(true);
+    assemble(false);
     const double r0 = residual_norm();
     double       r  = r0;
     if (log)
       *log << "    lambda = " << target << ": |R| = " << r;
+    // The factorization is kept while it still reduces the residual by a
+    // factor of 10 per iteration (a modified Newton step costs a solve, not a
+    // factorization); otherwise the current tangent is factorized.
+    SparseDirectUMFPACK direct;
+    bool                factorized = false;
+    double              reduction  = 1;
     for (unsigned it = 0; it < parameters.max_newton_iterations; ++it)
       {
         if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
@@ -244,13 +250,15 @@ namespace myocem::mechanics
               *log << "  (" << it << " Newton iterations)" << std::endl;
             return it;
           }
-        SparseDirectUMFPACK direct;
-        {
-          std::unique_ptr<TimerOutput::Scope> scope;
-          if (timer)
-            scope = std::make_unique<TimerOutput::Scope>(*timer, "factorize");
-          direct.initialize(tangent);
-        }
+        if (!factorized || !parameters.reuse_factorization || reduction > 0.1)
+          {
+            assemble(true);
+            std::unique_ptr<TimerOutput::Scope> scope;
+            if (timer)
+              scope = std::make_unique<TimerOutput::Scope>(*timer, "factorize");
+            direct.initialize(tangent);
+            factorized = true;
+          }
         Vector<double> rhs(residual);
         rhs *= -1.0;
         {
@@ -272,10 +280,10 @@ namespace myocem::mechanics
             if (std::isfinite(trial) && trial < (1 - 1e-4 * step) * r)
               break;
           }
-        r = trial;
+        reduction = trial / r;
+        r         = trial;
         if (log)
           *log << " " << r;
-        assemble(true);
       }
     throw RunError("Newton did not converge at stretch " + std::to_string(target) + " (|R| = " +
                    std::to_string(r) + " after " + std::to_string(parameters.max_newton_iterations) +

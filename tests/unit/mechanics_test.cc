@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <sstream>
+#include <vector>
 
 using namespace myocem::mechanics;
 
@@ -47,7 +49,34 @@ TEST(Mechanics, HomogeneousStretchToSolverTolerance)
       EXPECT_NEAR(solver.reaction_force() + solver.reaction_force_at_start(), 0.0,
                   1e-9 * std::fabs(solver.reaction_force()));
       EXPECT_LT(solver.max_volume_change(), 1e-10);
-      EXPECT_LE(last, 6u); // quadratic convergence from the predictor
+      EXPECT_LE(last, 10u); // modified Newton (the factorization reused) from the predictor
+    }
+}
+
+TEST(Mechanics, FullNewtonConvergesQuadratically)
+{
+  // Without reuse of the factorization, from the predictor: the residual
+  // falls at least quadratically once small (|R_k+1| <= C |R_k|^2).
+  const TransverselyIsotropicMuscle m;
+  auto                              p = small_box();
+  p.reuse_factorization             = false;
+  QuasiStaticSolver solver(m, p);
+  solver.solve_stretch(1.1);
+  std::ostringstream log;
+  const unsigned     iterations = solver.solve_stretch(1.2, &log);
+  EXPECT_LE(iterations, 5u) << log.str();
+  std::istringstream in(log.str().substr(log.str().find("=", log.str().find("|R|")) + 1));
+  std::vector<double> r;
+  double              x;
+  while (in >> x)
+    r.push_back(x);
+  ASSERT_GE(r.size(), 3u) << log.str();
+  for (std::size_t k = 1; k + 1 < r.size(); ++k)
+    {
+      if (r[k] < 1e-2 && r[k + 1] > 1e-13)
+        {
+          EXPECT_LT(r[k + 1], 10 * r[k] * r[k]) << log.str();
+        }
     }
 }
 

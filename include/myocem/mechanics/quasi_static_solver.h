@@ -50,6 +50,9 @@ namespace myocem::mechanics
       /// symmetry on y = 0 and z = 0); true: both end faces fully clamped
       /// (a non-homogeneous solution).
       bool clamped_ends = false;
+      /// Keep a factorization while it still reduces the residual tenfold
+      /// per iteration (modified Newton); false: full Newton, quadratic.
+      bool reuse_factorization = true;
     };
 
     QuasiStaticSolver(const Material &material, const Parameters &p);
