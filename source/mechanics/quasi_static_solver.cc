@@ -290,22 +290,22 @@ namespace myocem::mechanics
                    " iterations)");
   }
 
-  double QuasiStaticSolver::reaction_force() const
+  double QuasiStaticSolver::face_reaction(const unsigned boundary_id) const
   {
-    const IndexSet end = DoFTools::extract_boundary_dofs(dof_handler, component(0), {1});
-    double         sum = 0;
-    for (const auto i : end)
+    double sum = 0;
+    for (const auto i : DoFTools::extract_boundary_dofs(dof_handler, component(0), {types::boundary_id(boundary_id)}))
       sum += unconstrained_residual[i];
     return sum;
   }
 
+  double QuasiStaticSolver::reaction_force() const
+  {
+    return face_reaction(1);
+  }
+
   double QuasiStaticSolver::reaction_force_at_start() const
   {
-    const IndexSet start = DoFTools::extract_boundary_dofs(dof_handler, component(0), {0});
-    double         sum   = 0;
-    for (const auto i : start)
-      sum += unconstrained_residual[i];
-    return sum;
+    return face_reaction(0);
   }
 
   void QuasiStaticSolver::write_vtu(const std::string &filename) const

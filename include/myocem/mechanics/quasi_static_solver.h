@@ -92,6 +92,8 @@ namespace myocem::mechanics
     /// only the residual, without constraints (for reaction forces).
     void   assemble(bool with_matrix);
     double residual_norm() const;
+    /// Sum of the residual's axial components on a face: its reaction force.
+    double face_reaction(unsigned boundary_id) const;
 
     const Material                   &material;
     Parameters                        parameters;
