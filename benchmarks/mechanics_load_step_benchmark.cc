@@ -1,44 +1,122 @@
-// Cost of one quasi-static load step of the 12 x 2 x 2 cm cuboid (stretch
-// 1 -> 1.2 in one step, Newton to 1e-10) with deal.II's TimerOutput
-// breakdown: assembly of tangent and residuals, factorization, solves.
+// Cost of quasi-static load steps of the 12 x 2 x 2 cm cuboid, with deal.II's
+// TimerOutput breakdown (assembly of tangent and residuals, factorization or
+// preconditioner setup, solves):
+//  - Prestretch: 1 -> 1.2 in one load step (Newton to 1e-10), a cold start;
+//  - TwitchStep: from the prestretched state, the load steps of a twitch's
+//    active-stress field (gamma rising as a wave along the fibers, 1 ms of
+//    it per step), the factorization kept across steps while it still
+//    reduces the residual tenfold.
 //
-//   build/bin/mechanics_load_step_benchmark [--benchmark_filter=...]
+//   build/bin/mechanics_load_step_benchmark
+//   mpirun -np 2 build/bin/mechanics_load_step_benchmark
 //
-// Mesh 24 x 4 x 4 (12.5 k dofs). (48 x 8 x 8, 88 k dofs, takes minutes with
-// the direct solver: add ->Arg(48) to measure it.)
+// Arguments: cells along x (24: 12.5 k dofs, 48: 88 k dofs; the y and z
+// counts are a sixth), linear solver (0 direct, 1 iterative).
 #include <myocem/mechanics/material.h>
 #include <myocem/mechanics/quasi_static_solver.h>
 
+#include <deal.II/base/mpi.h>
 #include <deal.II/base/timer.h>
 
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <iostream>
+#include <sstream>
 
 using namespace myocem::mechanics;
 
 namespace
 {
-  void BM_LoadStep(benchmark::State &state)
+  /// Quiet reporter of the ranks other than 0.
+  class SilentReporter : public benchmark::BenchmarkReporter
+  {
+  public:
+    bool ReportContext(const Context &) override { return true; }
+    void ReportRuns(const std::vector<Run> &) override {}
+  };
+
+  QuasiStaticSolver::Parameters cuboid(const benchmark::State &state)
+  {
+    QuasiStaticSolver::Parameters p;
+    p.length        = 12;
+    p.cells_x       = state.range(0);
+    p.cells_y       = p.cells_z = state.range(0) / 6;
+    p.linear_solver = state.range(1) ? QuasiStaticSolver::LinearSolver::iterative : QuasiStaticSolver::LinearSolver::direct;
+    if (const char *threshold = std::getenv("REFACTORIZATION_THRESHOLD"))
+      p.refactorization_threshold = std::atof(threshold);
+    return p;
+  }
+
+  /// gamma of a twitch travelling from the centre (6 cm) to both ends at
+  /// 0.2 cm/ms, rising over 15 ms behind the front (shape only, not physiology).
+  double twitch_gamma(const dealii::Point<3> &x, const double t)
+  {
+    const double behind = t - std::fabs(x[0] - 6.0) / 0.2;
+    return behind <= 0 ? 0.0 : 0.3 * (1 - std::exp(-behind / 15.0));
+  }
+
+  void report(dealii::TimerOutput &timer, benchmark::State &state, const QuasiStaticSolver &solver)
+  {
+    std::ostringstream out;
+    for (const auto &[section, seconds] : timer.get_summary_data(dealii::TimerOutput::total_wall_time))
+      state.counters[section + " s"] = seconds;
+    state.counters["dofs"]           = solver.n_dofs();
+    state.counters["factorizations"] = solver.n_factorizations();
+  }
+
+  void BM_Prestretch(benchmark::State &state)
   {
     const TransverselyIsotropicMuscle material;
-    QuasiStaticSolver::Parameters     p;
-    p.length  = 12;
-    p.cells_x = state.range(0);
-    p.cells_y = p.cells_z = state.range(0) / 6;
     for (auto _ : state)
       {
         state.PauseTiming();
-        QuasiStaticSolver   solver(material, p);
-        dealii::TimerOutput timer(std::cout, dealii::TimerOutput::summary, dealii::TimerOutput::wall_times);
+        QuasiStaticSolver   solver(material, cuboid(state));
+        dealii::TimerOutput timer(MPI_COMM_WORLD, std::cout, dealii::TimerOutput::never,
+                                  dealii::TimerOutput::wall_times);
         solver.set_timer(&timer);
         state.ResumeTiming();
         state.counters["newton_iterations"] = solver.solve_stretch(1.2);
-        state.counters["dofs"]              = solver.n_dofs();
+        report(timer, state, solver);
       }
+  }
+
+  void BM_TwitchStep(benchmark::State &state)
+  {
+    const TransverselyIsotropicMuscle material;
+    QuasiStaticSolver                 solver(material, cuboid(state));
+    solver.solve_stretch(1.2);
+    dealii::TimerOutput timer(MPI_COMM_WORLD, std::cout, dealii::TimerOutput::never, dealii::TimerOutput::wall_times);
+    solver.set_timer(&timer);
+    double   t          = 5;
+    unsigned iterations = 0, steps = 0;
+    for (auto _ : state)
+      {
+        t += 1;
+        solver.set_active_stress([t](const dealii::Point<3> &x) { return twitch_gamma(x, t); });
+        iterations += solver.solve_stretch(1.2);
+        ++steps;
+      }
+    state.counters["newton_iterations_per_step"] = double(iterations) / steps;
+    report(timer, state, solver);
   }
 } // namespace
 
-BENCHMARK(BM_LoadStep)->Arg(24)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_Prestretch)->Args({24, 0})->Args({24, 1})->Args({48, 1})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_TwitchStep)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Iterations(20)->Unit(benchmark::kMillisecond);
 
-BENCHMARK_MAIN();
+int main(int argc, char **argv)
+{
+  dealii::Utilities::MPI::MPI_InitFinalize mpi(argc, argv, 1);
+  benchmark::Initialize(&argc, argv);
+  // Every rank runs the benchmarks (they are collective); rank 0 reports.
+  if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
+    benchmark::RunSpecifiedBenchmarks();
+  else
+    {
+      SilentReporter silent;
+      benchmark::RunSpecifiedBenchmarks(&silent);
+    }
+  return 0;
+}

@@ -13,7 +13,7 @@ find_program(MPIEXEC_EXECUTABLE NAMES mpirun mpiexec REQUIRED)
 file(GLOB unit_sources ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cc)
 add_executable(myocem-unit-tests ${unit_sources})
 deal_ii_setup_target(myocem-unit-tests)
-target_link_libraries(myocem-unit-tests myocem GTest::gtest GTest::gtest_main)
+target_link_libraries(myocem-unit-tests myocem GTest::gtest)
 set_target_properties(myocem-unit-tests PROPERTIES CXX_STANDARD 17)
 target_compile_definitions(myocem-unit-tests PRIVATE
   MYOCEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MYOCEM_BINARY="$<TARGET_FILE:myocem-bin>")

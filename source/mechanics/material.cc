@@ -31,7 +31,7 @@ namespace myocem::mechanics
 
   dealii::Tensor<2, 3, ADNumber> TransverselyIsotropicMuscle::stress(const dealii::Tensor<2, 3, ADNumber> &C,
                                                                      const dealii::Tensor<1, 3> &a0,
-                                                                     const double                gamma) const
+                                                                     const ADNumber             &gamma) const
   {
     using std::pow;
     using std::sqrt;

@@ -1,7 +1,10 @@
 #include <myocem/base/input_error.h>
+#include <myocem/base/parameter_file.h>
 #include <myocem/mechanics/quasi_static_solver.h>
 
 #include <deal.II/base/function.h>
+#include <deal.II/base/mpi.h>
+#include <deal.II/base/parameter_handler.h>
 #include <deal.II/base/quadrature_lib.h>
 #include <deal.II/dofs/dof_renumbering.h>
 #include <deal.II/dofs/dof_tools.h>
@@ -9,18 +12,21 @@
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/fe/mapping_q1.h>
 #include <deal.II/grid/grid_generator.h>
-#include <deal.II/lac/dynamic_sparsity_pattern.h>
-#include <deal.II/lac/sparse_direct.h>
-#include <deal.II/numerics/vector_tools.h>
-
+#include <deal.II/grid/grid_in.h>
+#include <deal.II/lac/solver_control.h>
+#include <deal.II/lac/solver_gmres.h>
+#include <deal.II/lac/trilinos_precondition.h>
+#include <deal.II/lac/trilinos_solver.h>
+#include <deal.II/lac/trilinos_sparsity_pattern.h>
 #include <deal.II/numerics/data_out.h>
+#include <deal.II/numerics/vector_tools.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <memory>
 #include <ostream>
+#include <sstream>
 
 namespace myocem::mechanics
 {
@@ -28,101 +34,381 @@ namespace myocem::mechanics
 
   namespace
   {
-
     const FEValuesExtractors::Vector displacement(0);
     const FEValuesExtractors::Scalar pressure(3);
-    const Tensor<1, 3>               fiber_direction({1.0, 0.0, 0.0});
+    const QGauss<3>                  cell_quadrature(3);
+    const QGauss<2>                  face_quadrature(3);
 
-    // Boundary ids of the colorized box: 0 x = 0, 1 x = L, 2 y = 0, 3 y = W, 4 z = 0, 5 z = H.
     ComponentMask component(const unsigned c)
     {
       std::vector<bool> mask(4, false);
       mask[c] = true;
       return ComponentMask(mask);
     }
+
+    /// The scalar value of a (possibly differentiated) number.
+    double value_of(const ADNumber &x) { return Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(x); }
+
+    std::unique_ptr<TimerOutput::Scope> scope(TimerOutput *timer, const char *section)
+    {
+      return timer ? std::make_unique<TimerOutput::Scope>(*timer, section) : nullptr;
+    }
   } // namespace
 
-  QuasiStaticSolver::QuasiStaticSolver(const Material &m, const Parameters &p)
+  /**
+   * Block-diagonal preconditioner of the saddle-point tangent
+   * [[K, B^T], [B, 0]]: one AMG V-cycle on the displacement block K (with the
+   * translations as its near null space) and the inverse of the lumped
+   * pressure mass matrix times μ for the Schur complement.
+   */
+  class BlockPreconditioner
+  {
+  public:
+    BlockPreconditioner(const TrilinosWrappers::SparseMatrix &K, const std::vector<std::vector<bool>> &modes,
+                        const IndexSet &owned_u, const IndexSet &owned_p, types::global_dof_index n_u,
+                        const std::vector<double> &scaled_mass, MPI_Comm comm)
+      : owned_u(owned_u)
+      , owned_p(owned_p)
+      , n_u(n_u)
+      , scaled_mass(scaled_mass)
+      , src_u(owned_u, comm)
+      , dst_u(owned_u, comm)
+    {
+      TrilinosWrappers::PreconditionAMG::AdditionalData data;
+      data.elliptic              = true;
+      data.higher_order_elements = true;
+      data.smoother_sweeps       = 2;
+      data.aggregation_threshold = 0.02;
+      data.constant_modes        = modes;
+      amg.initialize(K, data);
+    }
+
+    void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
+    {
+      for (const auto i : owned_u)
+        src_u(i) = src(i);
+      src_u.compress(VectorOperation::insert);
+      amg.vmult(dst_u, src_u);
+      for (const auto i : owned_u)
+        dst(i) = dst_u(i);
+      std::size_t k = 0;
+      for (const auto i : owned_p)
+        {
+          dst(n_u + i) = src(n_u + i) / scaled_mass[k];
+          ++k;
+        }
+      dst.compress(VectorOperation::insert);
+    }
+
+  private:
+    const IndexSet                        &owned_u, &owned_p;
+    const types::global_dof_index          n_u;
+    const std::vector<double>             &scaled_mass;
+    TrilinosWrappers::PreconditionAMG      amg;
+    mutable TrilinosWrappers::MPI::Vector  src_u, dst_u;
+  };
+
+  void QuasiStaticSolver::declare_parameters(ParameterHandler &prm)
+  {
+    prm.enter_subsection("Geometry");
+    prm.declare_entry("Length", "4", Patterns::Double(0), "Of the box along the fibers (x), cm.");
+    prm.declare_entry("Width", "2", Patterns::Double(0), "Of the box in y, cm.");
+    prm.declare_entry("Height", "2", Patterns::Double(0), "Of the box in z, cm.");
+    prm.declare_entry("Cells", "4, 2, 2", Patterns::List(Patterns::Integer(1), 3, 3),
+                      "Hexahedra of the box along x, y, z (Taylor-Hood Q2-Q1 elements).");
+    prm.declare_entry("Boundary conditions", "sliding ends", Patterns::Selection("sliding ends|clamped ends"),
+                      "sliding ends: the paper's (end faces constrain the displacement along the fibers "
+                      "only, symmetry on the two symmetry faces; a homogeneous stretch is exact); clamped "
+                      "ends: both end faces fully fixed (non-homogeneous).");
+    prm.declare_entry("Mesh file", "", Patterns::FileName(),
+                      "A Gmsh .msh file (coordinates in cm, hexahedra) relative to the .prm file; empty: the "
+                      "box of Length x Width x Height with Cells. Its physical surface tags are the boundary "
+                      "ids below.");
+    prm.declare_entry("Start face id", "0", Patterns::Integer(0, 255), "Boundary id of the end face at small x (u_x = 0).");
+    prm.declare_entry("End face id", "1", Patterns::Integer(0, 255),
+                      "Boundary id of the end face at large x (prescribed u_x, velocity or force).");
+    prm.declare_entry("Symmetry face ids", "2, 4", Patterns::List(Patterns::Integer(0, 255), 2, 2),
+                      "Boundary ids of the two lateral faces with zero normal displacement: normal y, normal z.");
+    prm.declare_entry("Fiber direction", "1, 0, 0", Patterns::List(Patterns::Double(), 3, 3),
+                      "The referential fiber direction a0 (normalized), constant over the body.");
+    prm.leave_subsection();
+    prm.enter_subsection("Mechanics");
+    prm.declare_entry("Newton tolerance", "1e-10", Patterns::Double(0),
+                      "Newton stops when |R| falls below this times max(1, |R| at the start of the load step).");
+    prm.declare_entry("Maximum Newton iterations", "30", Patterns::Integer(1), "Per load step.");
+    prm.declare_entry("Linear solver", "direct", Patterns::Selection("direct|iterative"),
+                      "direct: sparse LU (Amesos), best up to some 10^5 dofs; iterative: GMRES with AMG on the "
+                      "displacement block and the pressure mass matrix scaled by 1/mu.");
+    prm.declare_entry("Direct solver package", "Amesos_Mumps", Patterns::Selection("Amesos_Mumps|Amesos_Klu"),
+                      "Amesos_Mumps: distributed multifrontal LU (3x faster than KLU here on one rank); "
+                      "Amesos_Klu: serial LU on rank 0.");
+    prm.declare_entry("Linear tolerance", "1e-8", Patterns::Double(0), "GMRES residual reduction.");
+    prm.declare_entry("Reuse factorization", "true", Patterns::Bool(),
+                      "Keep the factorization (or the preconditioner) while it still reduces the residual "
+                      "tenfold per iteration, also across load steps; false: full Newton.");
+    prm.leave_subsection();
+  }
+
+  QuasiStaticSolver::Parameters QuasiStaticSolver::parse_parameters(ParameterHandler &prm, const ParameterFile &file)
+  {
+    Parameters p;
+    prm.enter_subsection("Geometry");
+    p.length         = prm.get_double("Length");
+    p.width          = prm.get_double("Width");
+    p.height         = prm.get_double("Height");
+    const auto cells = Utilities::split_string_list(prm.get("Cells"));
+    p.cells_x        = std::stoi(cells[0]);
+    p.cells_y        = std::stoi(cells[1]);
+    p.cells_z        = std::stoi(cells[2]);
+    p.clamped_ends   = prm.get("Boundary conditions") == "clamped ends";
+    if (!prm.get("Mesh file").empty())
+      {
+        p.mesh_file = file.resolve_path(prm.get("Mesh file"));
+        file.require_readable("Geometry/Mesh file", p.mesh_file);
+      }
+    p.start_face    = prm.get_integer("Start face id");
+    p.end_face      = prm.get_integer("End face id");
+    const auto sym  = Utilities::split_string_list(prm.get("Symmetry face ids"));
+    p.symmetry_face_y = std::stoi(sym[0]);
+    p.symmetry_face_z = std::stoi(sym[1]);
+    const auto a    = Utilities::split_string_list(prm.get("Fiber direction"));
+    Tensor<1, 3> a0({std::stod(a[0]), std::stod(a[1]), std::stod(a[2])});
+    file.check(a0.norm() > 0, "Geometry/Fiber direction", "must not be zero");
+    a0 /= a0.norm();
+    p.fiber_direction = [a0](const Point<3> &) { return a0; };
+    prm.leave_subsection();
+    prm.enter_subsection("Mechanics");
+    p.newton_tolerance      = prm.get_double("Newton tolerance");
+    p.max_newton_iterations = prm.get_integer("Maximum Newton iterations");
+    p.linear_solver         = prm.get("Linear solver") == "direct" ? LinearSolver::direct : LinearSolver::iterative;
+    p.direct_solver         = prm.get("Direct solver package");
+    p.linear_tolerance      = prm.get_double("Linear tolerance");
+    p.reuse_factorization   = prm.get_bool("Reuse factorization");
+    prm.leave_subsection();
+    file.check(p.newton_tolerance > 0, "Mechanics/Newton tolerance", "must be > 0");
+    file.check(p.start_face != p.end_face, "Geometry/End face id", "must differ from the start face id");
+    return p;
+  }
+
+  QuasiStaticSolver::QuasiStaticSolver(const Material &m, const Parameters &p, const MPI_Comm c)
     : material(m)
     , parameters(p)
+    , comm(c)
+    , triangulation(c)
     , fe(FE_Q<3>(2), 3, FE_Q<3>(1), 1)
     , dof_handler(triangulation)
   {
     setup();
   }
 
+  QuasiStaticSolver::~QuasiStaticSolver() = default;
+
   void QuasiStaticSolver::setup()
   {
-    GridGenerator::subdivided_hyper_rectangle(triangulation,
-                                              {parameters.cells_x, parameters.cells_y, parameters.cells_z},
-                                              Point<3>(0, 0, 0),
-                                              Point<3>(parameters.length, parameters.width, parameters.height),
-                                              /*colorize=*/true);
+    if (parameters.mesh_file.empty())
+      GridGenerator::subdivided_hyper_rectangle(triangulation,
+                                                {parameters.cells_x, parameters.cells_y, parameters.cells_z},
+                                                Point<3>(0, 0, 0),
+                                                Point<3>(parameters.length, parameters.width, parameters.height),
+                                                /*colorize=*/true);
+    else
+      {
+        GridIn<3>     grid_in(triangulation);
+        std::ifstream in(parameters.mesh_file);
+        try
+          {
+            grid_in.read_msh(in);
+          }
+        catch (const std::exception &e)
+          {
+            throw InputError(parameters.mesh_file + ": not a readable Gmsh mesh of hexahedra: " +
+                             std::string(e.what()).substr(0, 400));
+          }
+        triangulation.refine_global(parameters.global_refinements);
+      }
+    // Extent along x and the ids that the boundary conditions need.
+    x_min = std::numeric_limits<double>::max();
+    x_max = -x_min;
+    for (const auto &v : triangulation.get_vertices())
+      {
+        x_min = std::min(x_min, v[0]);
+        x_max = std::max(x_max, v[0]);
+      }
+    {
+      const auto ids = triangulation.get_boundary_ids();
+      for (const unsigned id : {parameters.start_face, parameters.end_face})
+        if (std::find(ids.begin(), ids.end(), id) == ids.end())
+          throw InputError((parameters.mesh_file.empty() ? std::string("the box") : parameters.mesh_file) +
+                           ": has no boundary with id " + std::to_string(id) + " (an end face)");
+    }
+
     dof_handler.distribute_dofs(fe);
-    DoFRenumbering::component_wise(dof_handler);
-    make_constraints(0);
-    DynamicSparsityPattern dsp(dof_handler.n_dofs());
-    DoFTools::make_sparsity_pattern(dof_handler, dsp, constraints, false);
-    sparsity.copy_from(dsp);
+    const std::vector<unsigned> blocks{0, 0, 0, 1};
+    DoFRenumbering::component_wise(dof_handler, blocks);
+    n_u      = DoFTools::count_dofs_per_fe_block(dof_handler, blocks)[0];
+    owned    = dof_handler.locally_owned_dofs();
+    DoFTools::extract_locally_relevant_dofs(dof_handler, relevant);
+    owned_u = owned.get_view(0, n_u);
+    owned_p = owned.get_view(n_u, dof_handler.n_dofs());
+
+    solution.reinit(owned, comm);
+    residual.reinit(owned, comm);
+    unconstrained_residual.reinit(owned, comm);
+    ghosted.reinit(owned, relevant, comm);
+
+    // All couplings of the cells (no constraints): the pattern stays valid
+    // whichever faces are constrained.
+    TrilinosWrappers::SparsityPattern sparsity(owned, owned, relevant, comm);
+    DoFTools::make_sparsity_pattern(dof_handler, sparsity, AffineConstraints<double>(), true,
+                                    Utilities::MPI::this_mpi_process(comm));
+    sparsity.compress();
     tangent.reinit(sparsity);
-    solution.reinit(dof_handler.n_dofs());
-    residual.reinit(dof_handler.n_dofs());
-    update.reinit(dof_handler.n_dofs());
-    unconstrained_residual.reinit(dof_handler.n_dofs());
-    // Reference x of the dofs of u_x, for the predictor of each load step.
-    std::vector<Point<3>> support(dof_handler.n_dofs());
+    if (parameters.linear_solver == LinearSolver::iterative)
+      {
+        const IndexSet relevant_u = relevant.get_view(0, n_u);
+        TrilinosWrappers::SparsityPattern sparsity_uu(owned_u, owned_u, relevant_u, comm);
+        std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell()), u_indices;
+        for (const auto &cell : dof_handler.active_cell_iterators())
+          if (cell->is_locally_owned())
+            {
+              cell->get_dof_indices(indices);
+              u_indices.clear();
+              for (unsigned i = 0; i < indices.size(); ++i)
+                if (fe.system_to_component_index(i).first < 3)
+                  u_indices.push_back(indices[i]);
+              for (const auto row : u_indices)
+                sparsity_uu.add_entries(row, u_indices.begin(), u_indices.end());
+            }
+        sparsity_uu.compress();
+        tangent_uu.reinit(sparsity_uu);
+        assemble_pressure_mass();
+      }
+
+    // Reference x of the owned dofs of u_x (the predictor), the owned u_x
+    // dofs of the end face, its area, and the quadrature points.
+    std::map<types::global_dof_index, Point<3>> support;
     DoFTools::map_dofs_to_support_points(MappingQ1<3>(), dof_handler, support);
-    const IndexSet axial = DoFTools::extract_dofs(dof_handler, component(0));
-    x_of_axial_dofs.assign(dof_handler.n_dofs(), std::nan(""));
-    for (const auto i : axial)
-      x_of_axial_dofs[i] = support[i][0];
+    for (const auto i : DoFTools::extract_dofs(dof_handler, component(0)))
+      if (owned.is_element(i))
+        axial_dofs.emplace_back(i, support.at(i)[0]);
+    for (const auto i : DoFTools::extract_boundary_dofs(dof_handler, component(0), {types::boundary_id(parameters.end_face)}))
+      if (owned.is_element(i))
+        end_face_axial_dofs.push_back(i);
+    FEValues<3>     fe_values(fe, cell_quadrature, update_quadrature_points);
+    FEFaceValues<3> face_values(fe, face_quadrature, update_JxW_values);
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      if (cell->is_locally_owned())
+        {
+          fe_values.reinit(cell);
+          for (const auto &x : fe_values.get_quadrature_points())
+            {
+              q_points.push_back(x);
+              Tensor<1, 3> a0({1.0, 0.0, 0.0});
+              if (parameters.fiber_direction)
+                a0 = parameters.fiber_direction(x);
+              q_fiber_direction.push_back(a0 / a0.norm());
+            }
+          for (const auto f : cell->face_indices())
+            if (cell->face(f)->at_boundary() && cell->face(f)->boundary_id() == parameters.end_face)
+              {
+                face_values.reinit(cell, f);
+                for (unsigned q = 0; q < face_quadrature.size(); ++q)
+                  end_area += face_values.JxW(q);
+              }
+        }
+    end_area = Utilities::MPI::sum(end_area, comm);
+    q_gamma.assign(q_points.size(), 0.0);
+
     // The stress-free reference state has p = p0, not 0.
-    const IndexSet pressure_dofs = DoFTools::extract_dofs(dof_handler, component(3));
-    for (const auto i : pressure_dofs)
-      solution[i] = material.reference_pressure();
+    for (const auto i : owned_p)
+      solution(n_u + i) = material.reference_pressure();
+    solution.compress(VectorOperation::insert);
+    make_constraints(0, false);
+    update_ghosts();
   }
 
-  void QuasiStaticSolver::make_constraints(const double end_displacement)
+  void QuasiStaticSolver::assemble_pressure_mass()
+  {
+    // Row sums of the Q1 pressure mass matrix over 1/μ: the Schur complement
+    // approximation of the block preconditioner.
+    TrilinosWrappers::MPI::Vector        lumped(owned, comm);
+    FEValues<3>                          fe_values(fe, cell_quadrature, update_values | update_JxW_values);
+    std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell());
+    Vector<double>                       cell_mass(fe.n_dofs_per_cell());
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      if (cell->is_locally_owned())
+        {
+          fe_values.reinit(cell);
+          cell->get_dof_indices(indices);
+          cell_mass = 0;
+          for (unsigned i = 0; i < indices.size(); ++i)
+            if (fe.system_to_component_index(i).first == 3)
+              for (unsigned q = 0; q < cell_quadrature.size(); ++q)
+                cell_mass[i] += fe_values.shape_value_component(i, q, 3) * fe_values.JxW(q);
+          lumped.add(indices, cell_mass);
+        }
+    lumped.compress(VectorOperation::add);
+    lumped_pressure_mass.clear();
+    for (const auto i : owned_p)
+      lumped_pressure_mass.push_back(lumped(n_u + i) / material.shear_modulus());
+  }
+
+  void QuasiStaticSolver::make_constraints(const double end_displacement, const bool free_end)
   {
     // The solution takes the prescribed values; the Newton updates are
     // constrained to zero on the same dofs.
+    if (free_end != end_free)
+      factorized = false; // another set of constrained dofs
+    end_free = free_end;
+    end_u    = end_displacement;
     std::map<types::global_dof_index, double> values;
-    VectorTools::interpolate_boundary_values(dof_handler, 0, Functions::ZeroFunction<3>(4), values, component(0));
-    VectorTools::interpolate_boundary_values(dof_handler, 1, Functions::ConstantFunction<3>(end_displacement, 4),
-                                             values, component(0));
+    const Functions::ZeroFunction<3>          zero(4);
+    VectorTools::interpolate_boundary_values(dof_handler, parameters.start_face, zero, values, component(0));
+    if (!free_end)
+      VectorTools::interpolate_boundary_values(dof_handler, parameters.end_face,
+                                               Functions::ConstantFunction<3>(end_displacement, 4), values,
+                                               component(0));
     if (parameters.clamped_ends)
-      for (const unsigned face : {0u, 1u})
+      for (const unsigned face : {parameters.start_face, parameters.end_face})
         for (const unsigned c : {1u, 2u})
-          VectorTools::interpolate_boundary_values(dof_handler, face, Functions::ZeroFunction<3>(4), values,
-                                                   component(c));
+          VectorTools::interpolate_boundary_values(dof_handler, face, zero, values, component(c));
     else
       {
-        VectorTools::interpolate_boundary_values(dof_handler, 2, Functions::ZeroFunction<3>(4), values, component(1));
-        VectorTools::interpolate_boundary_values(dof_handler, 4, Functions::ZeroFunction<3>(4), values, component(2));
+        VectorTools::interpolate_boundary_values(dof_handler, parameters.symmetry_face_y, zero, values, component(1));
+        VectorTools::interpolate_boundary_values(dof_handler, parameters.symmetry_face_z, zero, values, component(2));
       }
     constraints.clear();
+    constraints.reinit(relevant);
     for (const auto &[dof, value] : values)
       {
         constraints.add_line(dof);
-        if (solution.size() == dof_handler.n_dofs())
-          solution[dof] = value;
+        if (owned.is_element(dof))
+          solution(dof) = value;
       }
     constraints.close();
+    solution.compress(VectorOperation::insert);
+  }
+
+  void QuasiStaticSolver::update_ghosts()
+  {
+    ghosted = solution;
   }
 
   void QuasiStaticSolver::assemble(const bool with_matrix)
   {
-    std::unique_ptr<TimerOutput::Scope> scope;
-    if (timer)
-      scope = std::make_unique<TimerOutput::Scope>(*timer, with_matrix ? "assemble tangent" : "assemble residual");
-    const QGauss<3>    quadrature(3);
-    FEValues<3>        fe_values(fe, quadrature, update_values | update_gradients | update_JxW_values);
-    const unsigned     n_dofs = fe.n_dofs_per_cell(), n_q = quadrature.size();
-    FullMatrix<double> cell_matrix(n_dofs, n_dofs);
+    const auto  timing = scope(timer, with_matrix ? "assemble tangent" : "assemble residual");
+    FEValues<3> fe_values(fe, cell_quadrature, update_values | update_gradients | update_JxW_values);
+    FEFaceValues<3>    face_values(fe, face_quadrature, update_values | update_JxW_values);
+    const unsigned     n_dofs = fe.n_dofs_per_cell(), n_q = cell_quadrature.size();
+    const bool         with_uu = with_matrix && parameters.linear_solver == LinearSolver::iterative;
+    FullMatrix<double> cell_matrix(n_dofs, n_dofs), cell_uu;
     Vector<double>     cell_residual(n_dofs);
-    std::vector<types::global_dof_index> dof_indices(n_dofs);
+    std::vector<types::global_dof_index> dof_indices(n_dofs), u_indices;
+    std::vector<unsigned>                u_local;
     if (with_matrix)
       tangent = 0;
+    if (with_uu)
+      tangent_uu = 0;
     residual               = 0;
     unconstrained_residual = 0;
     // Shape data by dof: its component, and the gradient (u) or value (p).
@@ -132,21 +418,30 @@ namespace myocem::mechanics
     std::vector<Tensor<2, 3>> grad_u(n_q), B(n_dofs);
     std::vector<double>       p(n_q);
     for (unsigned i = 0; i < n_dofs; ++i)
-      comp[i] = fe.system_to_component_index(i).first;
+      {
+        comp[i] = fe.system_to_component_index(i).first;
+        if (comp[i] < 3)
+          u_local.push_back(i);
+      }
+    if (with_uu)
+      cell_uu.reinit(u_local.size(), u_local.size());
+    std::size_t point = 0; // index into the quadrature-point data
     for (const auto &cell : dof_handler.active_cell_iterators())
       {
+        if (!cell->is_locally_owned())
+          continue;
         fe_values.reinit(cell);
         cell->get_dof_indices(dof_indices);
-        fe_values[displacement].get_function_gradients(solution, grad_u);
-        fe_values[pressure].get_function_values(solution, p);
+        fe_values[displacement].get_function_gradients(ghosted, grad_u);
+        fe_values[pressure].get_function_values(ghosted, p);
         cell_residual = 0;
         cell_matrix   = 0;
-        for (unsigned q = 0; q < n_q; ++q)
+        for (unsigned q = 0; q < n_q; ++q, ++point)
           {
             // P(F) = F (S(C) - p J C^-1) at the point, with dP/dF by automatic
-            // differentiation over the nine components of F (the tangent is
-            // then contracted with the shape gradients here, not differentiated
-            // through all dofs of the cell).
+            // differentiation over the nine components of F; the tangent is
+            // contracted with the shape gradients below instead of being
+            // differentiated through all dofs of the cell.
             Tensor<2, 3, ADNumber> F;
             for (unsigned a = 0; a < 3; ++a)
               for (unsigned b = 0; b < 3; ++b)
@@ -157,8 +452,9 @@ namespace myocem::mechanics
             const Tensor<2, 3, ADNumber> C    = transpose(F) * F;
             const ADNumber               J    = determinant(F);
             const ADNumber               pJ   = p[q] * J;
-            const Tensor<2, 3, ADNumber> Cinv = invert(C);
-            const Tensor<2, 3, ADNumber> S    = material.stress(C, fiber_direction, active) - pJ * Cinv;
+            const ADNumber               gamma = active_stress(C, point);
+            const Tensor<2, 3, ADNumber> S     = material.stress(C, q_fiber_direction[point], gamma) -
+                                             pJ * invert(C);
             const Tensor<2, 3, ADNumber> P_ad = F * S;
             Tensor<2, 3>                 P, F_value;
             Tensor<4, 3>                 A; // dP_ab / dF_cd
@@ -173,7 +469,7 @@ namespace myocem::mechanics
                         A[a][b][c][d] = P_ad[a][b].dx(3 * c + d);
                 }
             const double       j      = J.val();
-            const Tensor<2, 3> JFinvT = j * transpose(invert(F_value)); // d J / d F
+            const Tensor<2, 3> JFinvT = j * transpose(invert(F_value)); // dJ/dF
             const double       dx     = fe_values.JxW(q);
             for (unsigned i = 0; i < n_dofs; ++i)
               if (comp[i] < 3)
@@ -208,40 +504,148 @@ namespace myocem::mechanics
                   cell_matrix(i, jd) += k * dx;
                 }
           }
-        for (unsigned i = 0; i < n_dofs; ++i)
-          unconstrained_residual[dof_indices[i]] += cell_residual[i];
+        // A dead load on a released end face: - ∫ t0 δu_x dA.
+        if (end_free && traction != 0)
+          for (const auto f : cell->face_indices())
+            if (cell->face(f)->at_boundary() && cell->face(f)->boundary_id() == parameters.end_face)
+              {
+                face_values.reinit(cell, f);
+                for (unsigned q = 0; q < face_quadrature.size(); ++q)
+                  for (unsigned i = 0; i < n_dofs; ++i)
+                    if (comp[i] == 0)
+                      cell_residual[i] -= traction * face_values.shape_value_component(i, q, 0) * face_values.JxW(q);
+              }
+        unconstrained_residual.add(dof_indices, cell_residual);
         if (with_matrix)
           constraints.distribute_local_to_global(cell_matrix, cell_residual, dof_indices, tangent, residual);
         else
           constraints.distribute_local_to_global(cell_residual, dof_indices, residual);
+        if (with_uu)
+          {
+            u_indices.clear();
+            for (unsigned a = 0; a < u_local.size(); ++a)
+              {
+                u_indices.push_back(dof_indices[u_local[a]]);
+                for (unsigned b = 0; b < u_local.size(); ++b)
+                  cell_uu(a, b) = cell_matrix(u_local[a], u_local[b]);
+              }
+            constraints.distribute_local_to_global(cell_uu, u_indices, tangent_uu);
+          }
+      }
+    if (with_matrix)
+      tangent.compress(VectorOperation::add);
+    if (with_uu)
+      tangent_uu.compress(VectorOperation::add);
+    residual.compress(VectorOperation::add);
+    unconstrained_residual.compress(VectorOperation::add);
+  }
+
+  void QuasiStaticSolver::factorize()
+  {
+    const auto timing = scope(timer, "factorize");
+    if (parameters.linear_solver == LinearSolver::direct)
+      {
+        direct_control = std::make_unique<SolverControl>(1, 0);
+        direct         = std::make_unique<TrilinosWrappers::SolverDirect>(
+          *direct_control, TrilinosWrappers::SolverDirect::AdditionalData(false, parameters.direct_solver));
+        direct->initialize(tangent);
+      }
+    else
+      {
+        std::vector<std::vector<bool>> modes;
+        std::vector<bool>              mask{true, true, true, false};
+        DoFTools::extract_constant_modes(dof_handler, ComponentMask(mask), modes);
+        for (auto &mode : modes) // the owned u dofs come first among the owned dofs
+          mode.resize(owned_u.n_elements());
+        preconditioner = std::make_unique<BlockPreconditioner>(tangent_uu, modes, owned_u, owned_p, n_u,
+                                                               lumped_pressure_mass, comm);
+      }
+    factorized = true;
+    ++factorizations;
+  }
+
+  void QuasiStaticSolver::solve_linear(TrilinosWrappers::MPI::Vector &x, const TrilinosWrappers::MPI::Vector &b)
+  {
+    const auto timing = scope(timer, "solve");
+    if (parameters.linear_solver == LinearSolver::direct)
+      {
+        direct->solve(x, b);
+        return;
+      }
+    SolverControl control(2000, parameters.linear_tolerance * b.l2_norm());
+    SolverGMRES<TrilinosWrappers::MPI::Vector> gmres(
+      control, SolverGMRES<TrilinosWrappers::MPI::Vector>::AdditionalData(200, true));
+    x = 0;
+    try
+      {
+        gmres.solve(tangent, x, b, *preconditioner);
+      }
+    catch (const SolverControl::NoConvergence &e)
+      {
+        // An inexact step: the line search and the Newton test judge it.
+      }
+    linear_iterations += control.last_step();
+  }
+
+  unsigned QuasiStaticSolver::solve_stretch(const double lambda, std::ostream *log)
+  {
+    return solve_end_displacement((lambda - 1.0) * specimen_length(), log);
+  }
+
+  unsigned QuasiStaticSolver::solve_end_displacement(const double u_end, std::ostream *log)
+  {
+    // Predictor: the change of the end displacement spread linearly along
+    // x, as in a homogeneous stretch; Newton corrects the rest.
+    const double change = u_end - (end_free ? end_displacement() : end_u);
+    for (const auto &[i, x] : axial_dofs)
+      solution(i) += change * (x - x_min) / specimen_length();
+    solution.compress(VectorOperation::insert);
+    make_constraints(u_end, false);
+    std::ostringstream what;
+    what << "u_end = " << u_end << " cm";
+    return newton(what.str(), log);
+  }
+
+  unsigned QuasiStaticSolver::solve_end_force(const double force, std::ostream *log)
+  {
+    traction = force / end_area;
+    make_constraints(0, true);
+    std::ostringstream what;
+    what << "end force = " << force << " kPa cm^2";
+    return newton(what.str(), log);
+  }
+
+  unsigned QuasiStaticSolver::newton(const std::string &what, std::ostream *log)
+  {
+    // Modified Newton first; if it fails, full Newton from the same start.
+    const TrilinosWrappers::MPI::Vector start(solution);
+    try
+      {
+        return newton_iterations(what, log, parameters.reuse_factorization);
+      }
+    catch (const RunError &)
+      {
+        if (!parameters.reuse_factorization)
+          throw;
+        if (log)
+          *log << "\n    modified Newton failed; full Newton from the start of the load step" << std::endl;
+        solution = start;
+        return newton_iterations(what, log, false);
       }
   }
 
-  double QuasiStaticSolver::residual_norm() const
+  unsigned QuasiStaticSolver::newton_iterations(const std::string &what, std::ostream *log, const bool reuse)
   {
-    return residual.l2_norm();
-  }
-
-  unsigned QuasiStaticSolver::solve_stretch(const double target, std::ostream *log)
-  {
-    // Predictor: the axial displacement grows linearly along the fibers, as
-    // in a homogeneous stretch; Newton corrects the rest.
-    for (std::size_t i = 0; i < x_of_axial_dofs.size(); ++i)
-      if (!std::isnan(x_of_axial_dofs[i]))
-        solution[i] += (target - lambda) * x_of_axial_dofs[i];
-    lambda = target;
-    make_constraints((target - 1.0) * parameters.length);
+    update_ghosts();
     assemble(false);
     const double r0 = residual_norm();
     double       r  = r0;
     if (log)
-      *log << "    lambda = " << target << ": |R| = " << r;
-    // The factorization is kept while it still reduces the residual by a
-    // factor of 10 per iteration (a modified Newton step costs a solve, not a
-    // factorization); otherwise the current tangent is factorized.
-    SparseDirectUMFPACK direct;
-    bool                factorized = false;
-    double              reduction  = 1;
+      *log << "    " << what << ": |R| = " << r;
+    // A kept factorization (modified Newton) costs a solve per iteration;
+    // it is renewed when it no longer reduces the residual tenfold.
+    double                        reduction = 0;
+    TrilinosWrappers::MPI::Vector update(owned, comm), rhs(owned, comm), start(owned, comm);
     for (unsigned it = 0; it < parameters.max_newton_iterations; ++it)
       {
         if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
@@ -250,31 +654,25 @@ namespace myocem::mechanics
               *log << "  (" << it << " Newton iterations)" << std::endl;
             return it;
           }
-        if (!factorized || !parameters.reuse_factorization || reduction > 0.1)
+        if (!factorized || !reuse || reduction > parameters.refactorization_threshold)
           {
             assemble(true);
-            std::unique_ptr<TimerOutput::Scope> scope;
-            if (timer)
-              scope = std::make_unique<TimerOutput::Scope>(*timer, "factorize");
-            direct.initialize(tangent);
-            factorized = true;
+            factorize();
           }
-        Vector<double> rhs(residual);
+        rhs = residual;
         rhs *= -1.0;
-        {
-          std::unique_ptr<TimerOutput::Scope> scope;
-          if (timer)
-            scope = std::make_unique<TimerOutput::Scope>(*timer, "solve");
-          direct.vmult(update, rhs);
-        }
-        constraints.distribute(update);
+        solve_linear(update, rhs);
+        constraints.set_zero(update);
+        if (log && parameters.linear_solver == LinearSolver::iterative)
+          *log << " [" << linear_iterations << "]";
         // Backtracking on |R|: full Newton steps near the solution.
-        const Vector<double> start(solution);
-        double               step = 1.0, trial = 0;
+        start        = solution;
+        double step  = 1.0, trial = 0;
         for (unsigned k = 0; k < 10; ++k, step *= 0.5)
           {
             solution = start;
             solution.add(step, update);
+            update_ghosts();
             assemble(false);
             trial = residual_norm();
             if (std::isfinite(trial) && trial < (1 - 1e-4 * step) * r)
@@ -284,68 +682,163 @@ namespace myocem::mechanics
         r         = trial;
         if (log)
           *log << " " << r;
+        if (!std::isfinite(r))
+          break;
       }
-    throw RunError("Newton did not converge at stretch " + std::to_string(target) + " (|R| = " +
-                   std::to_string(r) + " after " + std::to_string(parameters.max_newton_iterations) +
-                   " iterations)");
+    std::ostringstream message;
+    message << "Newton did not converge at " << what << " (|R| = " << r << " after "
+            << parameters.max_newton_iterations << " iterations)";
+    factorized = false;
+    throw RunError(message.str());
   }
 
   double QuasiStaticSolver::face_reaction(const unsigned boundary_id) const
   {
     double sum = 0;
     for (const auto i : DoFTools::extract_boundary_dofs(dof_handler, component(0), {types::boundary_id(boundary_id)}))
-      sum += unconstrained_residual[i];
-    return sum;
+      if (owned.is_element(i))
+        sum += unconstrained_residual(i);
+    // The dead load is part of the residual: add it back to get the force
+    // that the body exerts (zero when the end face is loaded, as it should be
+    // apart from the load itself).
+    return Utilities::MPI::sum(sum, comm) + (end_free && boundary_id == parameters.end_face ? traction * end_area : 0.0);
   }
 
   double QuasiStaticSolver::reaction_force() const
   {
-    return face_reaction(1);
+    return face_reaction(parameters.end_face);
   }
 
   double QuasiStaticSolver::reaction_force_at_start() const
   {
-    return face_reaction(0);
+    return face_reaction(parameters.start_face);
+  }
+
+  double QuasiStaticSolver::end_displacement() const
+  {
+    FEFaceValues<3>     face_values(fe, face_quadrature, update_values | update_JxW_values);
+    std::vector<double> u(face_quadrature.size());
+    const FEValuesExtractors::Scalar axial(0);
+    double                           integral = 0;
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      if (cell->is_locally_owned())
+        for (const auto f : cell->face_indices())
+          if (cell->face(f)->at_boundary() && cell->face(f)->boundary_id() == parameters.end_face)
+            {
+              face_values.reinit(cell, f);
+              face_values[axial].get_function_values(ghosted, u);
+              for (unsigned q = 0; q < u.size(); ++q)
+                integral += u[q] * face_values.JxW(q);
+            }
+    return Utilities::MPI::sum(integral, comm) / end_area;
+  }
+
+  ADNumber QuasiStaticSolver::active_stress(const Tensor<2, 3, ADNumber> &C, const std::size_t point) const
+  {
+    if (q_gamma_slope.empty())
+      return ADNumber(q_gamma[point]);
+    const auto &a0 = q_fiber_direction[point];
+    ADNumber    I4 = 0;
+    for (unsigned i = 0; i < 3; ++i)
+      for (unsigned j = 0; j < 3; ++j)
+        I4 += a0[i] * C[i][j] * a0[j];
+    const ADNumber lambda = std::sqrt(I4);
+    return q_gamma[point] + q_gamma_slope[point] * (lambda - q_lambda_ref[point]);
+  }
+
+  void QuasiStaticSolver::set_active_stress(const double gamma)
+  {
+    q_gamma.assign(q_points.size(), gamma);
+    q_gamma_slope.clear();
+  }
+
+  void QuasiStaticSolver::set_active_stress(const std::function<double(const Point<3> &)> &gamma)
+  {
+    for (std::size_t k = 0; k < q_points.size(); ++k)
+      q_gamma[k] = gamma(q_points[k]);
+    q_gamma_slope.clear();
+  }
+
+  void QuasiStaticSolver::set_active_stress_at_points(const std::vector<double> &gamma)
+  {
+    AssertDimension(gamma.size(), q_points.size());
+    q_gamma = gamma;
+    q_gamma_slope.clear();
+  }
+
+  void QuasiStaticSolver::set_active_stress_at_points(const std::vector<double> &gamma,
+                                                      const std::vector<double> &slope,
+                                                      const std::vector<double> &lambda_ref)
+  {
+    AssertDimension(gamma.size(), q_points.size());
+    AssertDimension(slope.size(), q_points.size());
+    AssertDimension(lambda_ref.size(), q_points.size());
+    q_gamma       = gamma;
+    q_gamma_slope = slope;
+    q_lambda_ref  = lambda_ref;
+  }
+
+  std::vector<double> QuasiStaticSolver::fiber_stretch_at_points() const
+  {
+    FEValues<3>               fe_values(fe, cell_quadrature, update_gradients);
+    std::vector<Tensor<2, 3>> grad_u(cell_quadrature.size());
+    std::vector<double>       lambda;
+    std::size_t               point = 0;
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      if (cell->is_locally_owned())
+        {
+          fe_values.reinit(cell);
+          fe_values[displacement].get_function_gradients(ghosted, grad_u);
+          for (const auto &g : grad_u)
+            lambda.push_back(((unit_symmetric_tensor<3>() + g) * q_fiber_direction[point++]).norm());
+        }
+    return lambda;
   }
 
   void QuasiStaticSolver::write_vtu(const std::string &filename) const
   {
-    const QGauss<3>           quadrature(3);
-    FEValues<3>               fe_values(fe, quadrature, update_gradients | update_values);
-    std::vector<Tensor<2, 3>> grad_u(quadrature.size());
-    std::vector<double>       p(quadrature.size());
+    FEValues<3>               fe_values(fe, cell_quadrature, update_gradients | update_values);
+    const unsigned            n_q = cell_quadrature.size();
+    std::vector<Tensor<2, 3>> grad_u(n_q);
+    std::vector<double>       p(n_q);
     const unsigned            n_cells = triangulation.n_active_cells();
-    Vector<double>            J(n_cells), fiber_stretch(n_cells), gamma(n_cells);
-    std::vector<Vector<double>> cauchy(6, Vector<double>(n_cells));
+    Vector<float>             J(n_cells), fiber_stretch(n_cells), gamma(n_cells), rank(n_cells);
+    std::vector<Vector<float>> cauchy(6, Vector<float>(n_cells));
     const unsigned             pairs[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+    std::size_t                point       = 0;
     for (const auto &cell : dof_handler.active_cell_iterators())
       {
+        if (!cell->is_locally_owned())
+          continue;
         fe_values.reinit(cell);
-        fe_values[displacement].get_function_gradients(solution, grad_u);
-        fe_values[pressure].get_function_values(solution, p);
+        fe_values[displacement].get_function_gradients(ghosted, grad_u);
+        fe_values[pressure].get_function_values(ghosted, p);
         const unsigned c = cell->active_cell_index();
-        for (unsigned q = 0; q < quadrature.size(); ++q)
+        rank[c]          = triangulation.locally_owned_subdomain();
+        for (unsigned q = 0; q < n_q; ++q, ++point)
           {
-            const Tensor<2, 3> F = unit_symmetric_tensor<3>() + grad_u[q];
-            const double       j = determinant(F);
-            Tensor<2, 3, ADNumber> C_ad;
+            const Tensor<2, 3>     F = unit_symmetric_tensor<3>() + grad_u[q];
+            const double           j = determinant(F);
             const Tensor<2, 3>     C = transpose(F) * F;
+            Tensor<2, 3, ADNumber> C_ad;
             for (unsigned a = 0; a < 3; ++a)
               for (unsigned b = 0; b < 3; ++b)
                 C_ad[a][b] = C[a][b];
-            const Tensor<2, 3, ADNumber> S_ad = material.stress(C_ad, fiber_direction, active);
-            Tensor<2, 3>                 S;
+            const ADNumber gamma_ad = active_stress(C_ad, point);
+            const auto     S_ad     = material.stress(C_ad, q_fiber_direction[point], gamma_ad);
+            Tensor<2, 3> S;
             for (unsigned a = 0; a < 3; ++a)
               for (unsigned b = 0; b < 3; ++b)
-                S[a][b] = Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(S_ad[a][b]);
+                S[a][b] = value_of(S_ad[a][b]);
             S -= p[q] * j * invert(C);
             const Tensor<2, 3> sigma = F * S * transpose(F) / j;
-            J[c] += j / quadrature.size();
-            fiber_stretch[c] += std::sqrt(fiber_direction * (C * fiber_direction)) / quadrature.size();
+            const auto        &a0    = q_fiber_direction[point];
+            J[c] += j / n_q;
+            fiber_stretch[c] += std::sqrt(a0 * (C * a0)) / n_q;
+            gamma[c] += value_of(gamma_ad) / n_q;
             for (unsigned k = 0; k < 6; ++k)
-              cauchy[k][c] += sigma[pairs[k][0]][pairs[k][1]] / quadrature.size();
+              cauchy[k][c] += sigma[pairs[k][0]][pairs[k][1]] / n_q;
           }
-        gamma[c] = active;
       }
     DataOut<3> out;
     out.attach_dof_handler(dof_handler);
@@ -353,34 +846,37 @@ namespace myocem::mechanics
     std::vector<DataComponentInterpretation::DataComponentInterpretation> kinds(
       3, DataComponentInterpretation::component_is_part_of_vector);
     kinds.push_back(DataComponentInterpretation::component_is_scalar);
-    out.add_data_vector(solution, names, DataOut<3>::type_dof_data, kinds);
+    out.add_data_vector(ghosted, names, DataOut<3>::type_dof_data, kinds);
     out.add_data_vector(J, "J");
     out.add_data_vector(fiber_stretch, "fiber_stretch");
     out.add_data_vector(gamma, "gamma");
+    out.add_data_vector(rank, "rank");
     const char *const labels[6] = {"cauchy_xx_kPa", "cauchy_yy_kPa", "cauchy_zz_kPa",
                                    "cauchy_xy_kPa", "cauchy_xz_kPa", "cauchy_yz_kPa"};
     for (unsigned k = 0; k < 6; ++k)
       out.add_data_vector(cauchy[k], labels[k]);
     out.build_patches(2);
-    std::ofstream file(filename + ".tmp");
-    out.write_vtu(file);
-    file.close();
-    std::filesystem::rename(filename + ".tmp", filename);
+    // Written under a temporary name and renamed once complete.
+    out.write_vtu_in_parallel(filename + ".tmp", comm);
+    MPI_Barrier(comm);
+    if (Utilities::MPI::this_mpi_process(comm) == 0)
+      std::filesystem::rename(filename + ".tmp", filename);
+    MPI_Barrier(comm);
   }
 
   double QuasiStaticSolver::max_volume_change() const
   {
-    const QGauss<3>          quadrature(3);
-    FEValues<3>              fe_values(fe, quadrature, update_gradients);
-    std::vector<Tensor<2, 3>> grad_u(quadrature.size());
-    double                   worst = 0;
+    FEValues<3>               fe_values(fe, cell_quadrature, update_gradients);
+    std::vector<Tensor<2, 3>> grad_u(cell_quadrature.size());
+    double                    worst = 0;
     for (const auto &cell : dof_handler.active_cell_iterators())
-      {
-        fe_values.reinit(cell);
-        fe_values[displacement].get_function_gradients(solution, grad_u);
-        for (const auto &g : grad_u)
-          worst = std::max(worst, std::fabs(determinant(unit_symmetric_tensor<3>() + g) - 1.0));
-      }
-    return worst;
+      if (cell->is_locally_owned())
+        {
+          fe_values.reinit(cell);
+          fe_values[displacement].get_function_gradients(ghosted, grad_u);
+          for (const auto &g : grad_u)
+            worst = std::max(worst, std::fabs(determinant(unit_symmetric_tensor<3>() + g) - 1.0));
+        }
+    return Utilities::MPI::max(worst, comm);
   }
 } // namespace myocem::mechanics

@@ -11,6 +11,7 @@
 
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include <algorithm>
 #include <cmath>
@@ -34,58 +35,13 @@ namespace myocem::studies
                       "The cell model of fibers of type I; `Model` is that of type II fibers. Its "
                       "parameters are the defaults of the model.");
     prm.leave_subsection();
+    fibers::FiberParameters::declare_parameters(prm, /*with_box_extent=*/true);
     prm.enter_subsection("Fibers");
-    prm.declare_entry("Geometry", "box", dealii::Patterns::Selection("box|file"),
-                      "box: fibers generated for the box below; file: read from `Fiber file`.");
-    prm.declare_entry("Fiber file", "", dealii::Patterns::FileName(),
-                      "Fibers in myocem's text format (doc/fibers.md), relative to the .prm file.");
-    prm.declare_entry("Fiber type", "2", dealii::Patterns::Integer(1, 2),
-                      "Type of the generated fibers: 1 (slow twitch) or 2 (fast twitch).");
-    prm.declare_entry("Motor unit discharge times file", "", dealii::Patterns::FileName(),
-                      "Text file of `motor_unit time_ms` lines: the fibers of a motor unit are "
-                      "stimulated at its discharge times (pulses of subsection Stimulus); empty: every "
-                      "fiber follows the protocol of subsection Stimulus.");
-    prm.declare_entry("Resting sarcomere length", "2.0", dealii::Patterns::Double(0),
-                      "l_S0 in um: the output's sarcomere length is lambda l_S0.");
-    prm.declare_entry("Length", "12", dealii::Patterns::Double(0), "Length of the box along the fibers, cm.");
-    prm.declare_entry("Width", "2", dealii::Patterns::Double(0), "Extent across the fibers (y), cm.");
-    prm.declare_entry("Height", "2", dealii::Patterns::Double(0), "Extent across the fibers (z), cm.");
-    prm.declare_entry("Fibers in y", "1", dealii::Patterns::Integer(1), "Number of fibers across y.");
-    prm.declare_entry("Fibers in z", "1", dealii::Patterns::Integer(1), "Number of fibers across z.");
-    prm.declare_entry("Node spacing", "0.01", dealii::Patterns::Double(0),
-                      "Largest distance of fiber nodes in the reference configuration, cm (0.01 cm = 100 um).");
-    prm.declare_entry("Compartments", "1", dealii::Patterns::Integer(1),
-                      "Compartments in series along the length (1: SPA, n: SER·n); fibers of adjacent "
-                      "compartments meet end to end without electrical coupling.");
-    prm.declare_entry("Stimulated compartments", "all", dealii::Patterns::Anything(),
-                      "all, or a comma-separated list of compartment numbers from 0 (SER·6a: 0).");
-    prm.declare_entry("Junction position", "0.5", dealii::Patterns::Double(0, 1),
-                      "Position of the neuromuscular junction along each fiber, as a fraction of its length.");
-    prm.declare_entry("Stimulus width", "0.1", dealii::Patterns::Double(0),
-                      "Length of fiber around the junction that the stimulus current acts on, cm.");
     prm.declare_entry("Stretch", "1", dealii::Patterns::Double(0),
                       "Uniform fiber stretch lambda imposed on the fibers (no mechanics in this study).");
     prm.declare_entry("Diffusion geometry", "deformed", dealii::Patterns::Selection("deformed|reference"),
                       "deformed: diffusion along the stretched fiber (element lengths lambda times the "
                       "reference ones); reference: in reference coordinates.");
-    prm.declare_entry("Probe positions", "0.6667, 0.8333", dealii::Patterns::List(dealii::Patterns::Double(0, 1)),
-                      "Two positions along the fibers (fractions of their length) whose activation "
-                      "times give the conduction velocity; away from the junction and the ends.");
-    prm.leave_subsection();
-    prm.enter_subsection("Monodomain");
-    prm.declare_entry("Conductivity", "3.828", dealii::Patterns::Double(0), "sigma, mS/cm.");
-    prm.declare_entry("Surface to volume ratio", "500", dealii::Patterns::Double(0), "Am, 1/cm.");
-    prm.declare_entry("Splitting", "strang", dealii::Patterns::Selection("strang|godunov"),
-                      "Operator splitting of the cell model (0D) and the diffusion (1D).");
-    prm.declare_entry("Splitting time step", "2e-3", dealii::Patterns::Double(0), "ms.");
-    prm.declare_entry("0D time step", "1e-3", dealii::Patterns::Double(0),
-                      "ms; under Strang it must divide half the splitting step a whole number of times.");
-    prm.declare_entry("1D time step", "2e-3", dealii::Patterns::Double(0),
-                      "ms; it must divide the splitting step a whole number of times.");
-    prm.declare_entry("Scheme", "semi implicit", dealii::Patterns::Selection(cell::TimeIntegrator::scheme_names()),
-                      "Time integration of the cell model.");
-    prm.declare_entry("Activation threshold", "-20", dealii::Patterns::Double(),
-                      "Vm that marks activation, mV (below the peak of the type I action potential, about 0 mV in a fiber).");
     prm.leave_subsection();
     prm.enter_subsection("Time stepping");
     prm.declare_entry("End time", "40", dealii::Patterns::Double(0), "Simulated time, ms.");
@@ -103,88 +59,10 @@ namespace myocem::studies
     prm.enter_subsection("Cell model");
     model_type_1 = cell::CellModel(prm.get("Model of type I fibers"));
     prm.leave_subsection();
+    fiber_parameters.parse_parameters(prm, file, /*with_box_extent=*/true);
     prm.enter_subsection("Fibers");
-    box.type           = prm.get_integer("Fiber type");
-    resting_sarcomere_length_um = prm.get_double("Resting sarcomere length");
-    file_fibers.clear();
-    if (prm.get("Geometry") == "file")
-      {
-        const std::string entry = "Fibers/Fiber file";
-        const std::string path  = file.resolve_path(prm.get("Fiber file"));
-        if (prm.get("Fiber file").empty())
-          throw InputError(file.where(entry) + "entry '" + entry + "': Geometry = file needs a fiber file");
-        file.require_readable(entry, path);
-        file_fibers = fibers::read_fiber_file(path);
-      }
-    discharge_times.clear();
-    if (!prm.get("Motor unit discharge times file").empty())
-      {
-        const std::string entry = "Fibers/Motor unit discharge times file";
-        const std::string path  = file.resolve_path(prm.get("Motor unit discharge times file"));
-        file.require_readable(entry, path);
-        std::ifstream in(path);
-        std::string   line;
-        unsigned      number = 0;
-        while (std::getline(in, line))
-          {
-            ++number;
-            line = line.substr(0, line.find('#'));
-            std::istringstream words(line);
-            long               unit;
-            double             time;
-            std::string        rest;
-            if (line.find_first_not_of(" \t\r") == std::string::npos)
-              continue;
-            if (!(words >> unit >> time) || (words >> rest) || unit < 0 || !(time >= 0))
-              throw InputError(path + ":" + std::to_string(number) +
-                               ": expected 'motor_unit time_ms' (a unit number >= 0, a time >= 0)");
-            discharge_times[unit].push_back(time);
-          }
-      }
-    box.length         = prm.get_double("Length");
-    box.width          = prm.get_double("Width");
-    box.height         = prm.get_double("Height");
-    box.n_y            = prm.get_integer("Fibers in y");
-    box.n_z            = prm.get_integer("Fibers in z");
-    box.ds             = prm.get_double("Node spacing");
-    box.n_compartments = prm.get_integer("Compartments");
-    box.nmj_fraction   = prm.get_double("Junction position");
-    monodomain.stimulus_width = prm.get_double("Stimulus width");
-    stretch                   = prm.get_double("Stretch");
-    diffusion_on_deformed     = prm.get("Diffusion geometry") == "deformed";
-    probes.clear();
-    for (const auto &p : dealii::Utilities::split_string_list(prm.get("Probe positions")))
-      probes.push_back(std::stod(p));
-    const std::string which = prm.get("Stimulated compartments");
-    stimulated_compartments.clear();
-    if (which != "all")
-      for (const auto &c : dealii::Utilities::split_string_list(which))
-        {
-          const std::string entry = "Fibers/Stimulated compartments";
-          try
-            {
-              const int k = std::stoi(c);
-              if (k < 0 || k >= static_cast<int>(box.n_compartments))
-                throw std::out_of_range(c);
-              stimulated_compartments.push_back(k);
-            }
-          catch (const std::exception &)
-            {
-              throw InputError(file.where(entry) + "entry '" + entry + "': '" + c + "' is not a compartment " +
-                               "number from 0 to " + std::to_string(box.n_compartments - 1));
-            }
-        }
-    prm.leave_subsection();
-    prm.enter_subsection("Monodomain");
-    monodomain.conductivity         = prm.get_double("Conductivity");
-    monodomain.surface_to_volume    = prm.get_double("Surface to volume ratio");
-    monodomain.splitting            = prm.get("Splitting") == "strang" ? fibers::MonodomainSolver::Splitting::strang
-                                                                      : fibers::MonodomainSolver::Splitting::godunov;
-    monodomain.dt_splitting         = prm.get_double("Splitting time step");
-    monodomain.dt_0d                = prm.get_double("0D time step");
-    monodomain.dt_1d                = prm.get_double("1D time step");
-    monodomain.scheme               = cell::TimeIntegrator::parse_scheme(prm.get("Scheme"));
-    monodomain.activation_threshold = prm.get_double("Activation threshold");
+    stretch               = prm.get_double("Stretch");
+    diffusion_on_deformed = prm.get("Diffusion geometry") == "deformed";
     prm.leave_subsection();
     prm.enter_subsection("Time stepping");
     end_time_ms = prm.get_double("End time");
@@ -193,23 +71,12 @@ namespace myocem::studies
     output_interval_ms = prm.get_double("Output interval");
     prm.leave_subsection();
 
-    try
-      {
-        fibers::MonodomainSolver::check_time_steps(monodomain);
-      }
-    catch (const InputError &e)
-      {
-        throw InputError(file.where("Monodomain/0D time step") + "subsection 'Monodomain': " + e.what());
-      }
     const auto check = [&](bool ok, const std::string &entry, const std::string &what) {
       file.check(ok, entry, what);
     };
-    const double piece = box.length / box.n_compartments;
-    check(!file_fibers.empty() || (box.ds > 0 && box.ds <= 0.5 * piece), "Fibers/Node spacing",
-          "must be > 0 and give at least two elements per compartment fiber");
+    fiber_parameters.check_box(file);
     check(stretch > 0, "Fibers/Stretch", "must be > 0");
-    check(probes.size() == 2 && probes[0] != probes[1], "Fibers/Probe positions", "needs two different positions");
-    const double ratio = output_interval_ms / monodomain.dt_splitting;
+    const double ratio = output_interval_ms / fiber_parameters.monodomain.dt_splitting;
     check(output_interval_ms == 0 || std::fabs(ratio - std::round(ratio)) < 1e-9 * ratio, "Output/Output interval",
           "must be 0 or a whole multiple of the splitting time step");
   }
@@ -222,57 +89,12 @@ namespace myocem::studies
 
     // Whole fibers per rank, in contiguous blocks of the global numbering;
     // on each rank one solver per fiber type (each with its cell model).
-    const auto        all   = file_fibers.empty() ? fibers::make_box_fibers(box) : file_fibers;
-    const std::size_t begin = all.size() * rank / ranks, end = all.size() * (rank + 1) / ranks;
-    struct Group
-    {
-      const cell::CellModel                    *model;
-      std::vector<std::size_t>                  global; // global fiber numbers
-      std::unique_ptr<fibers::MonodomainSolver> solver;
-    };
-    std::vector<Group> groups;
-    for (unsigned type : {1u, 2u})
-      {
-        Group g{type == 1 ? &model_type_1 : &model, {}, nullptr};
-        std::vector<fibers::Fiber> mine;
-        for (std::size_t f = begin; f < end; ++f)
-          if (all[f].type == type)
-            {
-              g.global.push_back(f);
-              mine.push_back(all[f]);
-            }
-        if (mine.empty())
-          continue;
-        g.solver = std::make_unique<fibers::MonodomainSolver>(*g.model, mine, monodomain);
-        g.solver->set_stimulus(stimulus);
-        if (!stimulated_compartments.empty())
-          g.solver->set_firing([this](const fibers::Fiber &f) {
-            return std::find(stimulated_compartments.begin(), stimulated_compartments.end(), f.compartment) !=
-                   stimulated_compartments.end();
-          });
-        if (!discharge_times.empty())
-          for (std::size_t f = 0; f < mine.size(); ++f)
-            {
-              const auto it = discharge_times.find(mine[f].motor_unit);
-              g.solver->set_fiber_stimulus(f, cell::Stimulus::from_times(stimulus.amplitude(), stimulus.duration(),
-                                                                         it == discharge_times.end()
-                                                                           ? std::vector<double>()
-                                                                           : it->second));
-            }
-        g.solver->set_stretch(diffusion_on_deformed ? stretch : 1.0);
-        groups.push_back(std::move(g));
-      }
+    const auto all    = fiber_parameters.make_fibers();
+    auto       groups = fibers::make_fiber_groups(all, model, model_type_1, fiber_parameters, stimulus, rank, ranks);
+    for (auto &g : groups)
+      g.solver->set_stretch(diffusion_on_deformed ? stretch : 1.0);
+    const double resting_sarcomere_length_um = fiber_parameters.resting_sarcomere_length_um;
 
-    // Probes: the nodes nearest to the probe positions (fractions of length).
-    const auto node_at = [](const fibers::Fiber &f, double fraction) {
-      const auto  s    = f.arc_lengths();
-      const double at  = fraction * s.back();
-      std::size_t  best = 0;
-      for (std::size_t i = 0; i < s.size(); ++i)
-        if (std::fabs(s[i] - at) < std::fabs(s[best] - at))
-          best = i;
-      return best;
-    };
     io::TimeseriesWriter csv;
     if (context.is_root())
       csv.open(context.output->file("timeseries.csv"), {"time_ms", "Vm_probe_1_mV", "Vm_probe_2_mV"});
@@ -281,7 +103,7 @@ namespace myocem::studies
     const auto          write_vtu = [&](const double t) {
       io::PolylineData    data;
       std::vector<double> vm_values, gamma_values, length_values, fiber_ids;
-      for (const Group &g : groups)
+      for (const auto &g : groups)
         {
           const bool has_gamma = [&] {
             for (unsigned k = 0; k < g.model->n_outputs(); ++k)
@@ -314,19 +136,18 @@ namespace myocem::studies
       vtu.write(t, data);
     };
 
-    const double     dt      = monodomain.dt_splitting;
+    const double     dt      = fiber_parameters.monodomain.dt_splitting;
     const long       n_steps = std::lround(end_time_ms / dt);
     const long       every   = output_interval_ms > 0 ? std::lround(output_interval_ms / dt) : 0;
     ProgressReporter progress(context.log, end_time_ms);
     // timeseries.csv follows global fiber 0, which lives on rank 0.
     const fibers::MonodomainSolver *first = nullptr;
     std::size_t                     p1 = 0, p2 = 0;
-    for (const Group &g : groups)
+    for (const auto &g : groups)
       if (!g.global.empty() && g.global.front() == 0)
         {
           first = g.solver.get();
-          p1    = node_at(first->fiber(0), probes[0]);
-          p2    = node_at(first->fiber(0), probes[1]);
+          std::tie(p1, p2) = fiber_parameters.probe_nodes(first->fiber(0));
         }
     const auto sample = [&](const double t) {
       if (context.is_root() && first)
@@ -338,7 +159,7 @@ namespace myocem::studies
     for (long k = 0; k < n_steps; ++k)
       {
         const double t = (k + 1) * dt;
-        for (Group &g : groups)
+        for (auto &g : groups)
           {
             g.solver->step(k * dt);
             for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
@@ -358,13 +179,13 @@ namespace myocem::studies
     // velocity between the probes, the activation time of the fiber's ends
     // and the fraction of its nodes that were activated.
     std::vector<double> local; // triples (global number, velocity, end time, fraction)
-    for (const Group &g : groups)
+    for (const auto &g : groups)
       for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
         {
           const auto &fiber = g.solver->fiber(f);
           const auto  s     = fiber.arc_lengths();
           const auto &ta    = g.solver->activation_times(f);
-          const std::size_t a = node_at(fiber, probes[0]), b = node_at(fiber, probes[1]);
+          const auto [a, b] = fiber_parameters.probe_nodes(fiber);
           const double      fraction =
             std::count_if(ta.begin(), ta.end(), [](double x) { return !std::isnan(x); }) / double(ta.size());
           local.insert(local.end(), {double(g.global[f]), std::fabs(s[b] - s[a]) / std::fabs(ta[b] - ta[a]) * 10.0,

@@ -19,19 +19,11 @@ namespace myocem::studies
   void PassiveStretchStudy::declare_parameters(dealii::ParameterHandler &prm)
   {
     mechanics::TransverselyIsotropicMuscle::declare_parameters(prm);
+    mechanics::QuasiStaticSolver::declare_parameters(prm);
     prm.enter_subsection("Geometry");
-    prm.declare_entry("Length", "4", dealii::Patterns::Double(0), "Along the fibers (x), cm.");
-    prm.declare_entry("Width", "2", dealii::Patterns::Double(0), "y, cm.");
-    prm.declare_entry("Height", "2", dealii::Patterns::Double(0), "z, cm.");
-    prm.declare_entry("Cells", "4, 2, 2", dealii::Patterns::List(dealii::Patterns::Integer(1), 3, 3),
-                      "Hexahedra along x, y, z (Taylor-Hood Q2-Q1 elements).");
     prm.declare_entry("Refinements", "0", dealii::Patterns::List(dealii::Patterns::Integer(0, 4)),
                       "Mesh levels to run: level k has 2^k times the cells in each direction. Several "
                       "give a mesh-convergence table; the summary's main figures are the finest level's.");
-    prm.declare_entry("Boundary conditions", "sliding ends", dealii::Patterns::Selection("sliding ends|clamped ends"),
-                      "sliding ends: the paper's (end faces constrain the displacement along the fibers "
-                      "only, symmetry on y = 0 and z = 0; homogeneous exact solution); clamped ends: both "
-                      "end faces fully fixed (non-homogeneous).");
     prm.leave_subsection();
     prm.enter_subsection("Passive stretch");
     prm.declare_entry("Stretches", "0.75, 0.76, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.35, 1.375, 1.4",
@@ -39,33 +31,23 @@ namespace myocem::studies
                       "Fiber stretches lambda of the end face, in any order.");
     prm.declare_entry("Maximum increment", "0.05", dealii::Patterns::Double(0),
                       "Largest stretch increment of a load step on the way to a stretch.");
-    prm.declare_entry("Newton tolerance", "1e-10", dealii::Patterns::Double(0),
-                      "Residual reduction at which Newton stops.");
     prm.leave_subsection();
   }
 
   void PassiveStretchStudy::parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file)
   {
     material.parse_parameters(prm);
+    geometry = mechanics::QuasiStaticSolver::parse_parameters(prm, file);
     prm.enter_subsection("Geometry");
-    geometry.length = prm.get_double("Length");
-    geometry.width  = prm.get_double("Width");
-    geometry.height = prm.get_double("Height");
-    const auto cells = dealii::Utilities::split_string_list(prm.get("Cells"));
-    geometry.cells_x = std::stoi(cells[0]);
-    geometry.cells_y = std::stoi(cells[1]);
-    geometry.cells_z = std::stoi(cells[2]);
     refinements.clear();
     for (const auto &r : dealii::Utilities::split_string_list(prm.get("Refinements")))
       refinements.push_back(std::stoi(r));
-    geometry.clamped_ends = prm.get("Boundary conditions") == "clamped ends";
     prm.leave_subsection();
     prm.enter_subsection("Passive stretch");
     stretches.clear();
     for (const auto &s : dealii::Utilities::split_string_list(prm.get("Stretches")))
       stretches.push_back(std::stod(s));
-    max_increment             = prm.get_double("Maximum increment");
-    geometry.newton_tolerance = prm.get_double("Newton tolerance");
+    max_increment = prm.get_double("Maximum increment");
     prm.leave_subsection();
     file.check(!stretches.empty() && *std::min_element(stretches.begin(), stretches.end()) > 0,
                "Passive stretch/Stretches", "needs stretches > 0");
@@ -74,8 +56,6 @@ namespace myocem::studies
 
   void PassiveStretchStudy::run(const RunContext &context)
   {
-    if (!context.is_root())
-      return; // the serial mechanics solver runs on rank 0
     // Per mesh level: up from lambda = 1 through the stretches above 1, and
     // down from the reference state through those below, in load steps of at
     // most the maximum increment.
@@ -88,6 +68,7 @@ namespace myocem::studies
         g.cells_x <<= level;
         g.cells_y <<= level;
         g.cells_z <<= level;
+        g.global_refinements = level; // of a mesh file
         stress.clear();
         double dofs = 0, balance = 0;
         for (const int direction : {+1, -1})
@@ -133,6 +114,8 @@ namespace myocem::studies
         per_level_j.push_back(j);
       }
 
+    if (!context.is_root())
+      return;
     // body.pvd: the deformed body per stretch, in increasing stretch (ParaView's "time").
     std::sort(series.begin(), series.end());
     std::string pvd = "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n";

@@ -1,5 +1,7 @@
 // The mixed u-p solver against the closed-form homogeneous uniaxial stretch.
 #include <myocem/mechanics/material.h>
+#include <myocem/base/input_error.h>
+#include <myocem/mechanics/material_points.h>
 #include <myocem/mechanics/quasi_static_solver.h>
 
 #include <gtest/gtest.h>
@@ -90,4 +92,92 @@ TEST(Mechanics, ActiveStressAddsPmaxGamma)
   for (int k = 1; k <= 4; ++k)
     solver.solve_stretch(1 + 0.2 * k / 4.0);
   EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(1.2) + 0.5 * m.p_max, 1e-8);
+}
+
+TEST(Mechanics, EndForceGivesTheHomogeneousStretch)
+{
+  // A dead load P11(1.2) A0 on the released end face (isotonic): the
+  // specimen takes the stretch 1.2 of the closed form.
+  const TransverselyIsotropicMuscle m;
+  QuasiStaticSolver                 solver(m, small_box());
+  const double                      force = m.uniaxial_nominal_stress(1.2) * solver.cross_section();
+  for (int k = 1; k <= 4; ++k)
+    solver.solve_end_force(force * k / 4.0);
+  EXPECT_NEAR(solver.end_displacement(), 0.2 * solver.specimen_length(), 1e-8);
+  EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(1.2), 1e-8);
+  EXPECT_NEAR(solver.reaction_force_at_start(), -force, 1e-8);
+  // Back to displacement control from there: nothing moves.
+  EXPECT_LE(solver.solve_stretch(1.2), 1u);
+}
+
+TEST(Mechanics, IterativeSolverAgreesWithTheDirectOne)
+{
+  const TransverselyIsotropicMuscle m;
+  double                            stress[2];
+  for (const int iterative : {0, 1})
+    {
+      auto p          = small_box();
+      p.clamped_ends  = true; // non-homogeneous, so that the solve matters
+      p.linear_solver = iterative ? QuasiStaticSolver::LinearSolver::iterative : QuasiStaticSolver::LinearSolver::direct;
+      p.linear_tolerance = 1e-10;
+      QuasiStaticSolver solver(m, p);
+      solver.set_active_stress([](const dealii::Point<3> &x) { return 0.1 * x[0]; });
+      for (int k = 1; k <= 4; ++k)
+        solver.solve_stretch(1 + 0.2 * k / 4.0);
+      stress[iterative] = solver.nominal_stress();
+      EXPECT_NEAR(solver.reaction_force() + solver.reaction_force_at_start(), 0.0, 1e-8);
+    }
+  EXPECT_NEAR(stress[1], stress[0], 1e-8 * std::fabs(stress[0]));
+}
+
+TEST(Mechanics, GmshMeshGivesTheClosedForm)
+{
+  // meshes/specimen_4x2x2.msh: physical surfaces 1 (x = 0), 2 (x = L),
+  // 3 (y = 0), 5 (z = 0).
+  const TransverselyIsotropicMuscle m;
+  QuasiStaticSolver::Parameters     p;
+  p.mesh_file       = MYOCEM_SOURCE_DIR "/meshes/specimen_4x2x2.msh";
+  p.start_face      = 1;
+  p.end_face        = 2;
+  p.symmetry_face_y = 3;
+  p.symmetry_face_z = 5;
+  QuasiStaticSolver solver(m, p);
+  EXPECT_NEAR(solver.cross_section(), 4.0, 1e-12);
+  EXPECT_NEAR(solver.specimen_length(), 4.0, 1e-12);
+  for (int k = 1; k <= 4; ++k)
+    solver.solve_stretch(1 + 0.2 * k / 4.0);
+  EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(1.2), 1e-9 * m.uniaxial_nominal_stress(1.2));
+}
+
+TEST(Mechanics, MissingBoundaryIdIsAnInputError)
+{
+  const TransverselyIsotropicMuscle m;
+  auto                              p = small_box();
+  p.end_face                          = 7;
+  EXPECT_THROW(QuasiStaticSolver(m, p), myocem::InputError);
+}
+
+TEST(Mechanics, MaterialPointsSeeTheHomogeneousStretch)
+{
+  const TransverselyIsotropicMuscle m;
+  QuasiStaticSolver                 solver(m, small_box());
+  for (int k = 1; k <= 4; ++k)
+    solver.solve_stretch(1 + 0.2 * k / 4.0);
+  // Inside, on an interior face, on the end faces and on an edge.
+  const std::vector<dealii::Point<3>> points{{0.3, 0.7, 1.1}, {2.0, 1.0, 1.0}, {0.0, 0.5, 0.5},
+                                             {4.0, 1.5, 0.2}, {4.0, 2.0, 2.0}};
+  const MaterialPoints                probe(solver, points);
+  const auto                          k      = probe.evaluate();
+  const double                        across = 1 / std::sqrt(1.2);
+  ASSERT_EQ(k.size(), points.size());
+  for (std::size_t i = 0; i < points.size(); ++i)
+    {
+      EXPECT_NEAR(k[i].u[0], 0.2 * points[i][0], 1e-9);
+      EXPECT_NEAR(k[i].u[1], (across - 1) * points[i][1], 1e-9);
+      EXPECT_NEAR(k[i].F[0][0], 1.2, 1e-9);
+      EXPECT_NEAR(k[i].F[1][1], across, 1e-9);
+      EXPECT_NEAR(k[i].F[0][1], 0.0, 1e-9);
+      EXPECT_NEAR(fiber_stretch(k[i].F, dealii::Tensor<1, 3>({1.0, 0.0, 0.0})), 1.2, 1e-9);
+    }
+  EXPECT_THROW(MaterialPoints(solver, {dealii::Point<3>(4.5, 1, 1)}), myocem::RunError);
 }

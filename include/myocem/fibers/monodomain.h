@@ -78,10 +78,14 @@ namespace myocem::fibers
     void step(double t);
 
     std::size_t         n_fibers() const { return fibers.size(); }
+    double              splitting_time_step() const { return parameters.dt_splitting; }
     const Fiber        &fiber(std::size_t f) const { return fibers[f]; }
     std::size_t         n_nodes(std::size_t f) const { return fibers[f].nodes.size(); }
     double              membrane_potential(std::size_t f, std::size_t node) const;
     const cell::CellBatch &cells(std::size_t f) const { return *batches[f]; }
+    /// The states and inputs of fiber @p f's cells (e.g. to set the
+    /// sarcomere length and velocity inputs from the mechanics).
+    cell::CellBatch &cells(std::size_t f) { return *batches[f]; }
     /// First time (ms) Vm of a node crossed the threshold upwards, NaN if never.
     const std::vector<double> &activation_times(std::size_t f) const { return activation[f]; }
     /// Evaluates the model's outputs of fiber @p f (one array per output, stride ld).

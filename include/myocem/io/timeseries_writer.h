@@ -25,6 +25,7 @@ namespace myocem::io
     void close();
 
     std::size_t n_columns() const { return columns.size(); }
+    bool        is_open() const { return out.is_open(); }
 
   private:
     std::string              path;

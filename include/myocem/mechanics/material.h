@@ -20,7 +20,9 @@ namespace myocem::mechanics
    * stress without the hydrostatic part, S(C) (the solver adds −p J C⁻¹), as
    * a function of the right Cauchy–Green tensor C, the referential fiber
    * direction a0 and the normalized active stress gamma. Stresses in kPa.
-   * Differentiated automatically (Sacado) for the consistent tangent.
+   * Differentiated automatically (Sacado) for the consistent tangent;
+   * gamma is a differentiated number too, since the coupled model lets it
+   * depend on the fiber stretch within a step (the cross-bridges' stiffness).
    */
   class Material
   {
@@ -28,7 +30,7 @@ namespace myocem::mechanics
     virtual ~Material() = default;
     virtual dealii::Tensor<2, 3, ADNumber> stress(const dealii::Tensor<2, 3, ADNumber> &C,
                                                   const dealii::Tensor<1, 3>           &a0,
-                                                  double                                gamma) const = 0;
+                                                  const ADNumber                       &gamma) const = 0;
     /// The pressure (kPa) at which S - p C^-1 vanishes at F = I.
     virtual double reference_pressure() const = 0;
     /// Shear modulus mu (kPa) at F = I, for scaling the pressure block.
@@ -51,7 +53,7 @@ namespace myocem::mechanics
     void        parse_parameters(dealii::ParameterHandler &prm);
 
     dealii::Tensor<2, 3, ADNumber> stress(const dealii::Tensor<2, 3, ADNumber> &C,
-                                          const dealii::Tensor<1, 3> &a0, double gamma) const override;
+                                          const dealii::Tensor<1, 3> &a0, const ADNumber &gamma) const override;
     double                         reference_pressure() const override { return 2 * c10 + 4 * c01; }
     double                         shear_modulus() const override { return 2 * (c10 + c01); }
 

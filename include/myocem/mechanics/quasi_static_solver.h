@@ -3,112 +3,222 @@
 
 #include <myocem/mechanics/material.h>
 
+#include <deal.II/base/index_set.h>
+#include <deal.II/base/point.h>
 #include <deal.II/base/tensor.h>
 #include <deal.II/base/timer.h>
+#include <deal.II/distributed/tria.h>
 #include <deal.II/dofs/dof_handler.h>
 #include <deal.II/fe/fe_system.h>
-#include <deal.II/grid/tria.h>
 #include <deal.II/lac/affine_constraints.h>
-#include <deal.II/lac/sparse_matrix.h>
-#include <deal.II/lac/sparsity_pattern.h>
-#include <deal.II/lac/vector.h>
+#include <deal.II/lac/trilinos_sparse_matrix.h>
+#include <deal.II/lac/trilinos_vector.h>
 
+#include <mpi.h>
+
+#include <functional>
 #include <iosfwd>
+#include <memory>
 #include <string>
 #include <vector>
 
+namespace dealii
+{
+  class ParameterHandler;
+  class SolverControl;
+  namespace TrilinosWrappers
+  {
+    class SolverDirect;
+  }
+} // namespace dealii
+
+namespace myocem
+{
+  class ParameterFile;
+}
+
 namespace myocem::mechanics
 {
+  class BlockPreconditioner;
+
   /**
-   * Quasi-static finite elasticity of an incompressible, transversely
-   * isotropic box (div P = 0, no inertia), mixed displacement–pressure
-   * (Taylor–Hood Q2–Q1) on hexahedra, following step-44's notation:
+   * Quasi-static finite elasticity of incompressible, transversely isotropic
+   * muscle tissue (div P = 0, no inertia), mixed displacement–pressure
+   * (Taylor–Hood Q2–Q1) on hexahedra, in step-44's notation
    *
-   *   R_u = ∫ F (S(C) − p J C⁻¹) : ∇δu dV = 0,   R_p = −∫ (J − 1) δp dV = 0,
+   *   R_u = ∫ F (S(C) − p J C⁻¹) : ∇δu dV − ∫ t0 · δu dA = 0,
+   *   R_p = −∫ (J − 1) δp dV = 0,
    *
-   * Newton–Raphson with the consistent tangent from automatic
-   * differentiation (Sacado) of the cell residual, a backtracking line
-   * search on the residual norm, and a sparse direct solve (UMFPACK; the
-   * pressure block of the tangent is zero, so the system is indefinite).
+   * on a parallel::distributed::Triangulation with Trilinos matrices and
+   * vectors. Newton–Raphson with the consistent tangent (dP/dF by Sacado at
+   * each quadrature point, contracted with the shape gradients), a
+   * backtracking line search on |R|, and either
+   *  - a sparse direct solve (Amesos: KLU, or MUMPS in parallel), the
+   *    factorization kept while it still reduces |R| tenfold per iteration;
+   *  - or GMRES with a block-diagonal preconditioner: AMG on the displacement
+   *    block and the lumped pressure mass matrix scaled by 1/μ (the Schur
+   *    complement of an incompressible solid is spectrally close to −M_p/μ).
+   * The pressure block of the tangent is zero, so step-44's condensation and
+   * CG do not apply.
    *
-   * The box [0, L] x [0, W] x [0, H] (cm) has the fibers along x. Boundary
-   * conditions of the paper's experiments: on both end faces (x = 0, x = L)
-   * only the displacement along the fibers is prescribed (0 and (λ − 1) L),
-   * and the normal displacement vanishes on the faces y = 0 and z = 0
-   * (symmetry). This version is serial; MPI comes with the coupled model.
+   * The specimen's axis is x: the fibers run mostly along x and the end
+   * faces (boundary ids `start face`, `end face`) are normal to it. On the
+   * end faces only u_x is prescribed (the paper's Section 3.2), or the end
+   * face carries a force along x (dead load, isotonic contraction); the
+   * normal displacement vanishes on two lateral symmetry faces (normals y
+   * and z). Optionally both end faces are fully clamped. The body is a box
+   * [0, L] x [0, W] x [0, H] (cm, colorized ids 0 x = 0, 1 x = L, 2 y = 0,
+   * 3 y = W, 4 z = 0, 5 z = H) or a Gmsh mesh with these ids as physical
+   * surface tags.
    */
   class QuasiStaticSolver
   {
   public:
-    struct Parameters
+    enum class LinearSolver
     {
-      double   length = 4, width = 2, height = 2; ///< cm
-      unsigned cells_x = 4, cells_y = 2, cells_z = 2;
-      double   newton_tolerance = 1e-10; ///< on the residual, relative to the first one of a load step
-      unsigned max_newton_iterations = 30;
-      /// false: the paper's conditions (end faces constrain u_x only,
-      /// symmetry on y = 0 and z = 0); true: both end faces fully clamped
-      /// (a non-homogeneous solution).
-      bool clamped_ends = false;
-      /// Keep a factorization while it still reduces the residual tenfold
-      /// per iteration (modified Newton); false: full Newton, quadratic.
-      bool reuse_factorization = true;
+      direct,
+      iterative
     };
 
-    QuasiStaticSolver(const Material &material, const Parameters &p);
+    struct Parameters
+    {
+      std::string mesh_file; ///< Gmsh .msh (cm); empty: the box below
+      double      length = 4, width = 2, height = 2; ///< cm
+      unsigned    cells_x = 4, cells_y = 2, cells_z = 2;
+      unsigned    global_refinements = 0; ///< of a mesh file
+      unsigned    start_face = 0, end_face = 1, symmetry_face_y = 2, symmetry_face_z = 4; ///< boundary ids
+      /// a0(X), normalized by the solver; constant (1, 0, 0) if empty.
+      std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)> fiber_direction;
+      double   newton_tolerance      = 1e-10; ///< on |R|, relative to the first one of a load step (or 1)
+      unsigned max_newton_iterations = 30;
+      /// false: the paper's conditions (end faces constrain u_x only,
+      /// symmetry faces); true: both end faces fully clamped (non-homogeneous).
+      bool clamped_ends = false;
+      /// Keep a factorization (or preconditioner) while it still reduces the
+      /// residual tenfold per iteration, also across load steps (modified
+      /// Newton); false: a new tangent every iteration, quadratic.
+      bool         reuse_factorization = true;
+      /// A kept factorization is renewed once an iteration reduces |R| by
+      /// less than this factor.
+      double       refactorization_threshold = 0.3;
+      LinearSolver linear_solver       = LinearSolver::direct;
+      std::string  direct_solver       = "Amesos_Mumps"; ///< an Amesos package
+      double       linear_tolerance    = 1e-8;         ///< GMRES, relative to |rhs|
+    };
 
-    /// Moves the end face to stretch @p lambda (from the current state) and
+    /// Declares subsection "Mechanics" (solver) and the geometry entries of
+    /// subsection "Geometry"; parse() reads them back.
+    static void       declare_parameters(dealii::ParameterHandler &prm);
+    static Parameters parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file);
+
+    QuasiStaticSolver(const Material &material, const Parameters &p, MPI_Comm comm = MPI_COMM_WORLD);
+    ~QuasiStaticSolver();
+
+    /// Moves the end face to stretch @p lambda of the specimen's length and
     /// solves; returns the Newton iterations. Throws RunError if Newton fails.
     unsigned solve_stretch(double lambda, std::ostream *log = nullptr);
+    /// The same with the end face's axial displacement in cm.
+    unsigned solve_end_displacement(double u_end, std::ostream *log = nullptr);
+    /// Releases u_x of the end face and loads it with the axial force @p
+    /// force (kPa cm², a dead load spread uniformly over its initial area).
+    unsigned solve_end_force(double force, std::ostream *log = nullptr);
 
-    /// Reaction force along the fibers on the end face x = L, from the
-    /// assembled residual without constraints (kPa cm^2).
+    /// Reaction force along x on the end face, from the assembled residual
+    /// without constraints, summed over all ranks (kPa cm² = 0.1 N).
     double reaction_force() const;
-    /// The same on the face x = 0 (equal and opposite at equilibrium).
+    /// The same on the start face (equal and opposite at equilibrium).
     double reaction_force_at_start() const;
+    /// Initial area of the end face, cm².
+    double cross_section() const { return end_area; }
+    /// Initial extent along x, cm.
+    double specimen_length() const { return x_max - x_min; }
     /// Reaction force over the initial cross-section: nominal stress, kPa.
-    double nominal_stress() const { return reaction_force() / (parameters.width * parameters.height); }
+    double nominal_stress() const { return reaction_force() / end_area; }
+    /// Mean axial displacement of the end face, cm.
+    double end_displacement() const;
 
-    /// max |J − 1| over the quadrature points.
-    double max_volume_change() const;
-    std::size_t n_dofs() const { return dof_handler.n_dofs(); }
+    /// max |J − 1| over the quadrature points of all ranks.
+    double                          max_volume_change() const;
+    dealii::types::global_dof_index n_dofs() const { return dof_handler.n_dofs(); }
+    /// Newton iterations and factorizations (or preconditioner setups) so far.
+    unsigned n_factorizations() const { return factorizations; }
+    /// GMRES iterations so far (iterative linear solver).
+    unsigned n_linear_iterations() const { return linear_iterations; }
 
-    /// Writes the deformed body for ParaView (use Warp By Vector on u):
-    /// displacement u (cm), pressure p (kPa), and per cell the averages of
-    /// J, the fiber stretch and the Cauchy stress (kPa).
+    /// A uniform normalized active stress gamma.
+    void set_active_stress(double gamma);
+    /// gamma(X) at the reference position of each quadrature point.
+    void set_active_stress(const std::function<double(const dealii::Point<3> &)> &gamma);
+    /// Reference positions of the quadrature points of the locally owned
+    /// cells, cell after cell: the order of set_active_stress_at_points().
+    const std::vector<dealii::Point<3>> &quadrature_points() const { return q_points; }
+    void set_active_stress_at_points(const std::vector<double> &gamma);
+    /// gamma that depends on the fiber stretch lambda_f at each point within
+    /// the load step, linearized: gamma + slope (lambda_f - lambda_ref).
+    void set_active_stress_at_points(const std::vector<double> &gamma, const std::vector<double> &slope,
+                                     const std::vector<double> &lambda_ref);
+    /// The fiber stretch lambda_f = |F a0| at the quadrature points (order of quadrature_points()).
+    std::vector<double> fiber_stretch_at_points() const;
+
+    /// The mesh, the dofs (u in components 0–2, p in 3) and the ghosted
+    /// solution, for evaluations at material points.
+    const dealii::parallel::distributed::Triangulation<3> &get_triangulation() const { return triangulation; }
+    const dealii::DoFHandler<3>                           &get_dof_handler() const { return dof_handler; }
+    const dealii::TrilinosWrappers::MPI::Vector           &current_solution() const { return ghosted; }
+    MPI_Comm                                               get_communicator() const { return comm; }
+
+    /// Writes the deformed body for ParaView (Warp By Vector on u): u (cm),
+    /// p (kPa), and per cell the averages of J, the fiber stretch, gamma and
+    /// the Cauchy stress (kPa); one .vtu for all ranks (collective).
     void write_vtu(const std::string &filename) const;
 
-    /// Times assembly, factorization and solves in @p timer's sections
-    /// ("assemble tangent", "assemble residual", "factorize", "solve").
+    /// Times the solver's phases in @p timer's sections ("assemble tangent",
+    /// "assemble residual", "factorize", "solve").
     void set_timer(dealii::TimerOutput *t) { timer = t; }
 
-    /// A uniform normalized active stress gamma (until the coupling exists).
-    void set_active_stress(double gamma) { active = gamma; }
-
   private:
-    void   setup();
-    void   make_constraints(double end_displacement);
-    /// Assembles the tangent and the residual; with @p constrained false,
-    /// only the residual, without constraints (for reaction forces).
+    void     setup();
+    void     make_constraints(double end_displacement, bool end_free);
+    unsigned newton(const std::string &what, std::ostream *log);
+    unsigned newton_iterations(const std::string &what, std::ostream *log, bool reuse);
+    /// Assembles the residual (always) and the tangent.
     void   assemble(bool with_matrix);
-    double residual_norm() const;
-    /// Sum of the residual's axial components on a face: its reaction force.
+    void   assemble_pressure_mass();
+    double residual_norm() const { return residual.l2_norm(); }
+    void   factorize();
+    void   solve_linear(dealii::TrilinosWrappers::MPI::Vector &x, const dealii::TrilinosWrappers::MPI::Vector &b);
     double face_reaction(unsigned boundary_id) const;
+    void   update_ghosts();
+    /// gamma at quadrature point @p point as a function of C (see set_active_stress_at_points()).
+    ADNumber active_stress(const dealii::Tensor<2, 3, ADNumber> &C, std::size_t point) const;
 
-    const Material                   &material;
-    Parameters                        parameters;
-    dealii::Triangulation<3>          triangulation;
-    dealii::FESystem<3>               fe;
-    dealii::DoFHandler<3>             dof_handler;
-    dealii::AffineConstraints<double> constraints; ///< homogeneous, for Newton updates
-    dealii::SparsityPattern           sparsity;
-    dealii::SparseMatrix<double>      tangent;
-    dealii::Vector<double>            solution, residual, update;
-    mutable dealii::Vector<double>    unconstrained_residual;
-    std::vector<double>               x_of_axial_dofs; ///< reference x of each dof of u_x (NaN for others)
-    double                            active = 0;
-    double                            lambda = 1;
-    dealii::TimerOutput              *timer  = nullptr;
+    const Material                                 &material;
+    Parameters                                      parameters;
+    MPI_Comm                                        comm;
+    dealii::parallel::distributed::Triangulation<3> triangulation;
+    dealii::FESystem<3>                             fe;
+    dealii::DoFHandler<3>                           dof_handler;
+    dealii::IndexSet                                owned, relevant, owned_u, owned_p;
+    dealii::types::global_dof_index                 n_u = 0;
+    dealii::AffineConstraints<double>               constraints; ///< homogeneous, for Newton updates
+    dealii::TrilinosWrappers::SparseMatrix          tangent, tangent_uu;
+    dealii::TrilinosWrappers::MPI::Vector           solution, ghosted, residual, unconstrained_residual;
+    std::vector<double>                             lumped_pressure_mass; ///< owned p dofs, scaled 1/μ
+    std::vector<std::pair<dealii::types::global_dof_index, double>> axial_dofs; ///< owned u_x dofs, reference x
+    std::vector<dealii::Point<3>>                   q_points;
+    std::vector<dealii::Tensor<1, 3>>               q_fiber_direction;
+    std::vector<double>                             q_gamma, q_gamma_slope, q_lambda_ref;
+    std::vector<dealii::types::global_dof_index>    end_face_axial_dofs; ///< owned, for the end displacement
+    double                                          end_area = 0, x_min = 0, x_max = 0;
+    double                                          traction = 0; ///< on the end face, kPa
+    double                                          end_u    = 0; ///< prescribed end displacement, cm
+    bool                                            end_free = false;
+    std::unique_ptr<dealii::SolverControl>          direct_control;
+    std::unique_ptr<dealii::TrilinosWrappers::SolverDirect> direct;
+    std::unique_ptr<BlockPreconditioner>            preconditioner;
+    bool                                            factorized     = false;
+    unsigned                                        factorizations = 0, linear_iterations = 0;
+    dealii::TimerOutput                            *timer          = nullptr;
   };
 } // namespace myocem::mechanics
 

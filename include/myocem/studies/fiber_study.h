@@ -3,6 +3,7 @@
 
 #include <myocem/cell/cell_model.h>
 #include <myocem/cell/stimulus.h>
+#include <myocem/fibers/fiber_parameters.h>
 #include <myocem/fibers/fiber_set.h>
 #include <myocem/fibers/monodomain.h>
 #include <myocem/studies/study.h>
@@ -35,15 +36,9 @@ namespace myocem::studies
     cell::CellModel                        model;        ///< of type II fibers
     cell::CellModel                        model_type_1; ///< of type I fibers
     cell::Stimulus                         stimulus;
-    fibers::BoxFibers                      box;
-    std::vector<fibers::Fiber>             file_fibers;  ///< from the fiber file, if one is given
-    std::map<unsigned, std::vector<double>> discharge_times; ///< per motor unit, if a file is given
-    fibers::MonodomainSolver::Parameters   monodomain;
-    std::vector<unsigned>                  stimulated_compartments; // empty: all
+    fibers::FiberParameters                fiber_parameters;
     double                                 stretch = 1, end_time_ms = 0, output_interval_ms = 0;
-    double                                 resting_sarcomere_length_um = 2.0;
     bool                                   diffusion_on_deformed = true;
-    std::vector<double>                    probes; // fractions of the fiber length
   };
 } // namespace myocem::studies
 

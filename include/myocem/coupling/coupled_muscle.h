@@ -1,0 +1,128 @@
+#ifndef MYOCEM_COUPLING_COUPLED_MUSCLE_H
+#define MYOCEM_COUPLING_COUPLED_MUSCLE_H
+
+#include <myocem/coupling/fiber_to_tissue.h>
+#include <myocem/fibers/fiber_parameters.h>
+#include <myocem/io/vtu_writer.h>
+#include <myocem/mechanics/material_points.h>
+#include <myocem/mechanics/quasi_static_solver.h>
+
+#include <mpi.h>
+
+#include <iosfwd>
+#include <memory>
+#include <vector>
+
+namespace dealii
+{
+  class TimerOutput;
+}
+
+namespace myocem::coupling
+{
+  /**
+   * The chemo-electro-mechanical muscle: fibers (monodomain with a
+   * half-sarcomere model at every node) embedded in the 3D body, coupled
+   * by a staggered scheme (Heidlauf & Roehrle 2014, Sections 2.1, 2.5). One
+   * step from t to t + dt_3D:
+   *  1. every fiber advances by dt_3D / dt_splitting splitting steps, with
+   *     the sarcomere length l_S = lambda_f l_S0 and the element lengths of
+   *     the deformed fiber from the end of the previous step, and the
+   *     predicted rate: the previous step's increment of lambda_f;
+   *  2. gamma of all nodes, and its sensitivity to the stretch increment
+   *     through the cross-bridge distortions (x1, x2 move by dl_S / 2: the
+   *     attached cross-bridges are stiff springs), are homogenized onto the
+   *     3D quadrature points (FiberToTissue, mesh-independent);
+   *  3. the quasi-static 3D problem is solved at t + dt_3D with gamma
+   *     linearized in the fiber stretch about the predicted one;
+   *  4. lambda_f = |F a0| and u at every fiber node (located once on the
+   *     undeformed mesh) give the new sarcomere lengths, rates and element
+   *     lengths; x1 and x2 are corrected by half the difference of the
+   *     actual and the predicted sarcomere length increments.
+   * Without step 2's sensitivity (lagged kinematics only) the scheme is
+   * unstable for any practical dt_3D: quasi-static tissue with a
+   * velocity-dependent active force under explicit coupling amplifies
+   * errors by about c / (K dt), c the cross-bridges' effective damping and
+   * K the tissue stiffness (doc/coupling.md).
+   * Lagged by one step: l_S in the force-length relation and the
+   * attachment rates during step 1. The coupling residual of a step is max
+   * |actual - predicted increment of lambda_f| over the nodes.
+   *
+   * Fibers are distributed as whole fibers over the ranks, the 3D mesh by
+   * p4est; the gamma of all nodes is summed over the ranks (each node has
+   * one owner, so the sum is exact and independent of the rank count).
+   */
+  class CoupledMuscle
+  {
+  public:
+    struct Parameters
+    {
+      double   dt_3d_ms          = 1.0;
+      unsigned n_nearest_fibers  = 4;
+    };
+
+    CoupledMuscle(mechanics::QuasiStaticSolver &solver, const std::vector<fibers::Fiber> &all_fibers,
+                  const cell::CellModel &type_2_model, const cell::CellModel &type_1_model,
+                  const fibers::FiberParameters &fiber_parameters, const cell::Stimulus &stimulus,
+                  const Parameters &p, MPI_Comm comm);
+
+    /// Takes the fiber kinematics from the current 3D state (after the
+    /// prestretch), with zero rates. Collective.
+    void initialize();
+
+    /// One staggered step from @p t (ms); the end face at @p end_displacement
+    /// (cm) at t + dt. Returns the Newton iterations. Collective.
+    unsigned step(double t, double end_displacement, std::ostream *log);
+
+    double coupling_residual() const { return last_residual; }
+    /// Over all nodes of all ranks, at the current time (um).
+    double min_sarcomere_length() const;
+    double max_sarcomere_length() const;
+    /// Smallest overlap Phi of the force-length relation over all nodes (1 if the model has none).
+    double min_overlap(double t) const;
+
+    /// Conduction velocity (m/s) over the fibers that fired: deformed
+    /// distance between the probes over the difference of their activation
+    /// times; NaN if none fired. Collective.
+    double conduction_velocity() const;
+
+    /// The fibers of this rank on the deformed body with Vm, gamma, l_S.
+    io::PolylineData fiber_output(double t) const;
+
+    void set_timer(dealii::TimerOutput *t) { timer = t; }
+
+  private:
+    struct LocalFiber
+    {
+      fibers::FiberGroup              *group;
+      std::size_t                      index;   ///< in the group's solver
+      std::size_t                      first;   ///< of its nodes among this rank's material points
+      std::size_t                      global_first; ///< of its nodes in the global node numbering
+      std::vector<dealii::Tensor<1, 3>> a0;     ///< reference tangent per node
+      std::vector<double>              lambda;  ///< current fiber stretch per node
+      std::vector<double>              increment; ///< predicted increment of lambda of the running step
+      std::vector<dealii::Point<3>>    x;       ///< deformed positions
+      std::size_t                      probe_a, probe_b;
+      double                           probe_distance = -1; ///< deformed, at the later activation
+    };
+
+    void transfer_kinematics(double dt);
+
+    mechanics::QuasiStaticSolver                  &solver;
+    double                                         l_s0;
+    Parameters                                     parameters;
+    MPI_Comm                                       comm;
+    std::vector<fibers::FiberGroup>                groups;
+    std::vector<LocalFiber>                        local;
+    std::unique_ptr<mechanics::MaterialPoints>     points;
+    std::unique_ptr<FiberToTissue>                 homogenization;
+    std::size_t                                    total_nodes = 0;
+    std::vector<double> node_gamma, node_slope, node_increment, q_gamma, q_slope, q_increment, q_lambda, scratch;
+    /// Stretch perturbation of the sensitivity of gamma.
+    static constexpr double perturbation = 1e-6;
+    double                                         last_residual = 0;
+    dealii::TimerOutput                           *timer         = nullptr;
+  };
+} // namespace myocem::coupling
+
+#endif

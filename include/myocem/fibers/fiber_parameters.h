@@ -1,0 +1,78 @@
+#ifndef MYOCEM_FIBERS_FIBER_PARAMETERS_H
+#define MYOCEM_FIBERS_FIBER_PARAMETERS_H
+
+#include <myocem/cell/cell_model.h>
+#include <myocem/cell/stimulus.h>
+#include <myocem/fibers/fiber_set.h>
+#include <myocem/fibers/monodomain.h>
+
+#include <map>
+#include <memory>
+#include <vector>
+
+namespace dealii
+{
+  class ParameterHandler;
+}
+
+namespace myocem
+{
+  class ParameterFile;
+}
+
+namespace myocem::fibers
+{
+  /**
+   * What the studies with fibers share: subsection "Fibers" (generated box
+   * fibers or a fiber file, compartments, motor units, junctions, probes)
+   * and subsection "Monodomain" (conductivity, splitting, time steps), and
+   * how a monodomain solver is set up from them.
+   */
+  struct FiberParameters
+  {
+    /// @p with_box_extent: declare Length, Width and Height of the box in
+    /// "Fibers" (the coupled study takes them from its "Geometry").
+    static void declare_parameters(dealii::ParameterHandler &prm, bool with_box_extent);
+    void        parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file, bool with_box_extent);
+
+    /// Checks the box fibers once the box's extent is known (InputError).
+    void check_box(const ParameterFile &file) const;
+
+    /// All fibers, in the global numbering.
+    std::vector<Fiber> make_fibers() const;
+
+    /// Stimulus protocol of the solver's fibers: @p stimulus for the
+    /// stimulated compartments, or the discharge times of each fiber's motor
+    /// unit if a discharge file is given.
+    void configure_stimulus(MonodomainSolver &solver, const cell::Stimulus &stimulus) const;
+
+    /// The nodes of @p fiber nearest to the two probe positions.
+    std::pair<std::size_t, std::size_t> probe_nodes(const Fiber &fiber) const;
+
+    BoxFibers                               box;
+    std::vector<Fiber>                      file_fibers; ///< from the fiber file, if one is given
+    std::map<unsigned, std::vector<double>> discharge_times; ///< per motor unit, if a file is given
+    std::vector<unsigned>                   stimulated_compartments; ///< empty: all
+    std::vector<double>                     probes;                  ///< fractions of the fiber length
+    double                                  resting_sarcomere_length_um = 2.0;
+    MonodomainSolver::Parameters            monodomain;
+  };
+
+  /**
+   * The fibers of this rank (whole fibers, a contiguous block of the global
+   * numbering), one monodomain solver per fiber type with that type's cell
+   * model.
+   */
+  struct FiberGroup
+  {
+    const cell::CellModel            *model;
+    std::vector<std::size_t>          global; ///< global fiber numbers
+    std::unique_ptr<MonodomainSolver> solver;
+  };
+
+  std::vector<FiberGroup> make_fiber_groups(const std::vector<Fiber> &all, const cell::CellModel &type_2_model,
+                                            const cell::CellModel &type_1_model, const FiberParameters &parameters,
+                                            const cell::Stimulus &stimulus, unsigned rank, unsigned n_ranks);
+} // namespace myocem::fibers
+
+#endif

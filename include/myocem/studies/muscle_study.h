@@ -1,0 +1,61 @@
+#ifndef MYOCEM_STUDIES_MUSCLE_STUDY_H
+#define MYOCEM_STUDIES_MUSCLE_STUDY_H
+
+#include <myocem/cell/cell_model.h>
+#include <myocem/cell/stimulus.h>
+#include <myocem/fibers/fiber_parameters.h>
+#include <myocem/mechanics/material.h>
+#include <myocem/mechanics/quasi_static_solver.h>
+#include <myocem/studies/study.h>
+
+#include <vector>
+
+namespace myocem::studies
+{
+  /**
+   * The chemo-electro-mechanical muscle (`set Study type = muscle`): fibers
+   * with the half-sarcomere model embedded in the 3D body, coupled by the
+   * staggered scheme of coupling::CoupledMuscle. The paper's protocol
+   * (Section 3.2): the passive prestretch along the fibers by moving the
+   * end face (no simulated time elapses), then the stimulus with the end
+   * face fixed or moving at a constant velocity. Several stretches give a
+   * force-length relation (one simulation each).
+   *
+   * Writes summary.json (peak, passive and active nominal stress, twitch
+   * rise time, stress-time integral, sarcomere length range, conduction
+   * velocity, coupling residual), timeseries.csv (time_ms,
+   * nominal_stress_N_per_cm2, ...) with its PNG plot, and body.pvd /
+   * fibers.pvd for ParaView (the deformed body; Vm, gamma, l_S on the
+   * deformed fibers).
+   */
+  class MuscleStudy : public Study
+  {
+  public:
+    MuscleStudy();
+    static void declare_parameters(dealii::ParameterHandler &prm);
+    void        parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file) override;
+    void        run(const RunContext &context) override;
+
+  private:
+    struct Result
+    {
+      double passive = 0, peak = 0, peak_time = 0, integral = 0, min_ls = 0, max_ls = 0, velocity = 0;
+      double max_residual = 0, max_volume_change = 0, end_time = 0;
+      unsigned steps = 0, newton_iterations = 0;
+    };
+    Result run_one(double stretch, bool write_output, const RunContext &context) const;
+
+    cell::CellModel                          model, model_type_1;
+    cell::Stimulus                           stimulus;
+    fibers::FiberParameters                  fiber_parameters;
+    mechanics::TransverselyIsotropicMuscle   material;
+    mechanics::QuasiStaticSolver::Parameters geometry;
+    std::vector<double>                      stretches;
+    double   max_increment = 0.05, dt_3d = 1, end_time = 200, velocity = 0, velocity_start = 0;
+    double   output_interval = 0, calibration_frequency = 100, calibration_time = 400;
+    bool     stop_at_zero_overlap = false;
+    unsigned n_nearest            = 4;
+  };
+} // namespace myocem::studies
+
+#endif

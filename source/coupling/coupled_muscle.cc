@@ -1,0 +1,287 @@
+#include <myocem/base/input_error.h>
+#include <myocem/coupling/coupled_muscle.h>
+
+#include <deal.II/base/mpi.h>
+#include <deal.II/base/timer.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace myocem::coupling
+{
+  namespace
+  {
+    dealii::Point<3> point(const fibers::Point &p) { return dealii::Point<3>(p[0], p[1], p[2]); }
+
+    std::unique_ptr<dealii::TimerOutput::Scope> scope(dealii::TimerOutput *timer, const char *section)
+    {
+      return timer ? std::make_unique<dealii::TimerOutput::Scope>(*timer, section) : nullptr;
+    }
+  } // namespace
+
+  CoupledMuscle::CoupledMuscle(mechanics::QuasiStaticSolver &s, const std::vector<fibers::Fiber> &all,
+                               const cell::CellModel &type_2_model, const cell::CellModel &type_1_model,
+                               const fibers::FiberParameters &fiber_parameters, const cell::Stimulus &stimulus,
+                               const Parameters &p, const MPI_Comm c)
+    : solver(s)
+    , l_s0(fiber_parameters.resting_sarcomere_length_um)
+    , parameters(p)
+    , comm(c)
+  {
+    for (const auto *m : {&type_2_model, &type_1_model})
+      for (const char *needed : {"gamma"})
+        m->output_index(needed); // InputError naming the model if it has no active stress
+    groups = fibers::make_fiber_groups(all, type_2_model, type_1_model, fiber_parameters, stimulus,
+                                       dealii::Utilities::MPI::this_mpi_process(comm),
+                                       dealii::Utilities::MPI::n_mpi_processes(comm));
+    std::vector<std::size_t> global_first(all.size() + 1, 0);
+    for (std::size_t f = 0; f < all.size(); ++f)
+      global_first[f + 1] = global_first[f] + all[f].nodes.size();
+    total_nodes = global_first.back();
+
+    // This rank's fiber nodes are its material points, fiber after fiber.
+    std::vector<dealii::Point<3>> reference;
+    for (auto &g : groups)
+      for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
+        {
+          const auto &fiber = g.solver->fiber(f);
+          LocalFiber  lf{&g, f, reference.size(), global_first[g.global[f]], {}, {}, {}, {}, 0, 0};
+          const std::size_t n = fiber.nodes.size();
+          for (std::size_t i = 0; i < n; ++i)
+            {
+              // Tangent by central differences (one-sided at the ends).
+              const auto d = point(fiber.nodes[std::min(i + 1, n - 1)]) - point(fiber.nodes[i > 0 ? i - 1 : 0]);
+              lf.a0.push_back(d / d.norm());
+              reference.push_back(point(fiber.nodes[i]));
+            }
+          lf.lambda.assign(n, 1.0);
+          lf.increment.assign(n, 0.0);
+          lf.x.assign(n, dealii::Point<3>());
+          std::tie(lf.probe_a, lf.probe_b) = fiber_parameters.probe_nodes(fiber);
+          local.push_back(lf);
+        }
+    points = std::make_unique<mechanics::MaterialPoints>(solver, reference);
+    homogenization = std::make_unique<FiberToTissue>(all, solver.quadrature_points(), parameters.n_nearest_fibers);
+    node_gamma.assign(total_nodes, 0.0);
+    node_slope.assign(total_nodes, 0.0);
+    node_increment.assign(total_nodes, 0.0);
+  }
+
+  void CoupledMuscle::initialize()
+  {
+    transfer_kinematics(0);
+    for (auto &lf : local)
+      std::fill(lf.increment.begin(), lf.increment.end(), 0.0);
+    q_lambda      = solver.fiber_stretch_at_points();
+    last_residual = 0;
+  }
+
+  void CoupledMuscle::transfer_kinematics(const double dt)
+  {
+    const auto timing     = scope(timer, "transfer kinematics");
+    const auto kinematics = points->evaluate();
+    double     residual   = 0;
+    for (auto &lf : local)
+      {
+        auto             &solver_1d = *lf.group->solver;
+        cell::CellBatch  &cells     = solver_1d.cells(lf.index);
+        const auto       &model     = *lf.group->model;
+        const unsigned    length = model.input_index("sarcomere length"), velocity = model.input_index("sarcomere velocity");
+        const unsigned    x1 = model.state_index("x1"), x2 = model.state_index("x2");
+        const auto       &fiber     = solver_1d.fiber(lf.index);
+        for (std::size_t i = 0; i < lf.lambda.size(); ++i)
+          {
+            const auto  &k         = kinematics[lf.first + i];
+            const double lambda    = mechanics::fiber_stretch(k.F, lf.a0[i]);
+            const double increment = lambda - lf.lambda[i];
+            if (dt > 0)
+              {
+                // The cells moved their distortions by the predicted
+                // increment; the actual one differs by this much.
+                const double correction = 0.5 * (increment - lf.increment[i]) * l_s0; // um
+                cells.state(x1, i) += correction;
+                cells.state(x2, i) += correction;
+                residual        = std::max(residual, std::fabs(increment - lf.increment[i]));
+                lf.increment[i] = increment; // the prediction of the next step
+              }
+            cells.input(length, i)   = lambda * l_s0;                              // um
+            cells.input(velocity, i) = dt > 0 ? lf.increment[i] / dt * l_s0 : 0.0; // um/ms
+            lf.lambda[i]             = lambda;
+            lf.x[i]                  = point(fiber.nodes[i]) + k.u;
+          }
+        // The action potential travels on the deformed fiber.
+        std::vector<double> h(lf.x.size() - 1);
+        for (std::size_t e = 0; e < h.size(); ++e)
+          h[e] = lf.x[e + 1].distance(lf.x[e]);
+        solver_1d.set_element_lengths(lf.index, h);
+        // The deformed distance between the probes once both have fired.
+        const auto &ta = solver_1d.activation_times(lf.index);
+        if (lf.probe_distance < 0 && !std::isnan(ta[lf.probe_a]) && !std::isnan(ta[lf.probe_b]))
+          {
+            double d = 0;
+            for (std::size_t e = std::min(lf.probe_a, lf.probe_b); e < std::max(lf.probe_a, lf.probe_b); ++e)
+              d += h[e];
+            lf.probe_distance = d;
+          }
+      }
+    last_residual = dealii::Utilities::MPI::max(residual, comm);
+  }
+
+  unsigned CoupledMuscle::step(const double t, const double end_displacement, std::ostream *log)
+  {
+    {
+      const auto timing = scope(timer, "fibers (0D + 1D)");
+      for (auto &g : groups)
+        {
+          const double ds      = g.solver->splitting_time_step();
+          const long   n_steps = std::lround(parameters.dt_3d_ms / ds);
+          for (long k = 0; k < n_steps; ++k)
+            g.solver->step(t + k * ds);
+        }
+    }
+    {
+      const auto timing = scope(timer, "homogenize gamma");
+      std::fill(node_gamma.begin(), node_gamma.end(), 0.0);
+      std::fill(node_slope.begin(), node_slope.end(), 0.0);
+      std::fill(node_increment.begin(), node_increment.end(), 0.0);
+      const double t_end = t + parameters.dt_3d_ms;
+      for (const auto &lf : local)
+        {
+          auto          &s1d   = *lf.group->solver;
+          auto          &cells = s1d.cells(lf.index);
+          const auto    &model = *lf.group->model;
+          const unsigned gamma = model.output_index("gamma"), length = model.input_index("sarcomere length");
+          const unsigned x1 = model.state_index("x1"), x2 = model.state_index("x2");
+          const std::size_t ld = cells.ld(), n = lf.lambda.size();
+          s1d.outputs(lf.index, t_end, scratch);
+          for (std::size_t i = 0; i < n; ++i)
+            {
+              const double g = scratch[gamma * ld + i];
+              if (!std::isfinite(g))
+                throw RunError("gamma is not finite at t = " + std::to_string(t_end) + " ms at fiber node " +
+                               std::to_string(i) + " of fiber " + std::to_string(lf.group->global[lf.index]) +
+                               "; try smaller time steps");
+              node_gamma[lf.global_first + i]     = g;
+              node_increment[lf.global_first + i] = lf.increment[i];
+            }
+          // d gamma / d lambda within the step: x1, x2 and l_S moved by a
+          // small stretch, gamma evaluated, the states put back.
+          const double dl = perturbation * l_s0;
+          for (std::size_t i = 0; i < n; ++i)
+            {
+              cells.state(x1, i) += 0.5 * dl;
+              cells.state(x2, i) += 0.5 * dl;
+              cells.input(length, i) += dl;
+            }
+          s1d.outputs(lf.index, t_end, scratch);
+          for (std::size_t i = 0; i < n; ++i)
+            {
+              cells.state(x1, i) -= 0.5 * dl;
+              cells.state(x2, i) -= 0.5 * dl;
+              cells.input(length, i) -= dl;
+              node_slope[lf.global_first + i] = (scratch[gamma * ld + i] - node_gamma[lf.global_first + i]) / perturbation;
+            }
+        }
+      // Each node has one owner: the sums over the ranks are exact.
+      for (auto *v : {&node_gamma, &node_slope, &node_increment})
+        MPI_Allreduce(MPI_IN_PLACE, v->data(), v->size(), MPI_DOUBLE, MPI_SUM, comm);
+      homogenization->apply(node_gamma, q_gamma);
+      homogenization->apply(node_slope, q_slope);
+      homogenization->apply(node_increment, q_increment);
+      for (std::size_t q = 0; q < q_increment.size(); ++q)
+        q_increment[q] += q_lambda[q]; // the predicted lambda_f at the end of the step
+      solver.set_active_stress_at_points(q_gamma, q_slope, q_increment);
+    }
+    const unsigned iterations = solver.solve_end_displacement(end_displacement, log);
+    transfer_kinematics(parameters.dt_3d_ms);
+    q_lambda = solver.fiber_stretch_at_points();
+    return iterations;
+  }
+
+  double CoupledMuscle::min_sarcomere_length() const
+  {
+    double v = std::numeric_limits<double>::max();
+    for (const auto &lf : local)
+      for (const double l : lf.lambda)
+        v = std::min(v, l * l_s0);
+    return dealii::Utilities::MPI::min(v, comm);
+  }
+
+  double CoupledMuscle::max_sarcomere_length() const
+  {
+    double v = -std::numeric_limits<double>::max();
+    for (const auto &lf : local)
+      for (const double l : lf.lambda)
+        v = std::max(v, l * l_s0);
+    return dealii::Utilities::MPI::max(v, comm);
+  }
+
+  double CoupledMuscle::min_overlap(const double t) const
+  {
+    double              v = 1;
+    std::vector<double> values;
+    for (const auto &lf : local)
+      {
+        const auto &model = *lf.group->model;
+        unsigned    phi   = 0;
+        try
+          {
+            phi = model.output_index("Phi");
+          }
+        catch (const InputError &)
+          {
+            continue;
+          }
+        lf.group->solver->outputs(lf.index, t, values);
+        const std::size_t ld = lf.group->solver->cells(lf.index).ld();
+        for (std::size_t i = 0; i < lf.lambda.size(); ++i)
+          v = std::min(v, values[phi * ld + i]);
+      }
+    return dealii::Utilities::MPI::min(v, comm);
+  }
+
+  double CoupledMuscle::conduction_velocity() const
+  {
+    double sum = 0, count = 0;
+    for (const auto &lf : local)
+      {
+        const auto &ta = lf.group->solver->activation_times(lf.index);
+        if (lf.probe_distance > 0 && ta[lf.probe_a] != ta[lf.probe_b])
+          {
+            sum += lf.probe_distance / std::fabs(ta[lf.probe_b] - ta[lf.probe_a]) * 10.0; // cm/ms -> m/s
+            count += 1;
+          }
+      }
+    sum   = dealii::Utilities::MPI::sum(sum, comm);
+    count = dealii::Utilities::MPI::sum(count, comm);
+    return count > 0 ? sum / count : std::nan("");
+  }
+
+  io::PolylineData CoupledMuscle::fiber_output(const double t) const
+  {
+    io::PolylineData    data;
+    std::vector<double> vm, gamma, length, fiber_number, values;
+    for (const auto &lf : local)
+      {
+        const auto &s1d = *lf.group->solver;
+        s1d.outputs(lf.index, t, values);
+        const std::size_t ld = s1d.cells(lf.index).ld();
+        const unsigned    g  = lf.group->model->output_index("gamma");
+        data.line_sizes.push_back(lf.x.size());
+        for (std::size_t i = 0; i < lf.x.size(); ++i)
+          {
+            data.points.push_back({{lf.x[i][0], lf.x[i][1], lf.x[i][2]}});
+            vm.push_back(s1d.membrane_potential(lf.index, i));
+            gamma.push_back(values[g * ld + i]);
+            length.push_back(lf.lambda[i] * l_s0);
+            fiber_number.push_back(lf.group->global[lf.index]);
+          }
+      }
+    data.fields.emplace_back("Vm_mV", vm);
+    data.fields.emplace_back("gamma", gamma);
+    data.fields.emplace_back("sarcomere_length_um", length);
+    data.fields.emplace_back("fiber", fiber_number);
+    return data;
+  }
+} // namespace myocem::coupling

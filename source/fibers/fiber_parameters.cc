@@ -1,0 +1,247 @@
+#include <myocem/base/input_error.h>
+#include <myocem/base/parameter_file.h>
+#include <myocem/fibers/fiber_parameters.h>
+
+#include <deal.II/base/parameter_handler.h>
+#include <deal.II/base/utilities.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace myocem::fibers
+{
+  void FiberParameters::declare_parameters(dealii::ParameterHandler &prm, const bool with_box_extent)
+  {
+    prm.enter_subsection("Fibers");
+    prm.declare_entry("Geometry", "box", dealii::Patterns::Selection("box|file"),
+                      "box: fibers generated for the box; file: read from `Fiber file`.");
+    prm.declare_entry("Fiber file", "", dealii::Patterns::FileName(),
+                      "Fibers in myocem's text format (doc/fibers.md), relative to the .prm file.");
+    prm.declare_entry("Fiber type", "2", dealii::Patterns::Integer(1, 2),
+                      "Type of the generated fibers: 1 (slow twitch) or 2 (fast twitch).");
+    prm.declare_entry("Motor unit discharge times file", "", dealii::Patterns::FileName(),
+                      "Text file of `motor_unit time_ms` lines: the fibers of a motor unit are "
+                      "stimulated at its discharge times (pulses of subsection Stimulus); empty: every "
+                      "fiber follows the protocol of subsection Stimulus.");
+    prm.declare_entry("Resting sarcomere length", "2.0", dealii::Patterns::Double(0),
+                      "l_S0 in um: the sarcomere length is lambda l_S0.");
+    if (with_box_extent)
+      {
+        prm.declare_entry("Length", "12", dealii::Patterns::Double(0), "Length of the box along the fibers, cm.");
+        prm.declare_entry("Width", "2", dealii::Patterns::Double(0), "Extent across the fibers (y), cm.");
+        prm.declare_entry("Height", "2", dealii::Patterns::Double(0), "Extent across the fibers (z), cm.");
+      }
+    prm.declare_entry("Fibers in y", "1", dealii::Patterns::Integer(1), "Number of fibers across y.");
+    prm.declare_entry("Fibers in z", "1", dealii::Patterns::Integer(1), "Number of fibers across z.");
+    prm.declare_entry("Node spacing", "0.01", dealii::Patterns::Double(0),
+                      "Largest distance of fiber nodes in the reference configuration, cm (0.01 cm = 100 um).");
+    prm.declare_entry("Compartments", "1", dealii::Patterns::Integer(1),
+                      "Compartments in series along the length (1: SPA, n: SER·n); fibers of adjacent "
+                      "compartments meet end to end without electrical coupling.");
+    prm.declare_entry("Stimulated compartments", "all", dealii::Patterns::Anything(),
+                      "all, or a comma-separated list of compartment numbers from 0 (SER·6a: 0).");
+    prm.declare_entry("Junction position", "0.5", dealii::Patterns::Double(0, 1),
+                      "Position of the neuromuscular junction along each fiber, as a fraction of its length.");
+    prm.declare_entry("Stimulus width", "0.1", dealii::Patterns::Double(0),
+                      "Length of fiber around the junction that the stimulus current acts on, cm.");
+    prm.declare_entry("Probe positions", "0.6667, 0.8333", dealii::Patterns::List(dealii::Patterns::Double(0, 1)),
+                      "Two positions along the fibers (fractions of their length) whose activation "
+                      "times give the conduction velocity; away from the junction and the ends.");
+    prm.leave_subsection();
+    prm.enter_subsection("Monodomain");
+    prm.declare_entry("Conductivity", "3.828", dealii::Patterns::Double(0), "sigma, mS/cm.");
+    prm.declare_entry("Surface to volume ratio", "500", dealii::Patterns::Double(0), "Am, 1/cm.");
+    prm.declare_entry("Splitting", "strang", dealii::Patterns::Selection("strang|godunov"),
+                      "Operator splitting of the cell model (0D) and the diffusion (1D).");
+    prm.declare_entry("Splitting time step", "2e-3", dealii::Patterns::Double(0), "ms.");
+    prm.declare_entry("0D time step", "1e-3", dealii::Patterns::Double(0),
+                      "ms; under Strang it must divide half the splitting step a whole number of times.");
+    prm.declare_entry("1D time step", "2e-3", dealii::Patterns::Double(0),
+                      "ms; it must divide the splitting step a whole number of times.");
+    prm.declare_entry("Scheme", "semi implicit", dealii::Patterns::Selection(cell::TimeIntegrator::scheme_names()),
+                      "Time integration of the cell model.");
+    prm.declare_entry("Activation threshold", "-20", dealii::Patterns::Double(),
+                      "Vm that marks activation, mV (below the peak of the type I action potential, about 0 mV in a fiber).");
+    prm.leave_subsection();
+  }
+
+  namespace
+  {
+    std::map<unsigned, std::vector<double>> read_discharge_times(const std::string &path)
+    {
+      std::map<unsigned, std::vector<double>> times;
+      std::ifstream                           in(path);
+      std::string                             line;
+      unsigned                                number = 0;
+      while (std::getline(in, line))
+        {
+          ++number;
+          line = line.substr(0, line.find('#'));
+          std::istringstream words(line);
+          long               unit;
+          double             time;
+          std::string        rest;
+          if (line.find_first_not_of(" \t\r") == std::string::npos)
+            continue;
+          if (!(words >> unit >> time) || (words >> rest) || unit < 0 || !(time >= 0))
+            throw InputError(path + ":" + std::to_string(number) +
+                             ": expected 'motor_unit time_ms' (a unit number >= 0, a time >= 0)");
+          times[unit].push_back(time);
+        }
+      return times;
+    }
+  } // namespace
+
+  void FiberParameters::parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file,
+                                         const bool with_box_extent)
+  {
+    prm.enter_subsection("Fibers");
+    box.type                    = prm.get_integer("Fiber type");
+    resting_sarcomere_length_um = prm.get_double("Resting sarcomere length");
+    file_fibers.clear();
+    if (prm.get("Geometry") == "file")
+      {
+        const std::string entry = "Fibers/Fiber file";
+        const std::string path  = file.resolve_path(prm.get("Fiber file"));
+        if (prm.get("Fiber file").empty())
+          throw InputError(file.where(entry) + "entry '" + entry + "': Geometry = file needs a fiber file");
+        file.require_readable(entry, path);
+        file_fibers = read_fiber_file(path);
+      }
+    discharge_times.clear();
+    if (!prm.get("Motor unit discharge times file").empty())
+      {
+        const std::string entry = "Fibers/Motor unit discharge times file";
+        const std::string path  = file.resolve_path(prm.get("Motor unit discharge times file"));
+        file.require_readable(entry, path);
+        discharge_times = read_discharge_times(path);
+      }
+    if (with_box_extent)
+      {
+        box.length = prm.get_double("Length");
+        box.width  = prm.get_double("Width");
+        box.height = prm.get_double("Height");
+      }
+    box.n_y                   = prm.get_integer("Fibers in y");
+    box.n_z                   = prm.get_integer("Fibers in z");
+    box.ds                    = prm.get_double("Node spacing");
+    box.n_compartments        = prm.get_integer("Compartments");
+    box.nmj_fraction          = prm.get_double("Junction position");
+    monodomain.stimulus_width = prm.get_double("Stimulus width");
+    probes.clear();
+    for (const auto &p : dealii::Utilities::split_string_list(prm.get("Probe positions")))
+      probes.push_back(std::stod(p));
+    const std::string which = prm.get("Stimulated compartments");
+    stimulated_compartments.clear();
+    if (which != "all")
+      for (const auto &c : dealii::Utilities::split_string_list(which))
+        {
+          const std::string entry = "Fibers/Stimulated compartments";
+          try
+            {
+              const int k = std::stoi(c);
+              if (k < 0 || k >= static_cast<int>(box.n_compartments))
+                throw std::out_of_range(c);
+              stimulated_compartments.push_back(k);
+            }
+          catch (const std::exception &)
+            {
+              throw InputError(file.where(entry) + "entry '" + entry + "': '" + c + "' is not a compartment " +
+                               "number from 0 to " + std::to_string(box.n_compartments - 1));
+            }
+        }
+    prm.leave_subsection();
+    prm.enter_subsection("Monodomain");
+    monodomain.conductivity         = prm.get_double("Conductivity");
+    monodomain.surface_to_volume    = prm.get_double("Surface to volume ratio");
+    monodomain.splitting            = prm.get("Splitting") == "strang" ? MonodomainSolver::Splitting::strang
+                                                                      : MonodomainSolver::Splitting::godunov;
+    monodomain.dt_splitting         = prm.get_double("Splitting time step");
+    monodomain.dt_0d                = prm.get_double("0D time step");
+    monodomain.dt_1d                = prm.get_double("1D time step");
+    monodomain.scheme               = cell::TimeIntegrator::parse_scheme(prm.get("Scheme"));
+    monodomain.activation_threshold = prm.get_double("Activation threshold");
+    prm.leave_subsection();
+    try
+      {
+        MonodomainSolver::check_time_steps(monodomain);
+      }
+    catch (const InputError &e)
+      {
+        throw InputError(file.where("Monodomain/0D time step") + "subsection 'Monodomain': " + e.what());
+      }
+    file.check(probes.size() == 2 && probes[0] != probes[1], "Fibers/Probe positions", "needs two different positions");
+  }
+
+  void FiberParameters::check_box(const ParameterFile &file) const
+  {
+    const double piece = box.length / box.n_compartments;
+    file.check(!file_fibers.empty() || (box.ds > 0 && box.ds <= 0.5 * piece), "Fibers/Node spacing",
+               "must be > 0 and give at least two elements per compartment fiber");
+  }
+
+  void FiberParameters::configure_stimulus(MonodomainSolver &solver, const cell::Stimulus &stimulus) const
+  {
+    solver.set_stimulus(stimulus);
+    if (!stimulated_compartments.empty())
+      solver.set_firing([this](const Fiber &f) {
+        return std::find(stimulated_compartments.begin(), stimulated_compartments.end(), f.compartment) !=
+               stimulated_compartments.end();
+      });
+    if (!discharge_times.empty())
+      for (std::size_t f = 0; f < solver.n_fibers(); ++f)
+        {
+          const auto it = discharge_times.find(solver.fiber(f).motor_unit);
+          solver.set_fiber_stimulus(f, cell::Stimulus::from_times(stimulus.amplitude(), stimulus.duration(),
+                                                                 it == discharge_times.end() ? std::vector<double>()
+                                                                                             : it->second));
+        }
+  }
+
+  std::vector<Fiber> FiberParameters::make_fibers() const
+  {
+    return file_fibers.empty() ? make_box_fibers(box) : file_fibers;
+  }
+
+  std::pair<std::size_t, std::size_t> FiberParameters::probe_nodes(const Fiber &fiber) const
+  {
+    const auto s       = fiber.arc_lengths();
+    const auto node_at = [&](const double fraction) {
+      const double at   = fraction * s.back();
+      std::size_t  best = 0;
+      for (std::size_t i = 0; i < s.size(); ++i)
+        if (std::fabs(s[i] - at) < std::fabs(s[best] - at))
+          best = i;
+      return best;
+    };
+    return {node_at(probes[0]), node_at(probes[1])};
+  }
+
+  std::vector<FiberGroup> make_fiber_groups(const std::vector<Fiber> &all, const cell::CellModel &type_2_model,
+                                            const cell::CellModel &type_1_model, const FiberParameters &parameters,
+                                            const cell::Stimulus &stimulus, const unsigned rank,
+                                            const unsigned n_ranks)
+  {
+    const std::size_t       begin = all.size() * rank / n_ranks, end = all.size() * (rank + 1) / n_ranks;
+    std::vector<FiberGroup> groups;
+    for (unsigned type : {1u, 2u})
+      {
+        FiberGroup         g{type == 1 ? &type_1_model : &type_2_model, {}, nullptr};
+        std::vector<Fiber> mine;
+        for (std::size_t f = begin; f < end; ++f)
+          if (all[f].type == type)
+            {
+              g.global.push_back(f);
+              mine.push_back(all[f]);
+            }
+        if (mine.empty())
+          continue;
+        g.solver = std::make_unique<MonodomainSolver>(*g.model, mine, parameters.monodomain);
+        parameters.configure_stimulus(*g.solver, stimulus);
+        groups.push_back(std::move(g));
+      }
+    return groups;
+  }
+} // namespace myocem::fibers

@@ -1,0 +1,12 @@
+// The unit tests' main: MPI (one thread per rank) around GoogleTest, since
+// the mechanics lives on a parallel::distributed::Triangulation.
+#include <deal.II/base/mpi.h>
+
+#include <gtest/gtest.h>
+
+int main(int argc, char **argv)
+{
+  dealii::Utilities::MPI::MPI_InitFinalize mpi(argc, argv, 1);
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
