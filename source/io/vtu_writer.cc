@@ -25,15 +25,22 @@ namespace myocem::io
     vtu << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" "
            "byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n<Piece NumberOfPoints=\""
         << data.points.size() << "\" NumberOfCells=\"" << data.line_sizes.size() << "\">\n";
+    const auto arrays = [&](const auto &fields, const unsigned components) {
+      for (const auto &[field, values] : fields)
+        {
+          vtu << "<DataArray type=\"Float64\" Name=\"" << field << "\" NumberOfComponents=\"" << components
+              << "\" format=\"ascii\">\n";
+          for (double v : values)
+            vtu << v << ' ';
+          vtu << "\n</DataArray>\n";
+        }
+    };
     vtu << "<PointData>\n";
-    for (const auto &[field, values] : data.fields)
-      {
-        vtu << "<DataArray type=\"Float64\" Name=\"" << field << "\" format=\"ascii\">\n";
-        for (double v : values)
-          vtu << v << ' ';
-        vtu << "\n</DataArray>\n";
-      }
-    vtu << "</PointData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+    arrays(data.fields, 1);
+    arrays(data.vector_fields, 3);
+    vtu << "</PointData>\n<CellData>\n";
+    arrays(data.cell_fields, 1);
+    vtu << "</CellData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
     for (const auto &p : data.points)
       vtu << p[0] << ' ' << p[1] << ' ' << p[2] << '\n';
     vtu << "</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
@@ -45,7 +52,7 @@ namespace myocem::io
       vtu << (offset += n) << ' ';
     vtu << "\n</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n";
     for (std::size_t i = 0; i < data.line_sizes.size(); ++i)
-      vtu << "4 "; // VTK_POLY_LINE
+      vtu << data.vtk_cell_type << ' ';
     vtu << "\n</DataArray>\n</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
     const std::string piece = std::string(stem) + "." + std::to_string(rank) + ".vtu";
     write_file_atomically(directory + "/" + piece, vtu.str());
@@ -58,7 +65,12 @@ namespace myocem::io
                 "byte_order=\"LittleEndian\">\n<PUnstructuredGrid GhostLevel=\"0\">\n<PPointData>\n";
         for (const auto &field : data.fields)
           pvtu << "<PDataArray type=\"Float64\" Name=\"" << field.first << "\"/>\n";
-        pvtu << "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
+        for (const auto &field : data.vector_fields)
+          pvtu << "<PDataArray type=\"Float64\" Name=\"" << field.first << "\" NumberOfComponents=\"3\"/>\n";
+        pvtu << "</PPointData>\n<PCellData>\n";
+        for (const auto &field : data.cell_fields)
+          pvtu << "<PDataArray type=\"Float64\" Name=\"" << field.first << "\"/>\n";
+        pvtu << "</PCellData>\n<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
         for (unsigned r = 0; r < ranks; ++r)
           pvtu << "<Piece Source=\"" << stem << "." << r << ".vtu\"/>\n";
         pvtu << "</PUnstructuredGrid>\n</VTKFile>\n";

@@ -170,23 +170,12 @@ namespace myocem::studies
       csv.open(context.output->file("timeseries.csv"),
                {"time_ms", "nominal_stress_N_per_cm2", "end_displacement_cm", "min_sarcomere_length_um",
                 "max_sarcomere_length_um", "coupling_residual", "newton_iterations"});
-    io::PolylineSeries                          fibers_vtu(context.output->path(), "fibers", comm);
-    std::vector<std::pair<double, std::string>> body_series;
-    const auto                                  output = [&](const double t) {
+    io::PolylineSeries fibers_vtu(context.output->path(), "fibers", comm), body_vtu(context.output->path(), "body", comm);
+    const auto         output = [&](const double t) {
       if (!write_output || output_interval <= 0)
         return;
       fibers_vtu.write(t, muscle.fiber_output(t));
-      char name[64];
-      std::snprintf(name, sizeof(name), "body_%05zu.vtu", body_series.size());
-      solver.write_vtu(context.output->file(name));
-      body_series.emplace_back(t, name);
-      if (context.is_root())
-        {
-          std::string pvd = "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n";
-          for (const auto &[time, file] : body_series)
-            pvd += "<DataSet timestep=\"" + std::to_string(time) + "\" group=\"\" part=\"0\" file=\"" + file + "\"/>\n";
-          write_file_atomically(context.output->file("body.pvd"), pvd + "</Collection>\n</VTKFile>\n");
-        }
+      body_vtu.write(t, solver.body_output());
     };
 
     const long   n_steps = std::lround(end_time / dt_3d);
@@ -216,8 +205,9 @@ namespace myocem::studies
         result.min_ls       = std::min(result.min_ls, lo);
         result.max_ls       = std::max(result.max_ls, hi);
         result.max_residual = std::max(result.max_residual, muscle.coupling_residual());
+        const double end_u = solver.end_displacement(); // collective
         if (csv.is_open())
-          csv.add_row({t_next, stress, solver.end_displacement(), lo, hi, muscle.coupling_residual(), double(it)});
+          csv.add_row({t_next, stress, end_u, lo, hi, muscle.coupling_residual(), double(it)});
         if (every > 0 && (k + 1) % every == 0)
           output(t_next);
         progress.update(t_next);

@@ -3,6 +3,7 @@
 #include <myocem/base/parameter_file.h>
 #include <myocem/io/plot.h>
 #include <myocem/io/timeseries_writer.h>
+#include <myocem/io/vtu_writer.h>
 #include <myocem/studies/passive_stretch_study.h>
 
 #include <deal.II/base/parameter_handler.h>
@@ -61,7 +62,8 @@ namespace myocem::studies
     // most the maximum increment.
     std::map<double, std::pair<double, double>> stress; // lambda -> (nominal stress kPa, max |J - 1|)
     std::vector<double>                         per_level_stress, per_level_dofs, per_level_balance, per_level_j;
-    std::vector<std::pair<double, std::string>> series; // (stretch, file) of body.pvd
+    // body.pvd: the deformed body at each stretch (ParaView's "time" is the stretch).
+    io::PolylineSeries body(context.output->path(), "body", context.comm);
     for (const unsigned level : refinements)
       {
         mechanics::QuasiStaticSolver::Parameters g = geometry;
@@ -90,13 +92,7 @@ namespace myocem::studies
                 current        = target;
                 stress[target] = {solver.nominal_stress(), solver.max_volume_change()};
                 if (level == refinements.back())
-                  {
-                    // The deformed body at each stretch, one file per stretch.
-                    char name[64];
-                    std::snprintf(name, sizeof(name), "body_%05zu.vtu", series.size());
-                    solver.write_vtu(context.output->file(name));
-                    series.emplace_back(target, name);
-                  }
+                  body.write(target, solver.body_output());
                 // Equal and opposite end reactions (kPa cm^2, against 1e-3 at rest).
                 balance = std::max(balance, std::fabs(solver.reaction_force() + solver.reaction_force_at_start()) /
                                               std::max(std::fabs(solver.reaction_force()), 1e-3));
@@ -116,13 +112,6 @@ namespace myocem::studies
 
     if (!context.is_root())
       return;
-    // body.pvd: the deformed body per stretch, in increasing stretch (ParaView's "time").
-    std::sort(series.begin(), series.end());
-    std::string pvd = "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n";
-    for (const auto &[lambda_value, file] : series)
-      pvd += "<DataSet timestep=\"" + std::to_string(lambda_value) + "\" group=\"\" part=\"0\" file=\"" + file + "\"/>\n";
-    write_file_atomically(context.output->file("body.pvd"), pvd + "</Collection>\n</VTKFile>\n");
-
     io::TimeseriesWriter csv(context.output->file("stretch.csv"),
                              {"stretch", "nominal_stress_N_per_cm2", "closed_form_N_per_cm2"});
     std::vector<double> lambda, computed, exact, error;

@@ -10,12 +10,16 @@
 
 namespace myocem::io
 {
-  /// Polylines with point data, for ParaView.
+  /// Cells of one kind with point and cell data, for ParaView: polylines
+  /// (fibers) or hexahedra (the 3D body); each cell lists its own points.
   struct PolylineData
   {
     std::vector<std::array<double, 3>> points;
-    std::vector<std::size_t>           line_sizes; ///< points per polyline, in order
+    std::vector<std::size_t>           line_sizes; ///< points per cell, in order
     std::vector<std::pair<std::string, std::vector<double>>> fields; ///< one value per point
+    std::vector<std::pair<std::string, std::vector<double>>> vector_fields; ///< three values per point
+    std::vector<std::pair<std::string, std::vector<double>>> cell_fields;   ///< one value per cell
+    unsigned vtk_cell_type = 4; ///< 4 polyline, 12 hexahedron
   };
 
   /**

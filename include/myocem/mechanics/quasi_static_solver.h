@@ -1,6 +1,7 @@
 #ifndef MYOCEM_MECHANICS_QUASI_STATIC_SOLVER_H
 #define MYOCEM_MECHANICS_QUASI_STATIC_SOLVER_H
 
+#include <myocem/io/vtu_writer.h>
 #include <myocem/mechanics/material.h>
 
 #include <deal.II/base/index_set.h>
@@ -167,10 +168,10 @@ namespace myocem::mechanics
     const dealii::TrilinosWrappers::MPI::Vector           &current_solution() const { return ghosted; }
     MPI_Comm                                               get_communicator() const { return comm; }
 
-    /// Writes the deformed body for ParaView (Warp By Vector on u): u (cm),
-    /// p (kPa), and per cell the averages of J, the fiber stretch, gamma and
-    /// the Cauchy stress (kPa); one .vtu for all ranks (collective).
-    void write_vtu(const std::string &filename) const;
+    /// This rank's part of the body for ParaView (Warp By Vector on u): u
+    /// (cm) and p (kPa) at the points, and per cell the averages of J, the
+    /// fiber stretch, gamma and the Cauchy stress (kPa); for io::PolylineSeries.
+    io::PolylineData body_output() const;
 
     /// Times the solver's phases in @p timer's sections ("assemble tangent",
     /// "assemble residual", "factorize", "solve").
