@@ -8,6 +8,7 @@
 #include <deal.II/base/quadrature_lib.h>
 #include <deal.II/dofs/dof_renumbering.h>
 #include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_dgp.h>
 #include <deal.II/fe/fe_q.h>
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/fe/mapping_q1.h>
@@ -47,6 +48,14 @@ namespace myocem::mechanics
 
     /// The scalar value of a (possibly differentiated) number.
     double value_of(const ADNumber &x) { return Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(x); }
+
+    /// Q1 (Taylor-Hood) or discontinuous P1 (Q2-P1, per-cell incompressibility).
+    std::unique_ptr<FiniteElement<3>> pressure_element(const bool discontinuous)
+    {
+      if (discontinuous)
+        return std::make_unique<FE_DGP<3>>(1);
+      return std::make_unique<FE_Q<3>>(1);
+    }
 
     std::unique_ptr<TimerOutput::Scope> scope(TimerOutput *timer, const char *section)
     {
@@ -142,6 +151,9 @@ namespace myocem::mechanics
                       "Amesos_Mumps: distributed multifrontal LU (3x faster than KLU here on one rank); "
                       "Amesos_Klu: serial LU on rank 0.");
     prm.declare_entry("Linear tolerance", "1e-8", Patterns::Double(0), "GMRES residual reduction.");
+    prm.declare_entry("Pressure element", "Q1", Patterns::Selection("Q1|P1 discontinuous"),
+                      "Q1: Taylor-Hood Q2-Q1 (the original work); P1 discontinuous: Q2-P1, incompressible "
+                      "in the mean of every cell.");
     prm.declare_entry("Reuse factorization", "true", Patterns::Bool(),
                       "Keep the factorization (or the preconditioner) while it still reduces the residual "
                       "tenfold per iteration, also across load steps; false: full Newton.");
@@ -183,6 +195,7 @@ namespace myocem::mechanics
     p.direct_solver         = prm.get("Direct solver package");
     p.linear_tolerance      = prm.get_double("Linear tolerance");
     p.reuse_factorization   = prm.get_bool("Reuse factorization");
+    p.discontinuous_pressure = prm.get("Pressure element") == "P1 discontinuous";
     prm.leave_subsection();
     file.check(p.newton_tolerance > 0, "Mechanics/Newton tolerance", "must be > 0");
     file.check(p.start_face != p.end_face, "Geometry/End face id", "must differ from the start face id");
@@ -194,7 +207,7 @@ namespace myocem::mechanics
     , parameters(p)
     , comm(c)
     , triangulation(c)
-    , fe(FE_Q<3>(2), 3, FE_Q<3>(1), 1)
+    , fe(FE_Q<3>(2), 3, *pressure_element(p.discontinuous_pressure), 1)
     , dof_handler(triangulation)
   {
     setup();
@@ -285,11 +298,24 @@ namespace myocem::mechanics
 
     // Reference x of the owned dofs of u_x (the predictor), the owned u_x
     // dofs of the end face, its area, and the quadrature points.
-    std::map<types::global_dof_index, Point<3>> support;
-    DoFTools::map_dofs_to_support_points(MappingQ1<3>(), dof_handler, support);
-    for (const auto i : DoFTools::extract_dofs(dof_handler, component(0)))
-      if (owned.is_element(i))
-        axial_dofs.emplace_back(i, support.at(i)[0]);
+    // (From the Q2 element's support points: DoFTools' support-point map
+    // needs them for every component, and P1 has none.)
+    {
+      const auto           &unit = fe.base_element(0).get_unit_support_points();
+      const MappingQ1<3>    mapping;
+      std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell());
+      std::map<types::global_dof_index, double> x_of;
+      for (const auto &cell : dof_handler.active_cell_iterators())
+        if (cell->is_locally_owned())
+          {
+            cell->get_dof_indices(indices);
+            for (unsigned i = 0; i < indices.size(); ++i)
+              if (fe.system_to_component_index(i).first == 0 && owned.is_element(indices[i]))
+                x_of[indices[i]] =
+                  mapping.transform_unit_to_real_cell(cell, unit[fe.system_to_base_index(i).second])[0];
+          }
+      axial_dofs.assign(x_of.begin(), x_of.end());
+    }
     for (const auto i : DoFTools::extract_boundary_dofs(dof_handler, component(0), {types::boundary_id(parameters.end_face)}))
       if (owned.is_element(i))
         end_face_axial_dofs.push_back(i);
@@ -318,9 +344,23 @@ namespace myocem::mechanics
     end_area = Utilities::MPI::sum(end_area, comm);
     q_gamma.assign(q_points.size(), 0.0);
 
-    // The stress-free reference state has p = p0, not 0.
-    for (const auto i : owned_p)
-      solution(n_u + i) = material.reference_pressure();
+    // The stress-free reference state has p = p0, not 0 (for P1: the
+    // constant shape function of each cell takes p0, the linear ones 0).
+    if (parameters.discontinuous_pressure)
+      {
+        std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell());
+        for (const auto &cell : dof_handler.active_cell_iterators())
+          if (cell->is_locally_owned())
+            {
+              cell->get_dof_indices(indices);
+              for (unsigned i = 0; i < indices.size(); ++i)
+                if (fe.system_to_component_index(i).first == 3)
+                  solution(indices[i]) = fe.system_to_component_index(i).second == 0 ? material.reference_pressure() : 0.0;
+            }
+      }
+    else
+      for (const auto i : owned_p)
+        solution(n_u + i) = material.reference_pressure();
     solution.compress(VectorOperation::insert);
     make_constraints(0, false);
     update_ghosts();
@@ -328,7 +368,8 @@ namespace myocem::mechanics
 
   void QuasiStaticSolver::assemble_pressure_mass()
   {
-    // Row sums of the Q1 pressure mass matrix over 1/μ: the Schur complement
+    // Row sums of the Q1 pressure mass matrix (the diagonal of the P1 one,
+    // whose Legendre basis is orthogonal) over 1/μ: the Schur complement
     // approximation of the block preconditioner.
     TrilinosWrappers::MPI::Vector        lumped(owned, comm);
     FEValues<3>                          fe_values(fe, cell_quadrature, update_values | update_JxW_values);
@@ -343,7 +384,9 @@ namespace myocem::mechanics
           for (unsigned i = 0; i < indices.size(); ++i)
             if (fe.system_to_component_index(i).first == 3)
               for (unsigned q = 0; q < cell_quadrature.size(); ++q)
-                cell_mass[i] += fe_values.shape_value_component(i, q, 3) * fe_values.JxW(q);
+                cell_mass[i] += fe_values.shape_value_component(i, q, 3) *
+                                (parameters.discontinuous_pressure ? fe_values.shape_value_component(i, q, 3) : 1.0) *
+                                fe_values.JxW(q);
           lumped.add(indices, cell_mass);
         }
     lumped.compress(VectorOperation::add);

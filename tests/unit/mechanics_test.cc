@@ -181,3 +181,48 @@ TEST(Mechanics, MaterialPointsSeeTheHomogeneousStretch)
     }
   EXPECT_THROW(MaterialPoints(solver, {dealii::Point<3>(4.5, 1, 1)}), myocem::RunError);
 }
+
+TEST(Mechanics, DiscontinuousPressureGivesTheSameHomogeneousStretch)
+{
+  // Q2-P1: the homogeneous stretch is in both spaces, so the closed form holds.
+  const TransverselyIsotropicMuscle m;
+  for (const bool iterative : {false, true})
+    {
+      auto p                   = small_box();
+      p.discontinuous_pressure = true;
+      p.linear_solver = iterative ? QuasiStaticSolver::LinearSolver::iterative : QuasiStaticSolver::LinearSolver::direct;
+      p.linear_tolerance = 1e-10;
+      QuasiStaticSolver solver(m, p);
+      for (int k = 1; k <= 4; ++k)
+        solver.solve_stretch(1 + 0.2 * k / 4.0);
+      EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(1.2), 1e-8 * m.uniaxial_nominal_stress(1.2));
+      EXPECT_LT(solver.max_volume_change(), 1e-9);
+    }
+}
+
+TEST(Mechanics, DiscontinuousPressureConvergesToTheSameClampedStress)
+{
+  // Clamped ends (non-homogeneous): Q2-Q1 and Q2-P1 differ by the
+  // discretization error only, which shrinks with the mesh.
+  const TransverselyIsotropicMuscle m;
+  double                            difference[3];
+  for (const unsigned level : {1u, 2u})
+    {
+      double stress[2];
+      for (const bool dg : {false, true})
+        {
+          auto p                   = small_box();
+          p.cells_x                = 2 << level;
+          p.cells_y = p.cells_z    = 1 << level;
+          p.clamped_ends           = true;
+          p.discontinuous_pressure = dg;
+          QuasiStaticSolver solver(m, p);
+          for (int k = 1; k <= 4; ++k)
+            solver.solve_stretch(1 + 0.2 * k / 4.0);
+          stress[dg] = solver.nominal_stress();
+        }
+      difference[level] = std::fabs(stress[1] - stress[0]) / stress[0];
+    }
+  EXPECT_LT(difference[2], 0.5 * difference[1]);
+  EXPECT_LT(difference[2], 0.01);
+}

@@ -105,6 +105,8 @@ namespace myocem::mechanics
       LinearSolver linear_solver       = LinearSolver::direct;
       std::string  direct_solver       = "Amesos_Mumps"; ///< an Amesos package
       double       linear_tolerance    = 1e-8;         ///< GMRES, relative to |rhs|
+      /// Q2-P1 with a discontinuous linear pressure instead of Taylor-Hood Q2-Q1.
+      bool         discontinuous_pressure = false;
     };
 
     /// Declares subsection "Mechanics" (solver) and the geometry entries of

@@ -1,0 +1,75 @@
+#!/usr/bin/env python3
+"""Writes the results page from the summary.json files of the paper's studies.
+
+    scripts/paper_results_table.py RESULTS_DIR OUTPUT.md [--quick]
+
+Every number of every summary goes into a table, one per figure; the plots
+(PNG) are copied next to OUTPUT.md under results/ and linked.
+"""
+import json
+import os
+import shutil
+import sys
+
+
+def fmt(v):
+    if v is None:
+        return "n/a"
+    if isinstance(v, list):
+        return ", ".join(fmt(x) for x in v)
+    if isinstance(v, float):
+        return "%.4g" % v
+    return str(v)
+
+
+def main(argv):
+    results_dir, output = argv[1], argv[2]
+    quick = "--quick" in argv
+    runs = sorted(d for d in os.listdir(results_dir)
+                  if os.path.isfile(os.path.join(results_dir, d, "summary.json")))
+    figure_dir = os.path.join(os.path.dirname(os.path.abspath(output)), "results")
+    os.makedirs(figure_dir, exist_ok=True)
+    lines = ["# Results of the paper's studies", ""]
+    lines.append("Written by `scripts/run-paper-studies`%s from the summaries of `prm/paper/` "
+                 "(Heidlauf & Roehrle 2014, Figs. 6-10, Table 3). Stresses are nominal, "
+                 "N/cm^2, total (passive included) unless a key says `active`."
+                 % (" --quick (reduced resolution: not the paper's numbers)" if quick else ""))
+    lines.append("")
+    groups = {}
+    for run in runs:
+        groups.setdefault(run.split("_")[0], []).append(run)
+    for figure, members in sorted(groups.items()):
+        lines += ["## " + figure, ""]
+        summaries = {}
+        for run in members:
+            with open(os.path.join(results_dir, run, "summary.json")) as f:
+                summaries[run] = json.load(f)
+        keys = []
+        for s in summaries.values():
+            keys += [k for k in s if k not in keys]
+        if any(isinstance(summaries[r].get(k), list) for r in members for k in keys):
+            for run in members:
+                lines += ["`%s`:" % run, "", "| key | values |", "|---|---|"]
+                lines += ["| %s | %s |" % (k, fmt(v)) for k, v in summaries[run].items()]
+                lines.append("")
+        else:
+            lines.append("| key | " + " | ".join(r.replace(figure + "_", "") for r in members) + " |")
+            lines.append("|---|" + "---|" * len(members))
+            for k in keys:
+                lines.append("| %s | %s |" % (k, " | ".join(fmt(summaries[r].get(k)) for r in members)))
+            lines.append("")
+        for run in members:
+            for name in sorted(os.listdir(os.path.join(results_dir, run))):
+                if name.endswith(".png"):
+                    target = "%s_%s" % (run, name)
+                    shutil.copy(os.path.join(results_dir, run, name), os.path.join(figure_dir, target))
+                    lines.append("![%s](results/%s)" % (run, target))
+        lines.append("")
+    with open(output, "w") as f:
+        f.write("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 3:
+        sys.exit(__doc__)
+    main(sys.argv)
