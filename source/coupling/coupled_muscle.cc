@@ -199,6 +199,44 @@ namespace myocem::coupling
     return iterations;
   }
 
+  CoupledMuscle::State CoupledMuscle::save_state() const
+  {
+    State state;
+    for (const auto &g : groups)
+      state.fibers.push_back(g.solver->save_state());
+    for (const auto &lf : local)
+      {
+        state.lambda.push_back(lf.lambda);
+        state.increment.push_back(lf.increment);
+        state.probe_distance.push_back(lf.probe_distance);
+      }
+    state.q_lambda = q_lambda;
+    state.body     = solver.save_state();
+    return state;
+  }
+
+  void CoupledMuscle::restore_state(const State &state)
+  {
+    for (std::size_t g = 0; g < groups.size(); ++g)
+      groups[g].solver->restore_state(state.fibers[g]);
+    for (std::size_t f = 0; f < local.size(); ++f)
+      {
+        local[f].lambda         = state.lambda[f];
+        local[f].increment      = state.increment[f];
+        local[f].probe_distance = state.probe_distance[f];
+      }
+    q_lambda = state.q_lambda;
+    solver.restore_state(state.body);
+    // The deformed positions follow from the restored body.
+    const auto kinematics = points->evaluate();
+    for (auto &lf : local)
+      {
+        const auto &fiber = lf.group->solver->fiber(lf.index);
+        for (std::size_t i = 0; i < lf.x.size(); ++i)
+          lf.x[i] = point(fiber.nodes[i]) + kinematics[lf.first + i].u;
+      }
+  }
+
   double CoupledMuscle::min_sarcomere_length() const
   {
     double v = std::numeric_limits<double>::max();

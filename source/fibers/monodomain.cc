@@ -108,6 +108,30 @@ namespace myocem::fibers
     element_lengths[f] = lengths;
   }
 
+  MonodomainSolver::State MonodomainSolver::save_state() const
+  {
+    State state;
+    for (const auto &b : batches)
+      {
+        state.y.emplace_back(b->y(), b->y() + std::size_t(model.n_states()) * b->ld());
+        state.inputs.emplace_back(b->inputs(), b->inputs() + std::size_t(model.n_inputs()) * b->ld());
+      }
+    state.element_lengths = element_lengths;
+    state.activation      = activation;
+    return state;
+  }
+
+  void MonodomainSolver::restore_state(const State &state)
+  {
+    for (std::size_t f = 0; f < batches.size(); ++f)
+      {
+        std::copy(state.y[f].begin(), state.y[f].end(), batches[f]->y());
+        std::copy(state.inputs[f].begin(), state.inputs[f].end(), batches[f]->inputs());
+      }
+    element_lengths = state.element_lengths;
+    activation      = state.activation;
+  }
+
   double MonodomainSolver::membrane_potential(const std::size_t f, const std::size_t node) const
   {
     return batches[f]->state(vm, node);

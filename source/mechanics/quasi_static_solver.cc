@@ -788,6 +788,14 @@ namespace myocem::mechanics
     return q_gamma[point] + q_gamma_slope[point] * (lambda - q_lambda_ref[point]);
   }
 
+  void QuasiStaticSolver::restore_state(const State &state)
+  {
+    solution = state.solution;
+    traction = state.traction;
+    make_constraints(state.end_u, state.end_free);
+    update_ghosts();
+  }
+
   void QuasiStaticSolver::set_active_stress(const double gamma)
   {
     q_gamma.assign(q_points.size(), gamma);

@@ -60,6 +60,21 @@ namespace myocem::studies
                       "Stop when a sarcomere reaches Phi = 0 of the force-length relation.");
     prm.declare_entry("Nearest fibers", "4", dealii::Patterns::Integer(1),
                       "Fibers whose gamma is interpolated (inverse squared distance) to each 3D point.");
+    prm.declare_entry("Experiment", "time course", dealii::Patterns::Selection("time course|force velocity"),
+                      "time course: one run per stretch (twitches, tetani, shortening at a constant "
+                      "velocity); force velocity: Fig. 7, the isometric tetanus for `Activation time`, then "
+                      "windows of constant end-face velocity from that state, the whole-muscle vmax found "
+                      "by bisection.");
+    prm.declare_entry("Activation time", "300", dealii::Patterns::Double(0),
+                      "Force velocity: isometric activation before the velocity windows, ms.");
+    prm.declare_entry("Velocity window", "10", dealii::Patterns::Double(0),
+                      "Force velocity: duration of each constant-velocity window, ms; the force at its end "
+                      "over that of the isometric control.");
+    prm.declare_entry("Velocity fractions", "-1, -0.6, -0.3, -0.1, 0.1, 0.3, 0.5, 0.7, 0.9",
+                      dealii::Patterns::List(dealii::Patterns::Double()),
+                      "Force velocity: velocities of the curve as fractions of vmax (> 0 shortening).");
+    prm.declare_entry("vmax guess", "2", dealii::Patterns::Double(0),
+                      "Force velocity: first bracket of the vmax search, specimen lengths per second.");
     prm.declare_entry("Calibration frequency", "100", dealii::Patterns::Double(0),
                       "Tetanus of the single-cell calibration of B(fs_max, 0), Hz.");
     prm.declare_entry("Calibration time", "400", dealii::Patterns::Double(0), "Its length, ms.");
@@ -111,6 +126,13 @@ namespace myocem::studies
     stop_at_zero_overlap  = prm.get_bool("Stop at zero overlap");
     n_nearest             = prm.get_integer("Nearest fibers");
     calibration_frequency = prm.get_double("Calibration frequency");
+    force_velocity        = prm.get("Experiment") == "force velocity";
+    activation_time       = prm.get_double("Activation time");
+    velocity_window       = prm.get_double("Velocity window");
+    vmax_guess            = prm.get_double("vmax guess");
+    velocity_fractions.clear();
+    for (const auto &v : dealii::Utilities::split_string_list(prm.get("Velocity fractions")))
+      velocity_fractions.push_back(std::stod(v));
     calibration_time      = prm.get_double("Calibration time");
     prm.leave_subsection();
     prm.enter_subsection("Output");
@@ -131,6 +153,45 @@ namespace myocem::studies
     file.check(output_interval == 0 || whole(output_interval, dt_3d), "Output/Output interval",
                "must be 0 or a whole multiple of the mechanics time step");
     file.check(calibration_time >= 100, "Muscle/Calibration time", "must be at least 100 ms");
+    if (force_velocity)
+      {
+        file.check(stretches.size() == 1, "Muscle/Stretches", "force velocity takes one stretch");
+        file.check(whole(activation_time, dt_3d), "Muscle/Activation time",
+                   "must be a whole multiple of the mechanics time step");
+        file.check(whole(velocity_window, dt_3d), "Muscle/Velocity window",
+                   "must be a whole multiple of the mechanics time step");
+        file.check(vmax_guess > 0, "Muscle/vmax guess", "must be > 0");
+      }
+  }
+
+  MuscleStudy::Prepared MuscleStudy::prepare(const double stretch, const RunContext &context,
+                                             dealii::TimerOutput *timer) const
+  {
+    Prepared p;
+    // The passive prestretch: no simulated time, the cells stay at rest.
+    p.solver = std::make_unique<mechanics::QuasiStaticSolver>(material, geometry, context.comm);
+    p.L0     = p.solver->specimen_length();
+    const int steps = std::max(1, int(std::ceil(std::fabs(stretch - 1) / max_increment - 1e-9)));
+    for (int k = 1; k <= steps; ++k)
+      p.solver->solve_stretch(1 + (stretch - 1) * k / steps);
+    p.passive = 0.1 * p.solver->nominal_stress(); // kPa -> N/cm^2
+    // Both fiber types with the program's own normalization of gamma.
+    p.type_2 = std::make_unique<cell::CellModel>(model);
+    p.type_1 = std::make_unique<cell::CellModel>(model_type_1);
+    for (cell::CellModel *m : {p.type_2.get(), p.type_1.get()})
+      cell::apply_calibration(*m, cell::calibrate_active_stress(*m, fiber_parameters.monodomain.scheme,
+                                                                fiber_parameters.monodomain.dt_0d,
+                                                                calibration_frequency, calibration_time,
+                                                                stimulus.amplitude(), stimulus.duration()));
+    p.solver->set_timer(timer);
+    coupling::CoupledMuscle::Parameters cp;
+    cp.dt_3d_ms         = dt_3d;
+    cp.n_nearest_fibers = n_nearest;
+    p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fiber_parameters.make_fibers(), *p.type_2,
+                                                         *p.type_1, fiber_parameters, stimulus, cp, context.comm);
+    p.muscle->set_timer(timer);
+    p.muscle->initialize();
+    return p;
   }
 
   MuscleStudy::Result MuscleStudy::run_one(const double stretch, const bool write_output,
@@ -138,32 +199,14 @@ namespace myocem::studies
   {
     const MPI_Comm comm = context.comm;
     Result         result;
-    // The passive prestretch: no simulated time, the cells stay at rest.
-    mechanics::QuasiStaticSolver solver(material, geometry, comm);
-    const double                 L0    = solver.specimen_length();
-    const int                    steps = std::max(1, int(std::ceil(std::fabs(stretch - 1) / max_increment - 1e-9)));
-    for (int k = 1; k <= steps; ++k)
-      solver.solve_stretch(1 + (stretch - 1) * k / steps);
-    result.passive = 0.1 * solver.nominal_stress(); // kPa -> N/cm^2
-
-    // Both fiber types with the program's own normalization of gamma.
-    cell::CellModel type_2 = model, type_1 = model_type_1;
-    for (cell::CellModel *m : {&type_2, &type_1})
-      cell::apply_calibration(*m, cell::calibrate_active_stress(*m, fiber_parameters.monodomain.scheme,
-                                                                fiber_parameters.monodomain.dt_0d,
-                                                                calibration_frequency, calibration_time,
-                                                                stimulus.amplitude(), stimulus.duration()));
     dealii::TimerOutput timer(comm, context.log ? *context.log : std::cout,
                               context.log && write_output ? dealii::TimerOutput::summary : dealii::TimerOutput::never,
                               dealii::TimerOutput::wall_times);
-    solver.set_timer(&timer);
-    const auto                        all = fiber_parameters.make_fibers();
-    coupling::CoupledMuscle::Parameters cp;
-    cp.dt_3d_ms         = dt_3d;
-    cp.n_nearest_fibers = n_nearest;
-    coupling::CoupledMuscle muscle(solver, all, type_2, type_1, fiber_parameters, stimulus, cp, comm);
-    muscle.set_timer(&timer);
-    muscle.initialize();
+    auto        prepared = prepare(stretch, context, &timer);
+    auto       &solver   = *prepared.solver;
+    auto       &muscle   = *prepared.muscle;
+    const double L0      = prepared.L0;
+    result.passive       = prepared.passive;
 
     io::TimeseriesWriter csv;
     if (context.is_root() && write_output)
@@ -231,8 +274,131 @@ namespace myocem::studies
     return result;
   }
 
+  void MuscleStudy::run_force_velocity(const RunContext &context) const
+  {
+    dealii::TimerOutput timer(context.comm, context.log ? *context.log : std::cout,
+                              context.log ? dealii::TimerOutput::summary : dealii::TimerOutput::never,
+                              dealii::TimerOutput::wall_times);
+    const double stretch  = stretches.front();
+    auto         prepared = prepare(stretch, context, &timer);
+    auto        &solver   = *prepared.solver;
+    auto        &muscle   = *prepared.muscle;
+    const double L0 = prepared.L0, u_pre = (stretch - 1) * L0;
+    // The isometric tetanus up to the activated state.
+    const long n_activation = std::lround(activation_time / dt_3d), n_window = std::lround(velocity_window / dt_3d);
+    ProgressReporter progress(context.log, activation_time);
+    for (long k = 0; k < n_activation; ++k)
+      {
+        muscle.step(k * dt_3d, u_pre, nullptr);
+        progress.update((k + 1) * dt_3d);
+      }
+    progress.finish(activation_time);
+    const auto activated = muscle.save_state();
+    // One window at end-face velocity v (specimen lengths per second, > 0
+    // shortening): the active nominal stress at its end, the passive stress
+    // of the homogeneous stretch at the end length deducted (N/cm^2).
+    const auto window = [&](const double v) {
+      muscle.restore_state(activated);
+      double lambda = stretch;
+      for (long k = 0; k < n_window; ++k)
+        {
+          const double t = activation_time + k * dt_3d;
+          const double u = u_pre - v * L0 * (k + 1) * dt_3d / 1000.0;
+          lambda         = 1 + u / L0;
+          muscle.step(t, u, nullptr);
+        }
+      return 0.1 * (solver.nominal_stress() - material.uniaxial_nominal_stress(lambda));
+    };
+    const double isometric = window(0);
+    if (!(isometric > 0))
+      throw RunError("the isometric control has no active force (" + std::to_string(isometric) +
+                     " N/cm^2); is the muscle stimulated?");
+    const auto ratio = [&](double v) { return window(v) / isometric; };
+    // vmax: the shortening velocity at which the active force vanishes,
+    // bracketed by doubling, then by regula falsi.
+    double v_lo = 0, f_lo = 1, v_hi = vmax_guess, f_hi = ratio(v_hi);
+    for (int k = 0; k < 6 && f_hi > 0; ++k)
+      {
+        v_lo = v_hi, f_lo = f_hi;
+        v_hi *= 2;
+        f_hi = ratio(v_hi);
+      }
+    if (f_hi > 0)
+      throw RunError("no shortening velocity up to " + std::to_string(v_hi) +
+                     " lengths/s stops the active force; raise `Muscle/vmax guess`");
+    double vmax = v_hi;
+    for (int k = 0; k < 8; ++k)
+      {
+        vmax           = v_lo + (v_hi - v_lo) * f_lo / (f_lo - f_hi);
+        const double f = ratio(vmax);
+        if (context.log)
+          *context.log << "  vmax search: v = " << vmax << " lengths/s, F/F_iso = " << f << std::endl;
+        if (std::fabs(f) < 2e-3)
+          break;
+        (f > 0 ? v_lo : v_hi) = vmax;
+        (f > 0 ? f_lo : f_hi) = f;
+      }
+    // The curve, Hill's kappa fitted to the shortening points (eq. 10:
+    // v / vmax = (1 - f) / (1 + f / kappa)), the largest lengthening force.
+    std::vector<double> fractions = velocity_fractions, forces;
+    for (const double x : fractions)
+      forces.push_back(ratio(x * vmax));
+    const auto misfit = [&](const double kappa) {
+      double sum = 0;
+      for (std::size_t i = 0; i < fractions.size(); ++i)
+        if (fractions[i] > 0)
+          {
+            const double d = fractions[i] - (1 - forces[i]) / (1 + forces[i] / kappa);
+            sum += d * d;
+          }
+      return sum;
+    };
+    double a = std::log(1e-3), b = std::log(1e2); // golden section on log(kappa)
+    for (int k = 0; k < 100; ++k)
+      {
+        const double c = b - 0.618034 * (b - a), d = a + 0.618034 * (b - a);
+        (misfit(std::exp(c)) < misfit(std::exp(d)) ? b : a) = (misfit(std::exp(c)) < misfit(std::exp(d)) ? d : c);
+      }
+    const double kappa       = std::exp(0.5 * (a + b));
+    double       lengthening = std::nan("");
+    for (std::size_t i = 0; i < fractions.size(); ++i)
+      if (fractions[i] < 0)
+        lengthening = std::isnan(lengthening) ? forces[i] : std::max(lengthening, forces[i]);
+    if (!context.is_root())
+      return;
+    io::TimeseriesWriter csv(context.output->file("force_velocity.csv"),
+                             {"velocity_over_vmax", "velocity_lengths_per_s", "force_over_isometric", "hill_fit"});
+    std::vector<std::size_t> order(fractions.size());
+    for (std::size_t i = 0; i < order.size(); ++i)
+      order[i] = i;
+    std::sort(order.begin(), order.end(), [&](auto x, auto y) { return fractions[x] < fractions[y]; });
+    for (const auto i : order)
+      {
+        // Hill's curve solved for f at v / vmax: f = (1 - x) / (1 + x / kappa).
+        const double x = fractions[i];
+        csv.add_row({x, x * vmax, forces[i], x > 0 ? (1 - x) / (1 + x / kappa) : std::nan("")});
+      }
+    csv.close();
+    io::write_plot(context.output->file("force_velocity.csv"), "force_velocity",
+                   "whole-muscle force-velocity relation", "v / vmax (> 0 shortening)",
+                   {{"F / F_iso", {"force_over_isometric", "hill_fit"}}}, context.log);
+    auto &out = *context.summary;
+    out.add("stretch", stretch);
+    out.add("isometric_active_nominal_stress_N_per_cm2", isometric);
+    out.add("vmax_lengths_per_s", vmax);
+    out.add("hill_kappa", kappa);
+    out.add("max_lengthening_force_ratio", lengthening);
+    out.add("velocity_fractions", fractions);
+    out.add("force_ratios", forces);
+  }
+
   void MuscleStudy::run(const RunContext &context)
   {
+    if (force_velocity)
+      {
+        run_force_velocity(context);
+        return;
+      }
     std::vector<Result> results;
     for (std::size_t s = 0; s < stretches.size(); ++s)
       {

@@ -74,6 +74,18 @@ namespace myocem::coupling
     /// (cm) at t + dt. Returns the Newton iterations. Collective.
     unsigned step(double t, double end_displacement, std::ostream *log);
 
+    /// The whole coupled state in memory (cells, fibers, 3D body), to run
+    /// several branches from one activated state.
+    struct State
+    {
+      std::vector<fibers::MonodomainSolver::State> fibers;
+      std::vector<std::vector<double>>             lambda, increment;
+      std::vector<double>                          probe_distance, q_lambda;
+      mechanics::QuasiStaticSolver::State          body;
+    };
+    State save_state() const;
+    void  restore_state(const State &state);
+
     double coupling_residual() const { return last_residual; }
     /// Over all nodes of all ranks, at the current time (um).
     double min_sarcomere_length() const;

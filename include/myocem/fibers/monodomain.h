@@ -74,6 +74,15 @@ namespace myocem::fibers
     /// Element lengths of fiber @p f (cm), e.g. from the deformed 3D body.
     void set_element_lengths(std::size_t f, const std::vector<double> &lengths);
 
+    /// Everything that evolves: states, inputs, element lengths and
+    /// activation times of all fibers (in memory, to branch a run).
+    struct State
+    {
+      std::vector<std::vector<double>> y, inputs, element_lengths, activation;
+    };
+    State save_state() const;
+    void  restore_state(const State &state);
+
     /// Advances every fiber by one splitting step from time @p t.
     void step(double t);
 

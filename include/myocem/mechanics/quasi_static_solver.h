@@ -148,6 +148,17 @@ namespace myocem::mechanics
     /// GMRES iterations so far (iterative linear solver).
     unsigned n_linear_iterations() const { return linear_iterations; }
 
+    /// The displacement-pressure state and the end-face condition, in
+    /// memory (to branch a run); the factorization is kept.
+    struct State
+    {
+      dealii::TrilinosWrappers::MPI::Vector solution;
+      double                                end_u = 0, traction = 0;
+      bool                                  end_free = false;
+    };
+    State save_state() const { return {solution, end_u, traction, end_free}; }
+    void  restore_state(const State &state);
+
     /// A uniform normalized active stress gamma.
     void set_active_stress(double gamma);
     /// gamma(X) at the reference position of each quadrature point.

@@ -3,12 +3,19 @@
 
 #include <myocem/cell/cell_model.h>
 #include <myocem/cell/stimulus.h>
+#include <myocem/coupling/coupled_muscle.h>
 #include <myocem/fibers/fiber_parameters.h>
 #include <myocem/mechanics/material.h>
 #include <myocem/mechanics/quasi_static_solver.h>
 #include <myocem/studies/study.h>
 
+#include <memory>
 #include <vector>
+
+namespace dealii
+{
+  class TimerOutput;
+}
 
 namespace myocem::studies
 {
@@ -45,6 +52,18 @@ namespace myocem::studies
     };
     Result run_one(double stretch, bool write_output, const RunContext &context) const;
 
+    /// The prestretched body and the coupled muscle on it, ready to start.
+    struct Prepared
+    {
+      std::unique_ptr<mechanics::QuasiStaticSolver> solver;
+      std::unique_ptr<cell::CellModel>              type_2, type_1; // calibrated
+      std::unique_ptr<coupling::CoupledMuscle>      muscle;
+      double                                        passive = 0, L0 = 0; // N/cm^2, cm
+    };
+    Prepared prepare(double stretch, const RunContext &context, dealii::TimerOutput *timer) const;
+    /// The whole-muscle force-velocity experiment (Fig. 7).
+    void run_force_velocity(const RunContext &context) const;
+
     cell::CellModel                          model, model_type_1;
     cell::Stimulus                           stimulus;
     fibers::FiberParameters                  fiber_parameters;
@@ -53,7 +72,9 @@ namespace myocem::studies
     std::vector<double>                      stretches;
     double   max_increment = 0.05, dt_3d = 1, end_time = 200, velocity = 0, velocity_start = 0;
     double   output_interval = 0, calibration_frequency = 100, calibration_time = 400;
-    bool     stop_at_zero_overlap = false;
+    bool     stop_at_zero_overlap = false, force_velocity = false;
+    double   activation_time = 300, velocity_window = 10, vmax_guess = 2;
+    std::vector<double> velocity_fractions;
     unsigned n_nearest            = 4;
   };
 } // namespace myocem::studies
