@@ -20,6 +20,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "mpi_benchmark_main.h"
+
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -29,13 +31,6 @@ using namespace myocem::mechanics;
 
 namespace
 {
-  /// Quiet reporter of the ranks other than 0.
-  class SilentReporter : public benchmark::BenchmarkReporter
-  {
-  public:
-    bool ReportContext(const Context &) override { return true; }
-    void ReportRuns(const std::vector<Run> &) override {}
-  };
 
   QuasiStaticSolver::Parameters cuboid(const benchmark::State &state)
   {
@@ -108,15 +103,5 @@ BENCHMARK(BM_TwitchStep)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48,
 
 int main(int argc, char **argv)
 {
-  dealii::Utilities::MPI::MPI_InitFinalize mpi(argc, argv, 1);
-  benchmark::Initialize(&argc, argv);
-  // Every rank runs the benchmarks (they are collective); rank 0 reports.
-  if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
-    benchmark::RunSpecifiedBenchmarks();
-  else
-    {
-      SilentReporter silent;
-      benchmark::RunSpecifiedBenchmarks(&silent);
-    }
-  return 0;
+  return myocem::benchmarks::run_on_all_ranks(argc, argv);
 }
