@@ -59,6 +59,13 @@ add_test(NAME user_model/import_cellml
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/user_model -P ${CMAKE_SOURCE_DIR}/cmake/run_user_model_test.cmake)
 set_tests_properties(user_model/import_cellml PROPERTIES LABELS user_model)
 
+# A material and a study built out of tree (examples/plugin) and loaded at run time.
+add_test(NAME user_model/example_plugin
+  COMMAND ${CMAKE_COMMAND} -DMYOCEM=$<TARGET_FILE:myocem-bin> -DSOURCE=${CMAKE_SOURCE_DIR}
+    -DBUILD=${CMAKE_BINARY_DIR} -DDEAL_II_DIR=${deal.II_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/example_plugin
+    -P ${CMAKE_SOURCE_DIR}/cmake/run_plugin_test.cmake)
+set_tests_properties(user_model/example_plugin PROPERTIES LABELS user_model TIMEOUT 600)
+
 # The code generator's own tests (error messages, units, expressions).
 add_test(NAME codegen/python_tests
   COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/codegen -v)

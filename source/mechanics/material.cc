@@ -2,31 +2,91 @@
 
 #include <deal.II/base/parameter_handler.h>
 
+#include <myocem/base/names.h>
+
 #include <cmath>
+#include <map>
 
 namespace myocem::mechanics
 {
-  void TransverselyIsotropicMuscle::declare_parameters(dealii::ParameterHandler &prm)
+  namespace
+  {
+    std::map<std::string, MaterialInfo> &registry()
+    {
+      static std::map<std::string, MaterialInfo> materials; // safe in static initializers
+      return materials;
+    }
+  } // namespace
+
+  bool register_material(const MaterialInfo &info)
+  {
+    registry()[info.name] = info;
+    return true;
+  }
+
+  std::vector<std::string> material_names()
+  {
+    return keys_of(registry());
+  }
+
+  void declare_material_parameters(dealii::ParameterHandler &prm)
   {
     prm.enter_subsection("Material");
+    std::string list;
+    for (const auto &[name, info] : registry())
+      list += "\n" + name + ": " + info.description;
+    prm.declare_entry("Model", "transversely isotropic muscle", dealii::Patterns::Selection(selection_pattern(material_names())),
+                      "The hyperelastic material of the tissue; its parameters are in the subsection of the same "
+                      "name. Registered:" + list);
+    for (const auto &[name, info] : registry())
+      {
+        prm.enter_subsection(name);
+        info.declare_parameters(prm);
+        prm.leave_subsection();
+      }
+    prm.leave_subsection();
+  }
+
+  std::unique_ptr<Material> create_material(dealii::ParameterHandler &prm)
+  {
+    prm.enter_subsection("Material");
+    const std::string name = prm.get("Model");
+    prm.enter_subsection(name);
+    auto material = registry().at(name).create(prm);
+    prm.leave_subsection();
+    prm.leave_subsection();
+    return material;
+  }
+
+  double Material::uniaxial_nominal_stress(const double lambda) const
+  {
+    dealii::Tensor<2, 3, ADNumber> C;
+    C[0][0] = lambda * lambda;
+    C[1][1] = C[2][2]             = 1 / lambda;
+    const auto   S                = stress(C, dealii::Tensor<1, 3>({1.0, 0.0, 0.0}), ADNumber(0.0));
+    const double S11              = dealii::Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(S[0][0]);
+    const double S22              = dealii::Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(S[1][1]);
+    const double p                = S22 / lambda;
+    return lambda * S11 - p / lambda;
+  }
+
+  void TransverselyIsotropicMuscle::declare_parameters(dealii::ParameterHandler &prm)
+  {
     prm.declare_entry("c10", "6.352e-10", dealii::Patterns::Double(0), "First Mooney-Rivlin parameter, kPa.");
     prm.declare_entry("c01", "3.627", dealii::Patterns::Double(0), "Second Mooney-Rivlin parameter, kPa.");
     prm.declare_entry("b1", "2.756e-5", dealii::Patterns::Double(0), "First anisotropy parameter, kPa.");
     prm.declare_entry("d1", "43.373", dealii::Patterns::Double(0), "Second anisotropy parameter (exponent).");
     prm.declare_entry("Maximum active stress", "73", dealii::Patterns::Double(0),
                       "Pmax, kPa (73 kPa = 7.3 N/cm^2).");
-    prm.leave_subsection();
   }
 
   void TransverselyIsotropicMuscle::parse_parameters(dealii::ParameterHandler &prm)
   {
-    prm.enter_subsection("Material");
     c10   = prm.get_double("c10");
     c01   = prm.get_double("c01");
     b1    = prm.get_double("b1");
     d1    = prm.get_double("d1");
     p_max = prm.get_double("Maximum active stress");
-    prm.leave_subsection();
   }
 
   dealii::Tensor<2, 3, ADNumber> TransverselyIsotropicMuscle::stress(const dealii::Tensor<2, 3, ADNumber> &C,
@@ -53,4 +113,6 @@ namespace myocem::mechanics
   {
     return 2 * c10 * (l - 1 / (l * l)) + 2 * c01 * (1 - 1 / (l * l * l)) + b1 * (std::pow(l, d1 - 1) - 1 / l);
   }
+  MYOCEM_REGISTER_MATERIAL(TransverselyIsotropicMuscle, "transversely isotropic muscle",
+                           "Heidlauf & Roehrle 2014, eqs. 1-2: Mooney-Rivlin, fiber term and active stress (Table 2)")
 } // namespace myocem::mechanics

@@ -41,7 +41,7 @@ namespace myocem::studies
     prm.declare_entry("Type I theta", "1700", dealii::Patterns::Double(0), "heidlauf_xb/theta of type I fibers, um^-2.");
     prm.leave_subsection();
     fibers::FiberParameters::declare_parameters(prm, /*with_box_extent=*/false);
-    mechanics::TransverselyIsotropicMuscle::declare_parameters(prm);
+    mechanics::declare_material_parameters(prm);
     mechanics::QuasiStaticSolver::declare_parameters(prm);
     prm.enter_subsection("Muscle");
     prm.declare_entry("Stretches", "1.2", dealii::Patterns::List(dealii::Patterns::Double(0)),
@@ -108,7 +108,7 @@ namespace myocem::studies
     model_type_1.set_parameter("heidlauf_xb/nu", nu_1);
     model_type_1.set_parameter("heidlauf_xb/theta", theta_1);
     fiber_parameters.parse_parameters(prm, file, /*with_box_extent=*/false);
-    material.parse_parameters(prm);
+    material = mechanics::create_material(prm);
     geometry                    = mechanics::QuasiStaticSolver::parse_parameters(prm, file);
     fiber_parameters.box.length = geometry.length;
     fiber_parameters.box.width  = geometry.width;
@@ -169,7 +169,7 @@ namespace myocem::studies
   {
     Prepared p;
     // The passive prestretch: no simulated time, the cells stay at rest.
-    p.solver = std::make_unique<mechanics::QuasiStaticSolver>(material, geometry, context.comm);
+    p.solver = std::make_unique<mechanics::QuasiStaticSolver>(*material, geometry, context.comm);
     p.L0     = p.solver->specimen_length();
     const int steps = std::max(1, int(std::ceil(std::fabs(stretch - 1) / max_increment - 1e-9)));
     for (int k = 1; k <= steps; ++k)
@@ -307,7 +307,7 @@ namespace myocem::studies
           lambda         = 1 + u / L0;
           muscle.step(t, u, nullptr);
         }
-      return 0.1 * (solver.nominal_stress() - material.uniaxial_nominal_stress(lambda));
+      return 0.1 * (solver.nominal_stress() - material->uniaxial_nominal_stress(lambda));
     };
     const double isometric = window(0);
     if (!(isometric > 0))

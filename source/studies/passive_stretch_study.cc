@@ -19,7 +19,7 @@ namespace myocem::studies
 {
   void PassiveStretchStudy::declare_parameters(dealii::ParameterHandler &prm)
   {
-    mechanics::TransverselyIsotropicMuscle::declare_parameters(prm);
+    mechanics::declare_material_parameters(prm);
     mechanics::QuasiStaticSolver::declare_parameters(prm);
     prm.enter_subsection("Geometry");
     prm.declare_entry("Refinements", "0", dealii::Patterns::List(dealii::Patterns::Integer(0, 4)),
@@ -37,7 +37,7 @@ namespace myocem::studies
 
   void PassiveStretchStudy::parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file)
   {
-    material.parse_parameters(prm);
+    material = mechanics::create_material(prm);
     geometry = mechanics::QuasiStaticSolver::parse_parameters(prm, file);
     prm.enter_subsection("Geometry");
     refinements.clear();
@@ -75,7 +75,7 @@ namespace myocem::studies
         double dofs = 0, balance = 0;
         for (const int direction : {+1, -1})
           {
-            mechanics::QuasiStaticSolver solver(material, g);
+            mechanics::QuasiStaticSolver solver(*material, g, context.comm);
             std::vector<double>          targets;
             for (double s : stretches)
               if ((direction > 0 && s >= 1) || (direction < 0 && s < 1))
@@ -118,7 +118,7 @@ namespace myocem::studies
     double              worst_error = 0, worst_j = 0;
     for (double s : stretches)
       {
-        const double P = 0.1 * stress[s].first, Pex = 0.1 * material.uniaxial_nominal_stress(s); // kPa -> N/cm^2
+        const double P = 0.1 * stress[s].first, Pex = 0.1 * material->uniaxial_nominal_stress(s); // kPa -> N/cm^2
         lambda.push_back(s);
         computed.push_back(P);
         exact.push_back(Pex);

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <vector>
@@ -225,4 +226,16 @@ TEST(Mechanics, DiscontinuousPressureConvergesToTheSameClampedStress)
     }
   EXPECT_LT(difference[2], 0.5 * difference[1]);
   EXPECT_LT(difference[2], 0.01);
+}
+
+TEST(Mechanics, GenericUniaxialStressMatchesTheClosedForm)
+{
+  // Material's default (from stress() at the homogeneous uniaxial C) against
+  // the muscle's own closed form: what a plugin material gets for free.
+  const TransverselyIsotropicMuscle m;
+  for (const double lambda : {0.75, 1.0, 1.2, 1.4})
+    EXPECT_NEAR(m.Material::uniaxial_nominal_stress(lambda), m.uniaxial_nominal_stress(lambda),
+                1e-12 * (1 + std::fabs(m.uniaxial_nominal_stress(lambda))));
+  EXPECT_NE(std::find(material_names().begin(), material_names().end(), "transversely isotropic muscle"),
+            material_names().end());
 }

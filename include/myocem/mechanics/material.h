@@ -4,6 +4,11 @@
 #include <deal.II/base/tensor.h>
 #include <deal.II/differentiation/ad.h>
 
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
 namespace dealii
 {
   class ParameterHandler;
@@ -35,7 +40,39 @@ namespace myocem::mechanics
     virtual double reference_pressure() const = 0;
     /// Shear modulus mu (kPa) at F = I, for scaling the pressure block.
     virtual double shear_modulus() const = 0;
+
+    /// Nominal stress (kPa) of the homogeneous uniaxial stretch lambda along
+    /// a0 = x with stress-free lateral faces, passive: from stress() at
+    /// C = diag(lambda^2, 1/lambda, 1/lambda) (valid for materials
+    /// transversely isotropic about x), P11 = lambda S11 - p / lambda with
+    /// p = S22 / lambda. Materials may override it with a closed form.
+    virtual double uniaxial_nominal_stress(double lambda) const;
   };
+
+  /**
+   * The registry of materials (ASPECT-style plugins): `subsection Material`,
+   * `set Model = NAME`, and the model's parameters in its own subsection
+   * `subsection NAME`. A material class provides
+   *
+   *   static void declare_parameters(dealii::ParameterHandler &prm);
+   *   void parse_parameters(dealii::ParameterHandler &prm);
+   *
+   * (both inside its subsection) and registers itself in its source file
+   * with MYOCEM_REGISTER_MATERIAL(class, "name", "description"); a shared
+   * library loaded by `set Additional shared libraries` can add materials.
+   */
+  struct MaterialInfo
+  {
+    std::string                                                      name, description;
+    std::function<void(dealii::ParameterHandler &)>                  declare_parameters;
+    std::function<std::unique_ptr<Material>(dealii::ParameterHandler &)> create;
+  };
+  bool                      register_material(const MaterialInfo &info);
+  std::vector<std::string>  material_names();
+  /// Declares subsection Material with `Model` and every material's subsection.
+  void                      declare_material_parameters(dealii::ParameterHandler &prm);
+  /// The material selected in subsection Material, with its parameters.
+  std::unique_ptr<Material> create_material(dealii::ParameterHandler &prm);
 
   /**
    * Heidlauf & Roehrle (2014), eqs. 1–2: S = S_iso + S_ani + S_act with
@@ -60,10 +97,23 @@ namespace myocem::mechanics
     /// The nominal stress (kPa) of the homogeneous uniaxial stretch lambda
     /// along the fibers with free lateral faces, passive: the closed form
     /// P11 = 2 c10 (λ − λ⁻²) + 2 c01 (1 − λ⁻³) + b1 (λ^(d1−1) − λ⁻¹).
-    double uniaxial_nominal_stress(double lambda) const;
+    double uniaxial_nominal_stress(double lambda) const override;
 
     double c10 = 6.352e-10, c01 = 3.627, b1 = 2.756e-5, d1 = 43.373, p_max = 73.0; // kPa
   };
 } // namespace myocem::mechanics
+
+/// Registers material class @p classname under @p name (a string literal).
+#define MYOCEM_REGISTER_MATERIAL(classname, name, description)                                      \
+  namespace                                                                                         \
+  {                                                                                                 \
+    const bool myocem_material_registered_##classname = ::myocem::mechanics::register_material(     \
+      {name, description, &classname::declare_parameters,                                           \
+       [](dealii::ParameterHandler &prm) -> std::unique_ptr<::myocem::mechanics::Material> {        \
+         auto material = std::make_unique<classname>();                                             \
+         material->parse_parameters(prm);                                                           \
+         return material;                                                                           \
+       }});                                                                                         \
+  }
 
 #endif

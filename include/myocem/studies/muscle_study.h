@@ -67,7 +67,7 @@ namespace myocem::studies
     cell::CellModel                          model, model_type_1;
     cell::Stimulus                           stimulus;
     fibers::FiberParameters                  fiber_parameters;
-    mechanics::TransverselyIsotropicMuscle   material;
+    std::unique_ptr<mechanics::Material>   material;
     mechanics::QuasiStaticSolver::Parameters geometry;
     std::vector<double>                      stretches;
     double   max_increment = 0.05, dt_3d = 1, end_time = 200, velocity = 0, velocity_start = 0;

@@ -5,6 +5,7 @@
 #include <myocem/mechanics/quasi_static_solver.h>
 #include <myocem/studies/study.h>
 
+#include <memory>
 #include <vector>
 
 namespace myocem::studies
@@ -25,7 +26,7 @@ namespace myocem::studies
     void        run(const RunContext &context) override;
 
   private:
-    mechanics::TransverselyIsotropicMuscle  material;
+    std::unique_ptr<mechanics::Material>  material;
     mechanics::QuasiStaticSolver::Parameters geometry;
     std::vector<double>                     stretches;
     double                                  max_increment = 0.05;

@@ -1,0 +1,38 @@
+# Builds examples/plugin out of tree against this build of myocem, loads it
+# with `Additional shared libraries`, and checks its material in myocem's 3D
+# passive-stretch study (against P11 = mu (lambda - lambda^-2)) and its study.
+file(REMOVE_RECURSE ${WORK})
+file(MAKE_DIRECTORY ${WORK})
+execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE}/examples/plugin -B ${WORK} -DCMAKE_BUILD_TYPE=Release
+                        -DMYOCEM_SOURCE_DIR=${SOURCE} -DMYOCEM_BUILD_DIR=${BUILD} -DDEAL_II_DIR=${DEAL_II_DIR}
+                RESULT_VARIABLE status OUTPUT_QUIET)
+if(NOT status EQUAL 0)
+  message(FATAL_ERROR "configuring the example plugin failed")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK} RESULT_VARIABLE status)
+if(NOT status EQUAL 0)
+  message(FATAL_ERROR "building the example plugin failed")
+endif()
+foreach(prm neo_hookean_stretch material_table)
+  file(COPY ${SOURCE}/examples/plugin/${prm}.prm DESTINATION ${WORK})
+  execute_process(COMMAND ${MYOCEM} ${WORK}/${prm}.prm -o ${WORK}/${prm} RESULT_VARIABLE status)
+  if(NOT status EQUAL 0)
+    message(FATAL_ERROR "${prm}.prm with the plugin failed")
+  endif()
+endforeach()
+file(READ ${WORK}/neo_hookean_stretch/summary.json summary)
+string(REGEX MATCH "\"max_relative_difference\": ([-0-9.e+]+)" _ "${summary}")
+if(NOT CMAKE_MATCH_1 LESS 1e-8)
+  message(FATAL_ERROR "the plugin material's 3D stretch is off the closed form: ${summary}")
+endif()
+# mu (lambda - lambda^-2) at 1.2 with mu = 7.254 kPa: 0.36673 N/cm^2
+string(REGEX MATCH "\"nominal_stress_N_per_cm2\": \\[[-0-9.e+]+, (0\\.3667[0-9]*)" _ "${summary}")
+if(NOT CMAKE_MATCH_1)
+  message(FATAL_ERROR "expected 0.3667 N/cm^2 at stretch 1.2: ${summary}")
+endif()
+file(READ ${WORK}/material_table/summary.json table)
+string(REGEX MATCH "\"nominal_stress_N_per_cm2\": \\[[^]]*(0\\.64545[0-9]*)\\]" _ "${table}")
+if(NOT CMAKE_MATCH_1)
+  message(FATAL_ERROR "the plugin study's table is off (expected 0.64546 N/cm^2 at 1.4: mu (lambda - lambda^-2)): ${table}")
+endif()
+message(STATUS "plugin material and study work: ${CMAKE_MATCH_1} N/cm^2 at 1.4")
