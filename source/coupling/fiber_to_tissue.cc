@@ -17,22 +17,12 @@ namespace myocem::coupling
       const double               t  = std::clamp(((x - a) * ab) / std::max(ab.norm_square(), 1e-300), 0.0, 1.0);
       return {(x - (a + t * ab)).norm(), t};
     }
-  } // namespace
 
-  FiberToTissue::FiberToTissue(const std::vector<fibers::Fiber> &fibers, const std::vector<dealii::Point<3>> &points,
-                               const unsigned n_nearest, const double eps_cm)
-  {
-    // The nearest node of each fiber, then the two segments next to it,
-    // give the closest point of the fiber. The nearest node is found coarse
-    // to fine: every m-th node (m ~ sqrt(n)), then the 2m around the best
-    // (exact for fibers that do not fold back within m nodes).
-    std::vector<std::size_t> offset;
-    for (const auto &f : fibers)
-      {
-        offset.push_back(total_nodes);
-        total_nodes += f.nodes.size();
-      }
-    const auto nearest_node = [](const std::vector<fibers::Point> &nodes, const dealii::Point<3> &x) {
+    /// The node of a fiber nearest to x, coarse to fine: every m-th node
+    /// (m ~ sqrt(n)), then the 2m around the best (exact for fibers that do
+    /// not fold back within m nodes).
+    unsigned nearest_node(const std::vector<fibers::Point> &nodes, const dealii::Point<3> &x)
+    {
       const unsigned n = nodes.size(), m = std::max(1u, unsigned(std::sqrt(double(n))));
       unsigned       best = 0;
       double         d2   = std::numeric_limits<double>::max();
@@ -51,7 +41,21 @@ namespace myocem::coupling
       for (unsigned i = coarse > m ? coarse - m : 0; i < std::min(n, coarse + m + 1); ++i)
         try_node(i);
       return best;
-    };
+    }
+  } // namespace
+
+  FiberToTissue::FiberToTissue(const std::vector<fibers::Fiber> &fibers, const std::vector<dealii::Point<3>> &points,
+                               const unsigned n_nearest, const double eps_cm)
+  {
+    // The nearest node of each fiber, then the two segments next to it,
+    // give the closest point of the fiber.
+    std::vector<std::size_t> offset;
+    for (const auto &f : fibers)
+      {
+        offset.push_back(total_nodes);
+        total_nodes += f.nodes.size();
+      }
+
     struct Candidate
     {
       double      distance;
@@ -108,5 +112,29 @@ namespace myocem::coupling
           sum += weights[k] * node_values[columns[k]];
         point_values[p] = sum;
       }
+  }
+
+  std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)>
+  nearest_fiber_direction(const std::vector<fibers::Fiber> &fibers)
+  {
+    return [fibers](const dealii::Point<3> &x) {
+      double               best = std::numeric_limits<double>::max();
+      dealii::Tensor<1, 3> direction({1.0, 0.0, 0.0});
+      for (const auto &f : fibers)
+        {
+          const unsigned i = nearest_node(f.nodes, x);
+          for (const unsigned j : {i - 1, i + 1})
+            if (j < f.nodes.size())
+              {
+                const auto [d, t] = project(x, point(f.nodes[i]), point(f.nodes[j]));
+                if (d < best)
+                  {
+                    best      = d;
+                    direction = point(f.nodes[std::max(i, j)]) - point(f.nodes[std::min(i, j)]);
+                  }
+              }
+        }
+      return direction / direction.norm();
+    };
   }
 } // namespace myocem::coupling

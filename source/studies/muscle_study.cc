@@ -58,6 +58,9 @@ namespace myocem::studies
     prm.declare_entry("Velocity start", "0", dealii::Patterns::Double(0), "ms.");
     prm.declare_entry("Stop at zero overlap", "false", dealii::Patterns::Bool(),
                       "Stop when a sarcomere reaches Phi = 0 of the force-length relation.");
+    prm.declare_entry("Fiber direction from fibers", "true", dealii::Patterns::Bool(),
+                      "true: the 3D material's fiber direction a0(X) is the tangent of the nearest fiber; "
+                      "false: `Geometry/Fiber direction`.");
     prm.declare_entry("Nearest fibers", "4", dealii::Patterns::Integer(1),
                       "Fibers whose gamma is interpolated (inverse squared distance) to each 3D point.");
     prm.declare_entry("Experiment", "time course", dealii::Patterns::Selection("time course|force velocity"),
@@ -125,6 +128,7 @@ namespace myocem::studies
     velocity_start        = prm.get_double("Velocity start");
     stop_at_zero_overlap  = prm.get_bool("Stop at zero overlap");
     n_nearest             = prm.get_integer("Nearest fibers");
+    direction_from_fibers = prm.get_bool("Fiber direction from fibers");
     calibration_frequency = prm.get_double("Calibration frequency");
     force_velocity        = prm.get("Experiment") == "force velocity";
     activation_time       = prm.get_double("Activation time");
@@ -169,7 +173,11 @@ namespace myocem::studies
   {
     Prepared p;
     // The passive prestretch: no simulated time, the cells stay at rest.
-    p.solver = std::make_unique<mechanics::QuasiStaticSolver>(*material, geometry, context.comm);
+    auto       g      = geometry;
+    const auto fibers = fiber_parameters.make_fibers();
+    if (direction_from_fibers)
+      g.fiber_direction = coupling::nearest_fiber_direction(fibers);
+    p.solver = std::make_unique<mechanics::QuasiStaticSolver>(*material, g, context.comm);
     p.L0     = p.solver->specimen_length();
     const int steps = std::max(1, int(std::ceil(std::fabs(stretch - 1) / max_increment - 1e-9)));
     for (int k = 1; k <= steps; ++k)
@@ -187,7 +195,7 @@ namespace myocem::studies
     coupling::CoupledMuscle::Parameters cp;
     cp.dt_3d_ms         = dt_3d;
     cp.n_nearest_fibers = n_nearest;
-    p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fiber_parameters.make_fibers(), *p.type_2,
+    p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2,
                                                          *p.type_1, fiber_parameters, stimulus, cp, context.comm);
     p.muscle->set_timer(timer);
     p.muscle->initialize();

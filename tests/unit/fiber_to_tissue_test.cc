@@ -114,3 +114,20 @@ TEST(FiberToTissue, SeriesFibersContributeWhereTheyLie)
   EXPECT_NEAR(out[0], 1.0, 1e-12);
   EXPECT_NEAR(out[1], 0.0, 1e-12);
 }
+
+TEST(FiberToTissue, FiberDirectionIsTheNearestFibersTangent)
+{
+  // Two fibers: one along x at z = 0.5, one along the diagonal of the
+  // x-y plane at z = 1.5; a point near each gets that fiber's direction.
+  fibers::Fiber straight, diagonal;
+  for (int i = 0; i <= 100; ++i)
+    {
+      straight.nodes.push_back({{0.1 * i, 1.0, 0.5}});
+      diagonal.nodes.push_back({{0.05 * i, 0.05 * i, 1.5}});
+    }
+  const auto a0 = coupling::nearest_fiber_direction({straight, diagonal});
+  const auto d1 = a0(dealii::Point<3>(3.0, 1.1, 0.6)), d2 = a0(dealii::Point<3>(2.0, 2.1, 1.4));
+  EXPECT_NEAR(d1[0], 1.0, 1e-12);
+  EXPECT_NEAR(d2[0], std::sqrt(0.5), 1e-12);
+  EXPECT_NEAR(d2[1], std::sqrt(0.5), 1e-12);
+}

@@ -4,6 +4,9 @@
 #include <myocem/fibers/fiber_set.h>
 
 #include <deal.II/base/point.h>
+#include <deal.II/base/tensor.h>
+
+#include <functional>
 
 #include <vector>
 
@@ -46,6 +49,11 @@ namespace myocem::coupling
     std::vector<double>      weights;
     std::size_t              total_nodes = 0;
   };
+  /// a0(X): the unit tangent of the fiber segment nearest to X in the
+  /// reference configuration (node order gives the sense), for the 3D
+  /// material's fiber direction.
+  std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)>
+  nearest_fiber_direction(const std::vector<fibers::Fiber> &fibers);
 } // namespace myocem::coupling
 
 #endif
