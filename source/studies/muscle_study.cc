@@ -277,6 +277,12 @@ namespace myocem::studies
     result.end_time          = k * dt_3d;
     result.peak              = peak.peak_value();
     result.peak_time         = peak.peak_time();
+    if (!(result.peak >= previous_stress))
+      {
+        // Still rising at the end: the peak is not reached within the run.
+        result.peak      = previous_stress;
+        result.peak_time = std::nan("");
+      }
     result.velocity          = muscle.conduction_velocity();
     result.max_volume_change = solver.max_volume_change();
     return result;
