@@ -199,8 +199,9 @@ namespace myocem::coupling
     return iterations;
   }
 
-  CoupledMuscle::State CoupledMuscle::save_state() const
+  CoupledMuscle::State CoupledMuscle::save_state()
   {
+    solver.renew_factorization();
     State state;
     for (const auto &g : groups)
       state.fibers.push_back(g.solver->save_state());

@@ -794,6 +794,7 @@ namespace myocem::mechanics
     traction = state.traction;
     make_constraints(state.end_u, state.end_free);
     update_ghosts();
+    factorized = false;
   }
 
   void QuasiStaticSolver::set_active_stress(const double gamma)

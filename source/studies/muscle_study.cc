@@ -418,7 +418,26 @@ namespace myocem::studies
       {
         if (context.log && stretches.size() > 1)
           *context.log << "  stretch " << stretches[s] << std::endl;
-        results.push_back(run_one(stretches[s], s + 1 == stretches.size(), context));
+        if (stretches.size() == 1)
+          {
+            results.push_back(run_one(stretches[s], true, context));
+            continue;
+          }
+        // A force-length relation keeps the stretches that did work: one
+        // that fails (e.g. Newton at strong compression) is reported and
+        // written as null.
+        try
+          {
+            results.push_back(run_one(stretches[s], s + 1 == stretches.size(), context));
+          }
+        catch (const RunError &e)
+          {
+            if (context.log)
+              *context.log << "  stretch " << stretches[s] << " failed: " << e.what() << std::endl;
+            Result failed;
+            failed.passive = failed.peak = std::nan("");
+            results.push_back(failed);
+          }
       }
     if (!context.is_root())
       return;

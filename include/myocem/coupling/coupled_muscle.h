@@ -83,7 +83,9 @@ namespace myocem::coupling
       std::vector<double>                          probe_distance, q_lambda;
       mechanics::QuasiStaticSolver::State          body;
     };
-    State save_state() const;
+    /// Saving renews the 3D factorization at the next step, so that the run
+    /// and every branch restored from the state are identical.
+    State save_state();
     void  restore_state(const State &state);
 
     double coupling_residual() const { return last_residual; }

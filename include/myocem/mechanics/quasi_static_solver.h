@@ -149,7 +149,9 @@ namespace myocem::mechanics
     unsigned n_linear_iterations() const { return linear_iterations; }
 
     /// The displacement-pressure state and the end-face condition, in
-    /// memory (to branch a run); the factorization is kept.
+    /// memory (to branch a run). The next solve after a restore factorizes
+    /// anew; call renew_factorization() when saving too, and the branches
+    /// take identical Newton paths.
     struct State
     {
       dealii::TrilinosWrappers::MPI::Vector solution;
@@ -158,6 +160,7 @@ namespace myocem::mechanics
     };
     State save_state() const { return {solution, end_u, traction, end_free}; }
     void  restore_state(const State &state);
+    void  renew_factorization() { factorized = false; }
 
     /// A uniform normalized active stress gamma.
     void set_active_stress(double gamma);

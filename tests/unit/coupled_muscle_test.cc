@@ -1,0 +1,83 @@
+// The coupled muscle on a small cuboid: branching from a saved state
+// reproduces the uninterrupted run exactly, and the active twitch pulls on
+// the fixed ends.
+#include <myocem/cell/active_stress_calibration.h>
+#include <myocem/cell/cell_model.h>
+#include <myocem/cell/stimulus.h>
+#include <myocem/coupling/coupled_muscle.h>
+#include <myocem/fibers/fiber_parameters.h>
+#include <myocem/mechanics/material.h>
+#include <myocem/mechanics/quasi_static_solver.h>
+
+#include <gtest/gtest.h>
+
+using namespace myocem;
+
+namespace
+{
+  struct SmallMuscle
+  {
+    mechanics::TransverselyIsotropicMuscle material;
+    cell::CellModel                        fast{"shorten_2007_fast_heidlauf2014"}, slow{"shorten_2007_slow_heidlauf2014"};
+    std::unique_ptr<mechanics::QuasiStaticSolver> solver;
+    std::unique_ptr<coupling::CoupledMuscle>      muscle;
+
+    SmallMuscle()
+    {
+      mechanics::QuasiStaticSolver::Parameters g;
+      g.length  = 4;
+      g.cells_x = 2;
+      g.cells_y = g.cells_z = 1;
+      solver                = std::make_unique<mechanics::QuasiStaticSolver>(material, g, MPI_COMM_WORLD);
+      for (int k = 1; k <= 4; ++k)
+        solver->solve_stretch(1 + 0.05 * k);
+      fibers::FiberParameters fp;
+      fp.box.length = 4;
+      fp.box.n_y = fp.box.n_z = 2;
+      fp.box.ds                  = 0.05;
+      fp.probes                  = {0.6, 0.8};
+      fp.monodomain.dt_splitting = 5e-3;
+      fp.monodomain.dt_0d        = 2.5e-3;
+      fp.monodomain.dt_1d        = 5e-3;
+      for (cell::CellModel *m : {&fast, &slow})
+        cell::apply_calibration(*m, cell::calibrate_active_stress(*m, fp.monodomain.scheme, 2.5e-3, 100, 100, 150, 0.5));
+      muscle = std::make_unique<coupling::CoupledMuscle>(*solver, fibers::make_box_fibers(fp.box), fast, slow, fp,
+                                                         cell::Stimulus::from_times(150, 0.5, {0.0}),
+                                                         coupling::CoupledMuscle::Parameters(), MPI_COMM_WORLD);
+      muscle->initialize();
+    }
+  };
+} // namespace
+
+TEST(CoupledMuscle, BranchFromASavedStateIsExact)
+{
+  SmallMuscle m;
+  const double fixed = 0.2 * 4; // cm
+  for (int k = 0; k < 6; ++k)
+    m.muscle->step(k, fixed, nullptr);
+  const auto saved = m.muscle->save_state();
+  for (int k = 6; k < 9; ++k)
+    m.muscle->step(k, fixed, nullptr);
+  const double through = m.solver->nominal_stress(), length = m.muscle->min_sarcomere_length();
+  m.muscle->restore_state(saved);
+  for (int k = 6; k < 9; ++k)
+    m.muscle->step(k, fixed, nullptr);
+  EXPECT_NEAR(m.solver->nominal_stress(), through, 1e-12 * std::fabs(through));
+  EXPECT_NEAR(m.muscle->min_sarcomere_length(), length, 1e-12);
+}
+
+TEST(CoupledMuscle, TwitchPullsOnTheFixedEnds)
+{
+  // After 9 ms of a twitch from the centres of 4 cm fibers the active
+  // regions have shortened and the end reaction is above the passive one;
+  // the coupling residual stays small.
+  SmallMuscle  m;
+  const double passive = m.solver->nominal_stress();
+  for (int k = 0; k < 9; ++k)
+    {
+      m.muscle->step(k, 0.8, nullptr);
+      EXPECT_LT(m.muscle->coupling_residual(), 0.02);
+    }
+  EXPECT_GT(m.solver->nominal_stress(), passive + 1.0); // kPa
+  EXPECT_LT(m.muscle->min_sarcomere_length(), 2.4 - 1e-3);
+}
