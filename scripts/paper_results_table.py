@@ -58,6 +58,11 @@ def main(argv):
             for k in keys:
                 lines.append("| %s | %s |" % (k, " | ".join(fmt(summaries[r].get(k)) for r in members)))
             lines.append("")
+        if figure == "fig10" and {"fig10_twitch_ser6", "fig10_twitch_ser6a"} <= set(members):
+            ser6 = summaries["fig10_twitch_ser6"].get("active_peak_nominal_stress_N_per_cm2")
+            ser6a = summaries["fig10_twitch_ser6a"].get("active_peak_nominal_stress_N_per_cm2")
+            if ser6 and ser6a:
+                lines += ["Peak active stress of SER·6a relative to SER·6: %.4g." % (ser6a / ser6), ""]
         for run in members:
             for name in sorted(os.listdir(os.path.join(results_dir, run))):
                 if name.endswith(".png"):
@@ -65,6 +70,12 @@ def main(argv):
                     shutil.copy(os.path.join(results_dir, run, name), os.path.join(figure_dir, target))
                     lines.append("![%s](results/%s)" % (run, target))
         lines.append("")
+    paper = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "prm", "paper")
+    missing = sorted(n[:-4] for n in os.listdir(paper) if n.endswith(".prm") and n[:-4] not in runs)
+    if missing:
+        lines += ["## Not in this page", "",
+                  "No summary was found for: " + ", ".join("`%s`" % m for m in missing) +
+                  ". Run them with `scripts/run-paper-studies --only 'NAME*'`.", ""]
     with open(output, "w") as f:
         f.write("\n".join(lines) + "\n")
 
