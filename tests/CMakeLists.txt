@@ -80,3 +80,16 @@ foreach(prm ${shipped_prms})
   add_test(NAME shipped_prm/${name} COMMAND $<TARGET_FILE:myocem-bin> --check ${prm})
   set_tests_properties(shipped_prm/${name} PROPERTIES LABELS shipped_prm PASS_REGULAR_EXPRESSION "is valid")
 endforeach()
+
+# ParaView: the Fig. 9-like view rendered headless with pvbatch (Debian's
+# paraview, python3-paraview and xvfb, installed by scripts/install-dependencies.sh).
+find_program(PVBATCH pvbatch)
+find_program(XVFB Xvfb)
+if(PVBATCH AND XVFB)
+  add_test(NAME paraview/render_fig9
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/paraview/render_fig9_test.sh $<TARGET_FILE:myocem-bin>
+      ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/paraview)
+  set_tests_properties(paraview/render_fig9 PROPERTIES LABELS paraview TIMEOUT 300)
+else()
+  message(WARNING "pvbatch or Xvfb not found: the ParaView test is left out (scripts/install-dependencies.sh installs them)")
+endif()

@@ -1,0 +1,125 @@
+"""Renders a Fig. 9-like view of a myocem muscle run: the transmembrane
+potential Vm on the fibers, over the deformed body coloured by the active
+stress gamma, at one output time. Headless, with ParaView's pvbatch:
+
+    pvbatch scripts/render_fig9.py RUN_DIR [--time MS] [--output PNG]
+                                           [--size WIDTH HEIGHT]
+
+RUN_DIR is the output directory of a `muscle` study written with
+`Output/Output interval` > 0 (it holds body.pvd and fibers.pvd). Without
+--time the last output time is taken; without --output the image is
+RUN_DIR/fig9_<time>ms.png. On a machine without a display, run it under
+xvfb-run (Debian's ParaView renders through X).
+"""
+import argparse
+import os
+import sys
+
+from paraview import simple as pv
+
+
+def parse_arguments(argv):
+    parser = argparse.ArgumentParser(prog="render_fig9.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("run_dir", help="output directory of a muscle study (body.pvd, fibers.pvd)")
+    parser.add_argument("--time", type=float, default=None, help="output time, ms (default: the last)")
+    parser.add_argument("--output", default=None, help="PNG file to write")
+    parser.add_argument("--size", type=int, nargs=2, default=[1600, 700], metavar=("WIDTH", "HEIGHT"))
+    return parser.parse_args(argv)
+
+
+def fail(message):
+    sys.stderr.write("render_fig9.py: error: " + message + "\n")
+    sys.exit(2)
+
+
+def main(argv):
+    args = parse_arguments(argv)
+    body_file = os.path.join(args.run_dir, "body.pvd")
+    fibers_file = os.path.join(args.run_dir, "fibers.pvd")
+    for f in (body_file, fibers_file):
+        if not os.path.isfile(f):
+            fail(f + " does not exist; was the study run with `Output/Output interval` > 0?")
+
+    body = pv.PVDReader(FileName=body_file)
+    fibers = pv.PVDReader(FileName=fibers_file)
+    times = list(body.TimestepValues) if body.TimestepValues else [0.0]
+    time = times[-1] if args.time is None else args.time
+    if time < times[0] - 1e-9 or time > times[-1] + 1e-9:
+        fail("time %g ms is outside the output times %g..%g ms" % (time, times[0], times[-1]))
+    # The nearest output time: the series holds snapshots, not a continuum.
+    time = min(times, key=lambda t: abs(t - time))
+
+    view = pv.CreateRenderView()
+    view.ViewSize = args.size
+    view.Background = [1, 1, 1]
+    view.OrientationAxesVisibility = 0
+    view.ViewTime = time
+    try:  # ParaView >= 5.10 keeps the background in a palette unless told otherwise
+        view.UseColorPaletteForBackground = 0
+    except AttributeError:
+        pass
+
+    # The body: the reference mesh warped by its displacement u (cm),
+    # half transparent so that the fibers inside show.
+    warped = pv.WarpByVector(Input=body, Vectors=["POINTS", "u"], ScaleFactor=1.0)
+    # The cells come with points of their own: merge them, so that only the
+    # outer surface is drawn (the inner element faces would veil the fibers).
+    surface = pv.ExtractSurface(Input=pv.CleantoGrid(Input=warped))
+    body_display = pv.Show(surface, view)
+    pv.ColorBy(body_display, ("CELLS", "gamma"))
+    gamma_lut = pv.GetColorTransferFunction("gamma")
+    gamma_lut.ApplyPreset("Grayscale", True)
+    gamma_lut.InvertTransferFunction()
+    gamma_lut.RescaleTransferFunction(0.0, 1.0)
+    body_display.Opacity = 0.3
+    bar = pv.GetScalarBar(gamma_lut, view)
+    bar.Title = "gamma (active stress / Pmax)"
+    bar.ComponentTitle = ""
+    bar.TitleColor = bar.LabelColor = [0, 0, 0]
+    bar.WindowLocation = "Any Location"
+    bar.Position = [0.12, 0.05]
+    bar.Orientation = "Horizontal"
+    bar.ScalarBarLength = 0.33
+    body_display.SetScalarBarVisibility(view, True)
+    outline = pv.Show(pv.FeatureEdges(Input=surface), view)
+    outline.DiffuseColor = outline.AmbientColor = [0.2, 0.2, 0.2]
+    outline.ColorArrayName = [None, ""]
+
+    # The fibers (their points are already on the deformed geometry; the tube
+    # filter takes polygonal data, hence the surface), Vm in mV
+    # on the range of a skeletal-muscle action potential.
+    tubes = pv.Tube(Input=pv.ExtractSurface(Input=fibers), Radius=0.03, NumberofSides=8)
+    fiber_display = pv.Show(tubes, view)
+    pv.ColorBy(fiber_display, ("POINTS", "Vm_mV"))
+    vm_lut = pv.GetColorTransferFunction("Vm_mV")
+    vm_lut.ApplyPreset("Jet", True)
+    vm_lut.RescaleTransferFunction(-90.0, 40.0)
+    vm_lut.AutomaticRescaleRangeMode = "Never"
+    vm_bar = pv.GetScalarBar(vm_lut, view)
+    vm_bar.Title = "Vm (mV)"
+    vm_bar.ComponentTitle = ""
+    vm_bar.TitleColor = vm_bar.LabelColor = [0, 0, 0]
+    vm_bar.WindowLocation = "Any Location"
+    vm_bar.Position = [0.56, 0.05]
+    vm_bar.Orientation = "Horizontal"
+    vm_bar.ScalarBarLength = 0.33
+    fiber_display.SetScalarBarVisibility(view, True)
+
+    text = pv.Text(Text="t = %g ms" % time)
+    text_display = pv.Show(text, view)
+    text_display.Color = [0, 0, 0]
+    text_display.WindowLocation = "Upper Left Corner"
+
+    view.CameraPosition = [-4.0, -9.0, 7.0]
+    view.CameraViewUp = [0, 0, 1]
+    view.ResetCamera()
+    view.CameraPosition = [f + (p - f) / 1.7 for p, f in zip(view.CameraPosition, view.CameraFocalPoint)]
+    pv.Render(view)
+
+    output = args.output or os.path.join(args.run_dir, "fig9_%gms.png" % time)
+    pv.SaveScreenshot(output, view, ImageResolution=args.size)
+    print("render_fig9.py: wrote %s (t = %g ms)" % (output, time))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Runs a short coupled study with output, renders the Fig. 9-like view of
+# its output at 4 ms (action potentials halfway along the fibers) headless with pvbatch under a private Xvfb display, and
+# checks that the PNG has content.
+#   render_fig9_test.sh MYOCEM SOURCE_DIR WORK_DIR
+set -euo pipefail
+myocem=$1 source_dir=$2 work=$3
+rm -rf "$work" && mkdir -p "$work"
+"$myocem" "$source_dir/tests/paraview/fig9_view.prm" -o "$work/run" > "$work/run.log" 2>&1 || {
+  status=$?
+  # 3: the twitch has no peak within 12 ms (null in the summary); the output is complete.
+  [ $status = 3 ] || { cat "$work/run.log"; exit 1; }
+}
+# Debian's ParaView renders through X: a private display for this test,
+# waited for until its socket exists (xvfb-run races on a loaded machine).
+display=$(( 100 + $$ % 400 ))
+Xvfb ":$display" -screen 0 1920x1200x24 -nolisten tcp > "$work/xvfb.log" 2>&1 &
+xvfb_pid=$!
+trap 'kill $xvfb_pid 2> /dev/null || true' EXIT
+for _ in $(seq 100); do
+  [ -S "/tmp/.X11-unix/X$display" ] && break
+  sleep 0.1
+done
+DISPLAY=":$display" pvbatch "$source_dir/scripts/render_fig9.py" "$work/run" --size 1200 600 \
+  --time 4 --output "$work/fig9.png" > "$work/pvbatch.log" 2>&1 || { cat "$work/pvbatch.log"; exit 1; }
+grep "wrote" "$work/pvbatch.log"
+python3 "$source_dir/tests/paraview/check_png.py" "$work/fig9.png" 1200 600
