@@ -93,3 +93,10 @@ if(PVBATCH AND XVFB)
 else()
   message(WARNING "pvbatch or Xvfb not found: the ParaView test is left out (scripts/install-dependencies.sh installs them)")
 endif()
+
+# The parameter reference under doc/parameters/ is generated from the
+# program's own declarations: it must be what the program declares now.
+add_test(NAME doc/parameters_up_to_date
+  COMMAND ${CMAKE_COMMAND} -DMYOCEM=$<TARGET_FILE:myocem-bin> -DSOURCE=${CMAKE_SOURCE_DIR}
+    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/parameter_docs -P ${CMAKE_SOURCE_DIR}/cmake/check_parameter_docs.cmake)
+set_tests_properties(doc/parameters_up_to_date PROPERTIES LABELS doc)

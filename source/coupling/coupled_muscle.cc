@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 namespace myocem::coupling
 {
@@ -73,8 +74,10 @@ namespace myocem::coupling
     transfer_kinematics(0);
     for (auto &lf : local)
       std::fill(lf.increment.begin(), lf.increment.end(), 0.0);
-    q_lambda      = solver.fiber_stretch_at_points();
-    last_residual = 0;
+    q_lambda                 = solver.fiber_stretch_at_points();
+    last_residual            = 0;
+    current_end_displacement = solver.end_displacement();
+    dt_last                  = 0;
   }
 
   void CoupledMuscle::transfer_kinematics(const double dt)
@@ -128,14 +131,22 @@ namespace myocem::coupling
     last_residual = dealii::Utilities::MPI::max(residual, comm);
   }
 
-  unsigned CoupledMuscle::step(const double t, const double end_displacement, std::ostream *log)
+  unsigned CoupledMuscle::single_step(const double t, const double dt, const double end_displacement, std::ostream *log)
   {
+    if (fault_injection)
+      fault_injection(t, dt);
+    // The predicted increments of lambda_f are the last step's: scaled to
+    // this step's size when it changes (a halved step).
+    if (dt_last > 0 && dt != dt_last)
+      for (auto &lf : local)
+        for (auto &d : lf.increment)
+          d *= dt / dt_last;
     {
       const auto timing = scope(timer, "fibers (0D + 1D)");
       for (auto &g : groups)
         {
           const double ds      = g.solver->splitting_time_step();
-          const long   n_steps = std::lround(parameters.dt_3d_ms / ds);
+          const long   n_steps = std::lround(dt / ds);
           for (long k = 0; k < n_steps; ++k)
             g.solver->step(t + k * ds);
         }
@@ -145,7 +156,7 @@ namespace myocem::coupling
       std::fill(node_gamma.begin(), node_gamma.end(), 0.0);
       std::fill(node_slope.begin(), node_slope.end(), 0.0);
       std::fill(node_increment.begin(), node_increment.end(), 0.0);
-      const double t_end = t + parameters.dt_3d_ms;
+      const double t_end = t + dt;
       for (const auto &lf : local)
         {
           auto          &s1d   = *lf.group->solver;
@@ -157,12 +168,7 @@ namespace myocem::coupling
           s1d.outputs(lf.index, t_end, scratch);
           for (std::size_t i = 0; i < n; ++i)
             {
-              const double g = scratch[gamma * ld + i];
-              if (!std::isfinite(g))
-                throw RunError("gamma is not finite at t = " + std::to_string(t_end) + " ms at fiber node " +
-                               std::to_string(i) + " of fiber " + std::to_string(lf.group->global[lf.index]) +
-                               "; try smaller time steps");
-              node_gamma[lf.global_first + i]     = g;
+              node_gamma[lf.global_first + i]     = scratch[gamma * ld + i];
               node_increment[lf.global_first + i] = lf.increment[i];
             }
           // d gamma / d lambda within the step: x1, x2 and l_S moved by a
@@ -183,6 +189,7 @@ namespace myocem::coupling
               node_slope[lf.global_first + i] = (scratch[gamma * ld + i] - node_gamma[lf.global_first + i]) / perturbation;
             }
         }
+      check_finite(t_end);
       // Each node has one owner: the sums over the ranks are exact.
       for (auto *v : {&node_gamma, &node_slope, &node_increment})
         MPI_Allreduce(MPI_IN_PLACE, v->data(), v->size(), MPI_DOUBLE, MPI_SUM, comm);
@@ -193,15 +200,109 @@ namespace myocem::coupling
         q_increment[q] += q_lambda[q]; // the predicted lambda_f at the end of the step
       solver.set_active_stress_at_points(q_gamma, q_slope, q_increment);
     }
-    const unsigned iterations = solver.solve_end_displacement(end_displacement, log);
-    transfer_kinematics(parameters.dt_3d_ms);
-    q_lambda = solver.fiber_stretch_at_points();
+    (void)log; // the retry notices only; Newton's residuals would flood a run's log
+    const unsigned iterations = solver.solve_end_displacement(end_displacement, nullptr);
+    transfer_kinematics(dt);
+    q_lambda                 = solver.fiber_stretch_at_points();
+    dt_last                  = dt;
+    current_end_displacement = end_displacement;
     return iterations;
   }
 
-  CoupledMuscle::State CoupledMuscle::save_state()
+  unsigned CoupledMuscle::step(const double t, const double end_displacement, std::ostream *log)
   {
-    solver.renew_factorization();
+    const State before = snapshot();
+    try
+      {
+        return step_with_retry(t, parameters.dt_3d_ms, end_displacement, parameters.max_step_halvings, &before, log);
+      }
+    catch (const NumericalFailure &)
+      {
+        // The last good state stays, for the outputs written after the failure.
+        restore_state(before);
+        throw;
+      }
+  }
+
+  unsigned CoupledMuscle::step_with_retry(const double t, const double dt, const double end_displacement,
+                                          const unsigned depth_left, const State *backup, std::ostream *log)
+  {
+    const double u_start = current_end_displacement;
+    try
+      {
+        return single_step(t, dt, end_displacement, log);
+      }
+    catch (const NumericalFailure &e)
+      {
+        const double half     = 0.5 * dt;
+        bool         divisible = depth_left > 0;
+        for (const auto &g : groups)
+          {
+            const double ds = g.solver->splitting_time_step();
+            const long   n  = std::lround(half / ds);
+            divisible       = divisible && n >= 1 && std::fabs(n * ds - half) <= 1e-9 * half;
+          }
+        if (!divisible)
+          {
+            std::ostringstream message;
+            message << e.what();
+            if (parameters.max_step_halvings > 0)
+              message << " (in a step of " << dt << " ms after " << parameters.max_step_halvings - depth_left
+                      << " halvings of the mechanics time step)";
+            throw NumericalFailure(message.str());
+          }
+        restore_state(*backup);
+        ++halvings;
+        if (log)
+          *log << "  the step from t = " << t << " ms failed (" << e.what() << "): two steps of " << half << " ms"
+               << std::endl;
+        // The end face moves linearly within the step.
+        const double u_mid = 0.5 * (u_start + end_displacement);
+        unsigned     iterations;
+        {
+          const State first_backup = depth_left > 1 ? snapshot() : State();
+          iterations = step_with_retry(t, half, u_mid, depth_left - 1, &first_backup, log);
+        }
+        const State second_backup = depth_left > 1 ? snapshot() : State();
+        return iterations + step_with_retry(t + half, half, end_displacement, depth_left - 1, &second_backup, log);
+      }
+  }
+
+  void CoupledMuscle::check_finite(const double t) const
+  {
+    // The first bad node over all ranks (global numbering), then its owner
+    // tells the others where it is, so that every rank throws the same.
+    unsigned long long bad = std::numeric_limits<unsigned long long>::max();
+    double             where[6] = {0, 0, 0, 0, 0, 0}; // fiber, node, x, y, z (cm), field (0 gamma, 1 Vm)
+    for (const auto &lf : local)
+      for (std::size_t i = 0; i < lf.lambda.size() && bad == std::numeric_limits<unsigned long long>::max(); ++i)
+        {
+          const bool bad_gamma = !std::isfinite(node_gamma[lf.global_first + i]);
+          if (bad_gamma || !std::isfinite(lf.group->solver->membrane_potential(lf.index, i)))
+            {
+              bad      = lf.global_first + i;
+              where[0] = lf.group->global[lf.index];
+              where[1] = i;
+              for (unsigned d = 0; d < 3; ++d)
+                where[2 + d] = lf.x[i][d];
+              where[5] = bad_gamma ? 0 : 1;
+            }
+        }
+    const unsigned long long first = dealii::Utilities::MPI::min(bad, comm);
+    if (first == std::numeric_limits<unsigned long long>::max())
+      return;
+    if (bad != first)
+      std::fill(where, where + 6, 0.0);
+    MPI_Allreduce(MPI_IN_PLACE, where, 6, MPI_DOUBLE, MPI_SUM, comm);
+    std::ostringstream message;
+    message << (where[5] == 0 ? "gamma" : "Vm") << " is not finite at t = " << t << " ms at node " << where[1]
+            << " of fiber " << where[0] << " (deformed position " << where[2] << ", " << where[3] << ", " << where[4]
+            << " cm)";
+    throw NumericalFailure(message.str());
+  }
+
+  CoupledMuscle::State CoupledMuscle::snapshot() const
+  {
     State state;
     for (const auto &g : groups)
       state.fibers.push_back(g.solver->save_state());
@@ -211,9 +312,18 @@ namespace myocem::coupling
         state.increment.push_back(lf.increment);
         state.probe_distance.push_back(lf.probe_distance);
       }
-    state.q_lambda = q_lambda;
-    state.body     = solver.save_state();
+    state.q_lambda         = q_lambda;
+    state.body             = solver.save_state();
+    state.end_displacement = current_end_displacement;
+    state.dt_last          = dt_last;
     return state;
+  }
+
+
+  CoupledMuscle::State CoupledMuscle::save_state()
+  {
+    solver.renew_factorization();
+    return snapshot();
   }
 
   void CoupledMuscle::restore_state(const State &state)
@@ -226,7 +336,9 @@ namespace myocem::coupling
         local[f].increment      = state.increment[f];
         local[f].probe_distance = state.probe_distance[f];
       }
-    q_lambda = state.q_lambda;
+    q_lambda                 = state.q_lambda;
+    current_end_displacement = state.end_displacement;
+    dt_last                  = state.dt_last;
     solver.restore_state(state.body);
     // The deformed positions follow from the restored body.
     const auto kinematics = points->evaluate();

@@ -665,7 +665,7 @@ namespace myocem::mechanics
       {
         return newton_iterations(what, log, parameters.reuse_factorization);
       }
-    catch (const RunError &)
+    catch (const NumericalFailure &)
       {
         if (!parameters.reuse_factorization)
           throw;
@@ -731,7 +731,7 @@ namespace myocem::mechanics
     message << "Newton did not converge at " << what << " (|R| = " << r << " after "
             << parameters.max_newton_iterations << " iterations)";
     factorized = false;
-    throw RunError(message.str());
+    throw NumericalFailure(message.str());
   }
 
   double QuasiStaticSolver::face_reaction(const unsigned boundary_id) const

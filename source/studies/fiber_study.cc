@@ -1,6 +1,7 @@
 #include <myocem/base/input_error.h>
 #include <myocem/base/parameter_file.h>
 #include <myocem/base/progress_reporter.h>
+#include <myocem/io/plot.h>
 #include <myocem/io/timeseries_writer.h>
 #include <myocem/io/vtu_writer.h>
 #include <myocem/studies/fiber_study.h>
@@ -173,7 +174,12 @@ namespace myocem::studies
       }
     progress.finish(end_time_ms);
     if (context.is_root())
-      csv.close();
+      {
+        csv.close();
+        io::write_plot(context.output->file("timeseries.csv"), "timeseries",
+                       "action potential at the two probes of fiber 0", "time (ms)",
+                       {{"Vm (mV)", {"Vm_probe_1_mV", "Vm_probe_2_mV"}}}, context.log);
+      }
 
     // Figures per fiber, gathered on rank 0 in global order: the conduction
     // velocity between the probes, the activation time of the fiber's ends

@@ -8,6 +8,8 @@
 #include <myocem/io/plot.h>
 #include <myocem/io/timeseries_writer.h>
 #include <myocem/io/vtu_writer.h>
+
+#include <sstream>
 #include <myocem/studies/muscle_study.h>
 
 #include <deal.II/base/mpi.h>
@@ -63,11 +65,16 @@ namespace myocem::studies
                       "false: `Geometry/Fiber direction`.");
     prm.declare_entry("Nearest fibers", "4", dealii::Patterns::Integer(1),
                       "Fibers whose gamma is interpolated (inverse squared distance) to each 3D point.");
+    prm.declare_entry("Maximum step halvings", "3", dealii::Patterns::Integer(0, 10),
+                      "A mechanics step that fails (Newton does not converge, gamma or Vm not finite) is "
+                      "retried as two steps of half the size, nested up to this many times (down to "
+                      "dt_3D / 2^n, while the halves are whole multiples of the splitting time step); then the "
+                      "run stops, after writing timeseries.csv and the body and fibers of the last good state.");
     prm.declare_entry("Experiment", "time course", dealii::Patterns::Selection("time course|force velocity"),
                       "time course: one run per stretch (twitches, tetani, shortening at a constant "
                       "velocity); force velocity: Fig. 7, the isometric tetanus for `Activation time`, then "
                       "windows of constant end-face velocity from that state, the whole-muscle vmax found "
-                      "by bisection.");
+                      "by bracketing from `vmax guess` in steps of 25 % and regula falsi.");
     prm.declare_entry("Activation time", "300", dealii::Patterns::Double(0),
                       "Force velocity: isometric activation before the velocity windows, ms.");
     prm.declare_entry("Velocity window", "10", dealii::Patterns::Double(0),
@@ -128,6 +135,7 @@ namespace myocem::studies
     velocity_start        = prm.get_double("Velocity start");
     stop_at_zero_overlap  = prm.get_bool("Stop at zero overlap");
     n_nearest             = prm.get_integer("Nearest fibers");
+    max_step_halvings     = prm.get_integer("Maximum step halvings");
     direction_from_fibers = prm.get_bool("Fiber direction from fibers");
     calibration_frequency = prm.get_double("Calibration frequency");
     force_velocity        = prm.get("Experiment") == "force velocity";
@@ -195,6 +203,7 @@ namespace myocem::studies
     coupling::CoupledMuscle::Parameters cp;
     cp.dt_3d_ms         = dt_3d;
     cp.n_nearest_fibers = n_nearest;
+    cp.max_step_halvings = max_step_halvings;
     p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2,
                                                          *p.type_1, fiber_parameters, stimulus, cp, context.comm);
     p.muscle->set_timer(timer);
@@ -228,6 +237,13 @@ namespace myocem::studies
       fibers_vtu.write(t, muscle.fiber_output(t));
       body_vtu.write(t, solver.body_output());
     };
+    const auto output_failure_state = [&](const double t) {
+      if (write_output)
+        {
+          fibers_vtu.write(t, muscle.fiber_output(t));
+          body_vtu.write(t, solver.body_output());
+        }
+    };
 
     const long   n_steps = std::lround(end_time / dt_3d);
     const long   every   = output_interval > 0 ? std::lround(output_interval / dt_3d) : 0;
@@ -246,7 +262,23 @@ namespace myocem::studies
       {
         const double t = k * dt_3d, t_next = (k + 1) * dt_3d;
         const double u_end  = u_pre + velocity * L0 * std::max(0.0, t_next - velocity_start) / 1000.0; // lengths/s
-        const unsigned it   = muscle.step(t, u_end, nullptr);
+        unsigned     it     = 0;
+        try
+          {
+            it = muscle.step(t, u_end, context.log);
+          }
+        catch (const NumericalFailure &e)
+          {
+            // The muscle is back at t, the last good state: its outputs, then stop.
+            if (csv.is_open())
+              csv.close();
+            if (every == 0 || k % every != 0)
+              output_failure_state(t);
+            std::ostringstream message;
+            message << "the mechanics step from t = " << t << " ms failed: " << e.what()
+                    << "; timeseries.csv and the body and fibers at t = " << t << " ms are written";
+            throw NumericalFailure(message.str());
+          }
         const double stress = 0.1 * solver.nominal_stress();
         result.newton_iterations += it;
         result.integral += 0.5 * (stress + previous_stress) * dt_3d; // trapezoidal, N ms / cm^2
@@ -285,6 +317,7 @@ namespace myocem::studies
       }
     result.velocity          = muscle.conduction_velocity();
     result.max_volume_change = solver.max_volume_change();
+    result.step_halvings     = muscle.step_halvings();
     return result;
   }
 
@@ -303,7 +336,7 @@ namespace myocem::studies
     ProgressReporter progress(context.log, activation_time);
     for (long k = 0; k < n_activation; ++k)
       {
-        muscle.step(k * dt_3d, u_pre, nullptr);
+        muscle.step(k * dt_3d, u_pre, context.log);
         progress.update((k + 1) * dt_3d);
       }
     progress.finish(activation_time);
@@ -319,7 +352,7 @@ namespace myocem::studies
           const double t = activation_time + k * dt_3d;
           const double u = u_pre - v * L0 * (k + 1) * dt_3d / 1000.0;
           lambda         = 1 + u / L0;
-          muscle.step(t, u, nullptr);
+          muscle.step(t, u, context.log);
         }
       return 0.1 * (solver.nominal_stress() - material->uniaxial_nominal_stress(lambda));
     };
@@ -329,13 +362,18 @@ namespace myocem::studies
                      " N/cm^2); is the muscle stimulated?");
     const auto ratio = [&](double v) { return window(v) / isometric; };
     // vmax: the shortening velocity at which the active force vanishes,
-    // bracketed by doubling, then by regula falsi.
+    // bracketed by steps of 25 %, then by regula falsi. Small steps keep the
+    // upper bracket close to vmax: far beyond it gamma turns strongly
+    // negative (it is not clamped), the fibers are compressed and the 3D
+    // problem loses its stability (Newton fails even at dt_3D / 8).
     double v_lo = 0, f_lo = 1, v_hi = vmax_guess, f_hi = ratio(v_hi);
-    for (int k = 0; k < 6 && f_hi > 0; ++k)
+    for (int k = 0; k < 12 && f_hi > 0; ++k)
       {
         v_lo = v_hi, f_lo = f_hi;
-        v_hi *= 2;
+        v_hi *= 1.25;
         f_hi = ratio(v_hi);
+        if (context.log)
+          *context.log << "  vmax bracket: v = " << v_hi << " lengths/s, F/F_iso = " << f_hi << std::endl;
       }
     if (f_hi > 0)
       throw RunError("no shortening velocity up to " + std::to_string(v_hi) +
@@ -465,6 +503,7 @@ namespace myocem::studies
         out.add("max_volume_change", r.max_volume_change);
         out.add("end_time_ms", r.end_time);
         out.add("newton_iterations_per_step", double(r.newton_iterations) / std::max(1u, r.steps));
+        out.add("step_halvings", double(r.step_halvings));
         return;
       }
     std::vector<double> passive, total, active;

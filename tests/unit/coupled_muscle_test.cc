@@ -1,6 +1,7 @@
 // The coupled muscle on a small cuboid: branching from a saved state
 // reproduces the uninterrupted run exactly, and the active twitch pulls on
 // the fixed ends.
+#include <myocem/base/input_error.h>
 #include <myocem/cell/active_stress_calibration.h>
 #include <myocem/cell/cell_model.h>
 #include <myocem/cell/stimulus.h>
@@ -15,6 +16,13 @@ using namespace myocem;
 
 namespace
 {
+  coupling::CoupledMuscle::Parameters parameters(const unsigned max_step_halvings)
+  {
+    coupling::CoupledMuscle::Parameters p;
+    p.max_step_halvings = max_step_halvings;
+    return p;
+  }
+
   struct SmallMuscle
   {
     mechanics::TransverselyIsotropicMuscle material;
@@ -22,9 +30,10 @@ namespace
     std::unique_ptr<mechanics::QuasiStaticSolver> solver;
     std::unique_ptr<coupling::CoupledMuscle>      muscle;
 
-    SmallMuscle()
+    explicit SmallMuscle(const unsigned max_newton_iterations = 30, const unsigned max_step_halvings = 3)
     {
       mechanics::QuasiStaticSolver::Parameters g;
+      g.max_newton_iterations = max_newton_iterations;
       g.length  = 4;
       g.cells_x = 2;
       g.cells_y = g.cells_z = 1;
@@ -43,7 +52,7 @@ namespace
         cell::apply_calibration(*m, cell::calibrate_active_stress(*m, fp.monodomain.scheme, 2.5e-3, 100, 100, 150, 0.5));
       muscle = std::make_unique<coupling::CoupledMuscle>(*solver, fibers::make_box_fibers(fp.box), fast, slow, fp,
                                                          cell::Stimulus::from_times(150, 0.5, {0.0}),
-                                                         coupling::CoupledMuscle::Parameters(), MPI_COMM_WORLD);
+                                                         parameters(max_step_halvings), MPI_COMM_WORLD);
       muscle->initialize();
     }
   };
@@ -80,4 +89,70 @@ TEST(CoupledMuscle, TwitchPullsOnTheFixedEnds)
     }
   EXPECT_GT(m.solver->nominal_stress(), passive + 1.0); // kPa
   EXPECT_LT(m.muscle->min_sarcomere_length(), 2.4 - 1e-3);
+}
+
+TEST(CoupledMuscle, AFailedStepIsRetriedAsTwoHalfSteps)
+{
+  // The step from t = 6 ms fails at its full size; its two halves run. The
+  // twitch goes on as without the failure, within the time-discretization
+  // error of the one halved step (halving dt_3D throughout changes the
+  // twitch by < 0.3 %, doc/coupling.md).
+  SmallMuscle  reference, retried;
+  const double fixed = 0.2 * 4; // cm
+  retried.muscle->fault_injection = [](const double t, const double dt) {
+    if (t == 6 && dt == 1)
+      throw NumericalFailure("injected");
+  };
+  for (auto *m : {&reference, &retried})
+    {
+      for (int k = 0; k < 6; ++k)
+        m->muscle->step(k, fixed, nullptr);
+      for (int k = 6; k < 12; ++k)
+        m->muscle->step(k, fixed, nullptr);
+    }
+  EXPECT_EQ(reference.muscle->step_halvings(), 0u);
+  EXPECT_EQ(retried.muscle->step_halvings(), 1u);
+  const double active = reference.solver->nominal_stress() - retried.material.uniaxial_nominal_stress(1.2);
+  EXPECT_GT(active, 1.0); // kPa: the twitch is on
+  EXPECT_NEAR(retried.solver->nominal_stress(), reference.solver->nominal_stress(), 0.01 * active);
+  EXPECT_NE(retried.solver->nominal_stress(), reference.solver->nominal_stress()); // the halves did run
+  EXPECT_NEAR(retried.solver->end_displacement(), fixed, 1e-12);
+}
+
+TEST(CoupledMuscle, AStepThatKeepsFailingLeavesTheLastGoodState)
+{
+  // Failing at every size: after 3 halvings (0.125 ms) the step gives up,
+  // names the smallest step, and the muscle is back at t = 6 ms, from where
+  // the run can go on exactly as a branch from a saved state.
+  SmallMuscle m;
+  for (int k = 0; k < 6; ++k)
+    m.muscle->step(k, 0.8, nullptr);
+  const auto   saved  = m.muscle->save_state();
+  const double stress = m.solver->nominal_stress(), length = m.muscle->min_sarcomere_length();
+  m.muscle->fault_injection = [](double, double) { throw NumericalFailure("injected"); };
+  try
+    {
+      m.muscle->step(6, 0.79, nullptr);
+      FAIL() << "no NumericalFailure";
+    }
+  catch (const NumericalFailure &e)
+    {
+      EXPECT_NE(std::string(e.what()).find("in a step of 0.125 ms after 3 halvings"), std::string::npos) << e.what();
+    }
+  EXPECT_EQ(m.solver->nominal_stress(), stress);
+  EXPECT_EQ(m.muscle->min_sarcomere_length(), length);
+  m.muscle->fault_injection = nullptr;
+  m.muscle->step(6, 0.8, nullptr);
+  const double after_failure = m.solver->nominal_stress();
+  m.muscle->restore_state(saved);
+  m.muscle->step(6, 0.8, nullptr);
+  EXPECT_NEAR(after_failure, m.solver->nominal_stress(), 1e-12 * std::fabs(after_failure));
+}
+
+TEST(CoupledMuscle, NoHalvingsMeansTheFirstFailureStops)
+{
+  SmallMuscle m(30, 0);
+  m.muscle->fault_injection = [](double, double) { throw NumericalFailure("injected"); };
+  EXPECT_THROW(m.muscle->step(0, 0.8, nullptr), NumericalFailure);
+  EXPECT_EQ(m.muscle->step_halvings(), 0u);
 }

@@ -27,6 +27,18 @@ namespace myocem
       : std::runtime_error(message)
     {}
   };
+
+  /// A numerical failure of one step (Newton did not converge, a field
+  /// became NaN or Inf): the step may be retried with a smaller one. The
+  /// message names the time, the field and the location. Thrown on all
+  /// ranks together.
+  class NumericalFailure : public RunError
+  {
+  public:
+    explicit NumericalFailure(const std::string &message)
+      : RunError(message)
+    {}
+  };
 } // namespace myocem
 
 #endif

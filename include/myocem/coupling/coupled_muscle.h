@@ -10,6 +10,7 @@
 #include <mpi.h>
 
 #include <iosfwd>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -59,6 +60,10 @@ namespace myocem::coupling
     {
       double   dt_3d_ms          = 1.0;
       unsigned n_nearest_fibers  = 4;
+      /// A step that fails numerically is retried as two steps of half the
+      /// size, at most this many times nested (dt_3D / 2^n), provided the
+      /// halves are whole multiples of the splitting steps.
+      unsigned max_step_halvings = 3;
     };
 
     CoupledMuscle(mechanics::QuasiStaticSolver &solver, const std::vector<fibers::Fiber> &all_fibers,
@@ -70,9 +75,21 @@ namespace myocem::coupling
     /// prestretch), with zero rates. Collective.
     void initialize();
 
-    /// One staggered step from @p t (ms); the end face at @p end_displacement
-    /// (cm) at t + dt. Returns the Newton iterations. Collective.
+    /// One staggered step from @p t (ms) to t + dt_3D; the end face at @p
+    /// end_displacement (cm) at t + dt_3D, moving linearly within the step.
+    /// A step that fails (NumericalFailure) is retried as two half steps,
+    /// recursively up to Parameters::max_step_halvings; if the smallest
+    /// still fails, the state of t is restored and NumericalFailure thrown,
+    /// naming the time, the field and the location. @p log gets a line per
+    /// halving. Returns the Newton iterations. Collective.
     unsigned step(double t, double end_displacement, std::ostream *log);
+
+    /// Halvings of the step done so far (each counts once per level).
+    unsigned step_halvings() const { return halvings; }
+
+    /// Called before each attempt at a step of @p dt from @p t; a test
+    /// makes it throw NumericalFailure to exercise the retry.
+    std::function<void(double t, double dt)> fault_injection;
 
     /// The whole coupled state in memory (cells, fibers, 3D body), to run
     /// several branches from one activated state.
@@ -82,6 +99,7 @@ namespace myocem::coupling
       std::vector<std::vector<double>>             lambda, increment;
       std::vector<double>                          probe_distance, q_lambda;
       mechanics::QuasiStaticSolver::State          body;
+      double                                       end_displacement = 0, dt_last = 0;
     };
     /// Saving renews the 3D factorization at the next step, so that the run
     /// and every branch restored from the state are identical.
@@ -121,6 +139,16 @@ namespace myocem::coupling
     };
 
     void transfer_kinematics(double dt);
+    /// One attempt at a step of @p dt without retry.
+    unsigned single_step(double t, double dt, double end_displacement, std::ostream *log);
+    /// A step of @p dt, halved on failure down to @p depth_left more levels.
+    unsigned step_with_retry(double t, double dt, double end_displacement, unsigned depth_left, const State *backup,
+                             std::ostream *log);
+    /// The state without renewing the factorization (the retry's backup).
+    State snapshot() const;
+    /// Throws NumericalFailure on all ranks if any rank's fiber node has a
+    /// non-finite gamma (in @p node_gamma) or Vm.
+    void check_finite(double t) const;
 
     mechanics::QuasiStaticSolver                  &solver;
     double                                         l_s0;
@@ -135,6 +163,9 @@ namespace myocem::coupling
     /// Stretch perturbation of the sensitivity of gamma.
     static constexpr double perturbation = 1e-6;
     double                                         last_residual = 0;
+    double                                         current_end_displacement = 0; ///< cm, at the current time
+    double                                         dt_last = 0; ///< of the last step, ms: scales the predicted increments
+    unsigned                                       halvings = 0;
     dealii::TimerOutput                           *timer         = nullptr;
   };
 } // namespace myocem::coupling

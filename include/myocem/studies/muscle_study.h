@@ -48,7 +48,7 @@ namespace myocem::studies
     {
       double passive = 0, peak = 0, peak_time = 0, integral = 0, min_ls = 0, max_ls = 0, velocity = 0;
       double max_residual = 0, max_volume_change = 0, end_time = 0;
-      unsigned steps = 0, newton_iterations = 0;
+      unsigned steps = 0, newton_iterations = 0, step_halvings = 0;
     };
     Result run_one(double stretch, bool write_output, const RunContext &context) const;
 
@@ -76,6 +76,7 @@ namespace myocem::studies
     double   activation_time = 300, velocity_window = 10, vmax_guess = 2;
     std::vector<double> velocity_fractions;
     unsigned n_nearest            = 4;
+    unsigned max_step_halvings    = 3;
   };
 } // namespace myocem::studies
 
