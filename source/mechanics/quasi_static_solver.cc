@@ -1,7 +1,9 @@
 #include <myocem/base/input_error.h>
 #include <myocem/base/parameter_file.h>
+#include <myocem/mechanics/gmsh_element_data.h>
 #include <myocem/mechanics/quasi_static_solver.h>
 
+#include <deal.II/base/function_parser.h>
 #include <deal.II/base/function.h>
 #include <deal.II/base/mpi.h>
 #include <deal.II/base/parameter_handler.h>
@@ -137,8 +139,20 @@ namespace myocem::mechanics
                       "Boundary id of the end face at large x (prescribed u_x, velocity or force).");
     prm.declare_entry("Symmetry face ids", "2, 4", Patterns::List(Patterns::Integer(0, 255), 2, 2),
                       "Boundary ids of the two lateral faces with zero normal displacement: normal y, normal z.");
+    prm.declare_entry("Fiber direction source", "constant", Patterns::Selection("constant|function|mesh field"),
+                      "Where the referential fiber direction a0(X) comes from: constant: `Fiber direction`; "
+                      "function: `Fiber direction function` of the reference position; mesh field: the "
+                      "`$ElementData` view `Fiber direction field` of the Mesh file, one direction per "
+                      "hexahedron. (The muscle study takes a0 from its fibers unless `Muscle/Fiber direction "
+                      "from fibers` is false.)");
     prm.declare_entry("Fiber direction", "1, 0, 0", Patterns::List(Patterns::Double(), 3, 3),
                       "The referential fiber direction a0 (normalized), constant over the body.");
+    prm.declare_entry("Fiber direction function", "1; 0; 0", Patterns::Anything(),
+                      "a0 as three expressions in x, y, z (reference coordinates, cm), separated by "
+                      "semicolons (deal.II's FunctionParser, e.g. `1; 0.2*y; 0`); normalized at every point.");
+    prm.declare_entry("Fiber direction field", "fiber_direction", Patterns::Anything(),
+                      "Name of the 3-component `$ElementData` view of the Mesh file (MSH 2.2 ASCII) that "
+                      "holds a0 per hexahedron.");
     prm.leave_subsection();
     prm.enter_subsection("Mechanics");
     prm.declare_entry("Newton tolerance", "1e-10", Patterns::Double(0),
@@ -159,6 +173,33 @@ namespace myocem::mechanics
                       "tenfold per iteration, also across load steps; false: full Newton.");
     prm.leave_subsection();
   }
+
+  namespace
+  {
+    /// a0(X) from three FunctionParser expressions in x, y, z; InputError
+    /// prefixed by @p where if they do not parse.
+    std::function<Tensor<1, 3>(const Point<3> &)> parse_direction_function(const std::string &expressions,
+                                                                         const std::string &where)
+    {
+      auto function = std::make_shared<FunctionParser<3>>(3);
+      try
+        {
+          function->initialize("x,y,z", expressions, {});
+          Vector<double> probe(3); // muparser parses at the first evaluation
+          function->vector_value(Point<3>(), probe);
+        }
+      catch (const std::exception &e)
+        {
+          throw InputError(where + "entry 'Fiber direction function': '" + expressions +
+                           "' is not three expressions in x, y, z separated by semicolons");
+        }
+      return [function](const Point<3> &x) {
+        Vector<double> v(3);
+        function->vector_value(x, v);
+        return Tensor<1, 3>({v[0], v[1], v[2]});
+      };
+    }
+  } // namespace
 
   QuasiStaticSolver::Parameters QuasiStaticSolver::parse_parameters(ParameterHandler &prm, const ParameterFile &file)
   {
@@ -186,7 +227,19 @@ namespace myocem::mechanics
     Tensor<1, 3> a0({std::stod(a[0]), std::stod(a[1]), std::stod(a[2])});
     file.check(a0.norm() > 0, "Geometry/Fiber direction", "must not be zero");
     a0 /= a0.norm();
-    p.fiber_direction = [a0](const Point<3> &) { return a0; };
+    p.fiber_direction    = [a0](const Point<3> &) { return a0; };
+    const auto source    = prm.get("Fiber direction source");
+    if (source == "function")
+      p.fiber_direction = parse_direction_function(prm.get("Fiber direction function"),
+                                                   file.where("Geometry/Fiber direction function"));
+    else if (source == "mesh field")
+      {
+        if (p.mesh_file.empty())
+          throw InputError(file.where("Geometry/Fiber direction source") +
+                           "entry 'Fiber direction source': a mesh field needs a `Mesh file`");
+        p.element_fiber_directions = std::make_shared<const ElementVectors>(
+          read_gmsh_element_vectors(p.mesh_file, prm.get("Fiber direction field")));
+      }
     prm.leave_subsection();
     prm.enter_subsection("Mechanics");
     p.newton_tolerance      = prm.get_double("Newton tolerance");
@@ -325,12 +378,30 @@ namespace myocem::mechanics
       if (cell->is_locally_owned())
         {
           fe_values.reinit(cell);
+          // A mesh field gives a0 per hexahedron of the file, i.e. per coarse cell.
+          const Tensor<1, 3> *element_a0 = nullptr;
+          if (parameters.element_fiber_directions)
+            {
+              auto coarse = typename Triangulation<3>::cell_iterator(cell);
+              while (coarse->level() > 0)
+                coarse = coarse->parent();
+              element_a0 = &parameters.element_fiber_directions->at(coarse->center(), 1e-6 * coarse->diameter(),
+                                                                     parameters.mesh_file);
+            }
           for (const auto &x : fe_values.get_quadrature_points())
             {
               q_points.push_back(x);
               Tensor<1, 3> a0({1.0, 0.0, 0.0});
-              if (parameters.fiber_direction)
+              if (element_a0)
+                a0 = *element_a0;
+              else if (parameters.fiber_direction)
                 a0 = parameters.fiber_direction(x);
+              if (!(a0.norm() > 0))
+                {
+                  std::ostringstream message;
+                  message << "the fiber direction is zero or not finite at X = (" << x << ") cm";
+                  throw RunError(message.str());
+                }
               q_fiber_direction.push_back(a0 / a0.norm());
             }
           for (const auto f : cell->face_indices())

@@ -40,6 +40,8 @@ namespace myocem
 
 namespace myocem::mechanics
 {
+  struct ElementVectors;
+
   class BlockPreconditioner;
 
   /**
@@ -90,6 +92,9 @@ namespace myocem::mechanics
       unsigned    start_face = 0, end_face = 1, symmetry_face_y = 2, symmetry_face_z = 4; ///< boundary ids
       /// a0(X), normalized by the solver; constant (1, 0, 0) if empty.
       std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)> fiber_direction;
+      /// a0 per hexahedron of the mesh file (its `$ElementData`); if set, it
+      /// replaces fiber_direction, every cell taking its coarse cell's value.
+      std::shared_ptr<const ElementVectors> element_fiber_directions;
       double   newton_tolerance      = 1e-10; ///< on |R|, relative to the first one of a load step (or 1)
       unsigned max_newton_iterations = 30;
       /// false: the paper's conditions (end faces constrain u_x only,
