@@ -100,3 +100,12 @@ add_test(NAME doc/parameters_up_to_date
   COMMAND ${CMAKE_COMMAND} -DMYOCEM=$<TARGET_FILE:myocem-bin> -DSOURCE=${CMAKE_SOURCE_DIR}
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/parameter_docs -P ${CMAKE_SOURCE_DIR}/cmake/check_parameter_docs.cmake)
 set_tests_properties(doc/parameters_up_to_date PROPERTIES LABELS doc)
+
+# Checkpoint and restart: killed (SIGKILL, SIGTERM) and restarted runs
+# reproduce the uninterrupted one, on 1 and 2 ranks.
+foreach(ranks 1 2)
+  add_test(NAME checkpoint/restart.mpi-${ranks}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/restart_test.sh $<TARGET_FILE:myocem-bin>
+      ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/mpi-${ranks} ${ranks})
+  set_tests_properties(checkpoint/restart.mpi-${ranks} PROPERTIES LABELS checkpoint PROCESSORS ${ranks} TIMEOUT 600)
+endforeach()

@@ -22,6 +22,12 @@ int main(int argc, char **argv)
         std::cerr << "myocem: error: " << e.what() << std::endl;
       return 2;
     }
+  catch (const myocem::Interrupted &e)
+    {
+      if (root)
+        std::cerr << "myocem: " << e.what() << std::endl;
+      return 4;
+    }
   catch (const std::exception &e)
     {
       std::cerr << "myocem: error: " << e.what() << std::endl;

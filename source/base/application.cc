@@ -28,6 +28,8 @@ namespace myocem
       "Options:\n"
       "  -o, --output-directory DIR  write all output into DIR (overrides `Output directory`)\n"
       "  --overwrite                 replace the output of an earlier run in that directory\n"
+      "  --restart                   go on from the latest checkpoint of the run in that directory\n"
+      "                              (same FILE.prm and rank count; `Checkpoint interval`)\n"
       "  --print-parameters [STUDY]  print every parameter of STUDY (default: single cell),\n"
       "                              documented, as a .prm file that myocem accepts back\n"
       "  --list-studies              list the study types\n"
@@ -35,7 +37,8 @@ namespace myocem
       "  -h, --help                  show this text\n"
       "\n"
       "Exit status: 0 success, 2 bad input (nothing written), 3 the run failed or a\n"
-      "figure could not be measured (written as null in summary.json).\n";
+      "figure could not be measured (written as null in summary.json), 4 stopped by\n"
+      "SIGTERM or SIGINT (go on from the latest checkpoint with --restart).\n";
 
     void declare_top_level(dealii::ParameterHandler &prm, const std::string &study)
     {
@@ -84,6 +87,8 @@ namespace myocem
           cl.help = true;
         else if (a == "--overwrite")
           cl.overwrite = true;
+        else if (a == "--restart")
+          cl.restart = true;
         else if (a == "--list-studies")
           cl.list_studies = true;
         else if (a == "--check")
@@ -193,10 +198,15 @@ namespace myocem
     // 2. Prepare the output directory and record the parameters as used.
     const OutputDirectory output(prm.get("Output directory"), cl.parameter_file);
     on_root_collectively(comm, [&]() {
-      output.prepare(cl.overwrite);
       std::ostringstream used;
       prm.print_parameters(used, dealii::ParameterHandler::ShortPRM);
-      write_file_atomically(output.file("used_parameters.prm"), used.str());
+      if (cl.restart)
+        output.prepare_restart(used.str());
+      else
+        {
+          output.prepare(cl.overwrite);
+          write_file_atomically(output.file("used_parameters.prm"), used.str());
+        }
     });
     if (root)
       std::cout << "myocem: study '" << study_name << "' from " << cl.parameter_file
@@ -204,7 +214,8 @@ namespace myocem
 
     // 3. Run.
     io::SummaryWriter summary;
-    const RunContext  context{comm, &output, &file, log, &summary};
+    RunContext        context{comm, &output, &file, log, &summary};
+    context.restart = cl.restart;
     study->run(context);
 
     int status = 0;

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 namespace fs = std::filesystem;
 
@@ -40,6 +41,20 @@ namespace myocem
     fs::create_directories(dir, ec);
     if (ec)
       throw InputError("Output directory '" + dir + "' cannot be created: " + ec.message());
+  }
+
+  void OutputDirectory::prepare_restart(const std::string &used_parameters) const
+  {
+    const std::string used = file("used_parameters.prm");
+    std::ifstream     in(used);
+    if (!in)
+      throw InputError("--restart: '" + dir + "' holds no run to go on with");
+    std::string earlier((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (earlier != used_parameters)
+      throw InputError("--restart: the parameters differ from those of the run in '" + dir + "' (" + used +
+                       "); a restart must use the same input");
+    if (!fs::exists(fs::path(dir) / "checkpoint" / "manifest.txt"))
+      throw InputError("--restart: '" + dir + "' holds no checkpoint (set `Muscle/Checkpoint interval` > 0)");
   }
 
   void write_file_atomically(const std::string &path, const std::string &content)

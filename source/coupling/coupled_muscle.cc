@@ -1,3 +1,4 @@
+#include <myocem/base/checkpoint.h>
 #include <myocem/base/input_error.h>
 #include <myocem/coupling/coupled_muscle.h>
 
@@ -324,6 +325,78 @@ namespace myocem::coupling
   {
     solver.renew_factorization();
     return snapshot();
+  }
+
+  std::string CoupledMuscle::checkpoint_data()
+  {
+    const State  state = save_state();
+    BinaryWriter out;
+    out.put<unsigned long>(state.fibers.size());
+    for (const auto &f : state.fibers)
+      for (const auto *part : {&f.y, &f.inputs, &f.element_lengths, &f.activation})
+        {
+          out.put<unsigned long>(part->size());
+          for (const auto &v : *part)
+            out.put_vector(v);
+        }
+    out.put<unsigned long>(state.lambda.size());
+    for (std::size_t i = 0; i < state.lambda.size(); ++i)
+      {
+        out.put_vector(state.lambda[i]);
+        out.put_vector(state.increment[i]);
+      }
+    out.put_vector(state.probe_distance);
+    out.put_vector(state.q_lambda);
+    const auto &u = state.body.solution;
+    out.put<unsigned long>(u.locally_owned_size());
+    for (const auto i : u.locally_owned_elements())
+      out.put<double>(u[i]);
+    out.put(state.body.end_u);
+    out.put(state.body.traction);
+    out.put<int>(state.body.end_free);
+    out.put(state.end_displacement);
+    out.put(state.dt_last);
+    out.put(halvings);
+    return out.data;
+  }
+
+  void CoupledMuscle::restore_checkpoint_data(const std::string &data)
+  {
+    BinaryReader in(data);
+    State        state = snapshot(); // the layout: sizes and the body's parallel vector
+    if (in.get<unsigned long>() != state.fibers.size())
+      throw InputError("the checkpoint holds another set of fibers");
+    for (auto &f : state.fibers)
+      for (auto *part : {&f.y, &f.inputs, &f.element_lengths, &f.activation})
+        {
+          part->resize(in.get<unsigned long>());
+          for (auto &v : *part)
+            v = in.get_vector<std::vector<double>>();
+        }
+    state.lambda.resize(in.get<unsigned long>());
+    state.increment.resize(state.lambda.size());
+    for (std::size_t i = 0; i < state.lambda.size(); ++i)
+      {
+        state.lambda[i]    = in.get_vector<std::vector<double>>();
+        state.increment[i] = in.get_vector<std::vector<double>>();
+      }
+    state.probe_distance = in.get_vector<std::vector<double>>();
+    state.q_lambda       = in.get_vector<std::vector<double>>();
+    auto &u              = state.body.solution;
+    if (in.get<unsigned long>() != u.locally_owned_size())
+      throw InputError("the checkpoint holds another 3D mesh or partition");
+    for (const auto i : u.locally_owned_elements())
+      u[i] = in.get<double>();
+    u.compress(dealii::VectorOperation::insert);
+    state.body.end_u       = in.get<double>();
+    state.body.traction    = in.get<double>();
+    state.body.end_free    = in.get<int>() != 0;
+    state.end_displacement = in.get<double>();
+    state.dt_last          = in.get<double>();
+    halvings               = in.get<unsigned>();
+    if (!in.at_end())
+      throw InputError("the checkpoint holds more data than this run's state");
+    restore_state(state);
   }
 
   void CoupledMuscle::restore_state(const State &state)

@@ -46,6 +46,25 @@ namespace myocem::io
     out << '\n';
   }
 
+  std::size_t TimeseriesWriter::flush()
+  {
+    out.flush();
+    return static_cast<std::size_t>(out.tellp());
+  }
+
+  void TimeseriesWriter::reopen(const std::string &p, const std::vector<std::string> &c, const std::size_t bytes)
+  {
+    path    = p;
+    columns = c;
+    std::error_code ec;
+    if (std::filesystem::file_size(path + ".tmp", ec) < bytes || ec)
+      throw InputError("'" + path + ".tmp' is shorter than at the checkpoint; cannot restart");
+    std::filesystem::resize_file(path + ".tmp", bytes);
+    out.open(path + ".tmp", std::ios::app);
+    if (!out)
+      throw RunError("cannot write '" + path + ".tmp'");
+  }
+
   void TimeseriesWriter::close()
   {
     if (!out.is_open())

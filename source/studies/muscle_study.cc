@@ -1,3 +1,4 @@
+#include <myocem/base/checkpoint.h>
 #include <myocem/base/input_error.h>
 #include <myocem/base/output_directory.h>
 #include <myocem/base/parameter_file.h>
@@ -24,6 +25,50 @@
 
 namespace myocem::studies
 {
+  namespace
+  {
+    /// Doubles as hex floats, exactly: "0x1.8p+1 0x1p-3 ...".
+    std::string exact_numbers(const std::vector<double> &values)
+    {
+      std::string text;
+      char        buffer[40];
+      for (const double v : values)
+        {
+          std::snprintf(buffer, sizeof(buffer), "%a", v);
+          text += (text.empty() ? "" : " ") + std::string(buffer);
+        }
+      return text;
+    }
+
+    std::vector<double> parse_exact_numbers(const std::string &text)
+    {
+      std::vector<double> values;
+      std::istringstream  in(text);
+      std::string         word;
+      while (in >> word)
+        values.push_back(std::strtod(word.c_str(), nullptr));
+      return values;
+    }
+
+    std::string series_entries(const std::vector<std::pair<double, std::string>> &entries)
+    {
+      std::string text;
+      for (const auto &[t, file] : entries)
+        text += (text.empty() ? "" : " ") + exact_numbers({t}) + " " + file;
+      return text;
+    }
+
+    std::vector<std::pair<double, std::string>> parse_series_entries(const std::string &text)
+    {
+      std::vector<std::pair<double, std::string>> entries;
+      std::istringstream                          in(text);
+      std::string                                 t, file;
+      while (in >> t >> file)
+        entries.emplace_back(std::strtod(t.c_str(), nullptr), file);
+      return entries;
+    }
+  } // namespace
+
   MuscleStudy::MuscleStudy()
     : model("shorten_2007_fast_heidlauf2014")
     , model_type_1("shorten_2007_slow_heidlauf2014")
@@ -58,6 +103,12 @@ namespace myocem::studies
                       "Velocity of the end face along the fibers from `Velocity start`, in reference "
                       "specimen lengths per second: 0 fixed ends, < 0 shortening, > 0 lengthening.");
     prm.declare_entry("Velocity start", "0", dealii::Patterns::Double(0), "ms.");
+    prm.declare_entry("Checkpoint interval", "0", dealii::Patterns::Double(0),
+                      "Simulated time between checkpoints (ms, a whole multiple of the mechanics time step; "
+                      "0: none) of a time course with one stretch, in OUTPUT/checkpoint/. `myocem FILE.prm "
+                      "--restart` goes on from the latest one and reproduces the uninterrupted run; SIGTERM "
+                      "or SIGINT stop the run at the end of the running step (exit 4), to go on from the "
+                      "latest checkpoint.");
     prm.declare_entry("Stop at zero overlap", "false", dealii::Patterns::Bool(),
                       "Stop when a sarcomere reaches Phi = 0 of the force-length relation.");
     prm.declare_entry("Fiber direction from fibers", "true", dealii::Patterns::Bool(),
@@ -136,6 +187,7 @@ namespace myocem::studies
     stop_at_zero_overlap  = prm.get_bool("Stop at zero overlap");
     n_nearest             = prm.get_integer("Nearest fibers");
     max_step_halvings     = prm.get_integer("Maximum step halvings");
+    checkpoint_interval   = prm.get_double("Checkpoint interval");
     direction_from_fibers = prm.get_bool("Fiber direction from fibers");
     calibration_frequency = prm.get_double("Calibration frequency");
     force_velocity        = prm.get("Experiment") == "force velocity";
@@ -165,6 +217,10 @@ namespace myocem::studies
     file.check(output_interval == 0 || whole(output_interval, dt_3d), "Output/Output interval",
                "must be 0 or a whole multiple of the mechanics time step");
     file.check(calibration_time >= 100, "Muscle/Calibration time", "must be at least 100 ms");
+    file.check(checkpoint_interval == 0 || whole(checkpoint_interval, dt_3d), "Muscle/Checkpoint interval",
+               "must be 0 or a whole multiple of the mechanics time step");
+    file.check(checkpoint_interval == 0 || (!force_velocity && stretches.size() == 1), "Muscle/Checkpoint interval",
+               "checkpoints are written for a time course of one stretch only");
     if (force_velocity)
       {
         file.check(stretches.size() == 1, "Muscle/Stretches", "force velocity takes one stretch");
@@ -225,11 +281,10 @@ namespace myocem::studies
     const double L0      = prepared.L0;
     result.passive       = prepared.passive;
 
+    const std::vector<std::string> columns{"time_ms", "nominal_stress_N_per_cm2", "end_displacement_cm",
+                                           "min_sarcomere_length_um", "max_sarcomere_length_um",
+                                           "coupling_residual", "newton_iterations"};
     io::TimeseriesWriter csv;
-    if (context.is_root() && write_output)
-      csv.open(context.output->file("timeseries.csv"),
-               {"time_ms", "nominal_stress_N_per_cm2", "end_displacement_cm", "min_sarcomere_length_um",
-                "max_sarcomere_length_um", "coupling_residual", "newton_iterations"});
     io::PolylineSeries fibers_vtu(context.output->path(), "fibers", comm), body_vtu(context.output->path(), "body", comm);
     const auto         output = [&](const double t) {
       if (!write_output || output_interval <= 0)
@@ -247,17 +302,61 @@ namespace myocem::studies
 
     const long   n_steps = std::lround(end_time / dt_3d);
     const long   every   = output_interval > 0 ? std::lround(output_interval / dt_3d) : 0;
+    const long   checkpoint_every = write_output && checkpoint_interval > 0 ? std::lround(checkpoint_interval / dt_3d) : 0;
     const double u_pre   = (stretch - 1) * L0;
     PeakTracker  peak;
     double       previous_stress = result.passive;
-    result.min_ls                = muscle.min_sarcomere_length();
-    result.max_ls                = muscle.max_sarcomere_length();
-    peak.add(0, result.passive);
-    if (csv.is_open())
-      csv.add_row({0, result.passive, u_pre, result.min_ls, result.max_ls, 0, 0});
-    output(0);
+    long         k               = 0;
+    double       last_checkpoint = -1; // ms
+    if (checkpoint_every > 0)
+      install_termination_handler();
+    // The loop's own state in a checkpoint's manifest, doubles exactly (hex).
+    const auto checkpoint = [&](const long steps_done) {
+      Checkpoint c;
+      c.step      = steps_done;
+      c.rank_data = muscle.checkpoint_data();
+      const std::vector<double> scalars{previous_stress, result.integral, result.min_ls, result.max_ls,
+                                        result.max_residual, double(result.newton_iterations)};
+      c.manifest["loop"]      = exact_numbers(scalars);
+      c.manifest["peak"]      = exact_numbers(peak.save());
+      c.manifest["csv_bytes"] = std::to_string(csv.is_open() ? csv.flush() : 0);
+      c.manifest["fibers_vtu"] = series_entries(fibers_vtu.entries());
+      c.manifest["body_vtu"]   = series_entries(body_vtu.entries());
+      write_checkpoint(context.output->path(), c, comm);
+    };
+    if (context.restart)
+      {
+        const Checkpoint c = read_checkpoint(context.output->path(), comm);
+        muscle.restore_checkpoint_data(c.rank_data);
+        k                  = c.step;
+        last_checkpoint    = k * dt_3d;
+        const auto scalars = parse_exact_numbers(c.manifest.at("loop"));
+        previous_stress    = scalars.at(0);
+        result.integral    = scalars.at(1);
+        result.min_ls      = scalars.at(2);
+        result.max_ls      = scalars.at(3);
+        result.max_residual = scalars.at(4);
+        result.newton_iterations = unsigned(scalars.at(5));
+        peak.restore(parse_exact_numbers(c.manifest.at("peak")));
+        fibers_vtu.restore_entries(parse_series_entries(c.manifest.at("fibers_vtu")));
+        body_vtu.restore_entries(parse_series_entries(c.manifest.at("body_vtu")));
+        if (context.is_root())
+          csv.reopen(context.output->file("timeseries.csv"), columns, std::stoul(c.manifest.at("csv_bytes")));
+        if (context.log)
+          *context.log << "  restarted from the checkpoint at t = " << k * dt_3d << " ms" << std::endl;
+      }
+    else
+      {
+        if (context.is_root() && write_output)
+          csv.open(context.output->file("timeseries.csv"), columns);
+        result.min_ls = muscle.min_sarcomere_length();
+        result.max_ls = muscle.max_sarcomere_length();
+        peak.add(0, result.passive);
+        if (csv.is_open())
+          csv.add_row({0, result.passive, u_pre, result.min_ls, result.max_ls, 0, 0});
+        output(0);
+      }
     ProgressReporter progress(context.log, end_time);
-    long             k = 0;
     for (; k < n_steps; ++k)
       {
         const double t = k * dt_3d, t_next = (k + 1) * dt_3d;
@@ -300,6 +399,28 @@ namespace myocem::studies
               *context.log << "  a sarcomere reached Phi = 0 at t = " << t_next << " ms: stopping" << std::endl;
             ++k;
             break;
+          }
+        if (checkpoint_every > 0)
+          {
+            if ((k + 1) % checkpoint_every == 0)
+              {
+                checkpoint(k + 1);
+                last_checkpoint = t_next;
+              }
+            // A signal stops the run between steps, at the latest checkpoint:
+            // one written off its schedule would renew the 3D factorization
+            // where the uninterrupted run does not, and the restart would
+            // agree with it only to the Newton tolerance.
+            if (termination_requested(comm))
+              {
+                std::ostringstream message;
+                message << "stopped by a signal at t = " << t_next << " ms; ";
+                if (last_checkpoint >= 0)
+                  message << "go on with --restart from the checkpoint at t = " << last_checkpoint << " ms";
+                else
+                  message << "no checkpoint was written yet";
+                throw Interrupted(message.str());
+              }
           }
       }
     progress.finish(k * dt_3d);

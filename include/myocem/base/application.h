@@ -14,6 +14,7 @@ namespace myocem
     std::string parameter_file;
     std::string output_directory; ///< from -o/--output-directory, empty if not given
     bool        overwrite        = false;
+    bool        restart          = false; ///< --restart: go on from the checkpoint in the output directory
     bool        print_parameters = false;
     std::string print_study; ///< study for --print-parameters, empty: the default
     bool        help         = false;

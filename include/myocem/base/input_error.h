@@ -39,6 +39,16 @@ namespace myocem
       : RunError(message)
     {}
   };
+
+  /// A run stopped on request (SIGTERM, SIGINT) after writing a checkpoint;
+  /// main() exits with status 4. Thrown on all ranks together.
+  class Interrupted : public RunError
+  {
+  public:
+    explicit Interrupted(const std::string &message)
+      : RunError(message)
+    {}
+  };
 } // namespace myocem
 
 #endif

@@ -31,6 +31,11 @@ namespace myocem
     /// MPI rank only.
     void prepare(bool overwrite) const;
 
+    /// For --restart: the directory must hold a run of the same parameters
+    /// (@p used_parameters, as written to used_parameters.prm) with a
+    /// checkpoint; nothing is removed. Throws InputError otherwise.
+    void prepare_restart(const std::string &used_parameters) const;
+
   private:
     std::string dir;
   };

@@ -2,6 +2,7 @@
 #define MYOCEM_BASE_PEAK_TRACKER_H
 
 #include <limits>
+#include <vector>
 
 namespace myocem
 {
@@ -21,6 +22,14 @@ namespace myocem
 
     /// Starts a new window (e.g. at the next stimulus pulse).
     void reset() { *this = PeakTracker(); }
+
+    /// Its state as numbers (for a checkpoint), and back.
+    std::vector<double> save() const { return {t0, t1, v0, v1, double(n_samples), best_raw, best_value, best_time}; }
+    void                restore(const std::vector<double> &s)
+    {
+      t0 = s.at(0), t1 = s.at(1), v0 = s.at(2), v1 = s.at(3), n_samples = unsigned(s.at(4));
+      best_raw = s.at(5), best_value = s.at(6), best_time = s.at(7);
+    }
 
   private:
     double      t0 = 0, t1 = 0, v0 = 0, v1 = 0;

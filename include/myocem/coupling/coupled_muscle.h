@@ -106,6 +106,10 @@ namespace myocem::coupling
     State save_state();
     void  restore_state(const State &state);
 
+    /// save_state() as bytes, and back (same rank count): checkpoint files.
+    std::string checkpoint_data();
+    void        restore_checkpoint_data(const std::string &data);
+
     double coupling_residual() const { return last_residual; }
     /// Over all nodes of all ranks, at the current time (um).
     double min_sarcomere_length() const;

@@ -24,6 +24,12 @@ namespace myocem::io
     void add_row(const std::vector<double> &values);
     void close();
 
+    /// Flushes; returns the bytes written so far (for a checkpoint).
+    std::size_t flush();
+    /// Reopens a file that a checkpointed run was writing, truncated to the
+    /// @p bytes written at the checkpoint, to append to it.
+    void reopen(const std::string &path, const std::vector<std::string> &columns, std::size_t bytes);
+
     std::size_t n_columns() const { return columns.size(); }
     bool        is_open() const { return out.is_open(); }
 

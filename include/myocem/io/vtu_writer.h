@@ -34,6 +34,11 @@ namespace myocem::io
     PolylineSeries(std::string directory, std::string name, MPI_Comm comm);
     void write(double time_ms, const PolylineData &data);
 
+    /// The (time, file) entries of the .pvd, for a checkpoint; a restart
+    /// puts them back and the series goes on from there.
+    const std::vector<std::pair<double, std::string>> &entries() const { return steps; }
+    void restore_entries(const std::vector<std::pair<double, std::string>> &e) { steps = e; }
+
   private:
     std::string                                    directory, name;
     MPI_Comm                                       comm;

@@ -77,6 +77,7 @@ namespace myocem::studies
     std::vector<double> velocity_fractions;
     unsigned n_nearest            = 4;
     unsigned max_step_halvings    = 3;
+    double   checkpoint_interval  = 0; ///< ms, 0: none
   };
 } // namespace myocem::studies
 

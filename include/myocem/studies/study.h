@@ -31,6 +31,8 @@ namespace myocem
     std::ostream *log;
     /// The summary that the application writes after run() (on rank 0).
     io::SummaryWriter *summary;
+    /// --restart: the study goes on from the checkpoint in the output directory.
+    bool restart = false;
 
     bool is_root() const { return log != nullptr; }
   };

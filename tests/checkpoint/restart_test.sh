@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Checkpoint and restart: a run killed with SIGKILL at a random moment (also
+# while it writes) and one stopped with SIGTERM both go on with --restart
+# and reproduce the uninterrupted run: summary.json to 1e-12 relative,
+# timeseries.csv and the .pvd series byte for byte.
+#   restart_test.sh MYOCEM SOURCE_DIR WORK_DIR RANKS
+set -uo pipefail
+myocem=$1 source_dir=$2 work=$3 ranks=$4
+prm=$source_dir/tests/checkpoint/twitch_checkpoints.prm
+rm -rf "$work" && mkdir -p "$work"
+run() { # run DIR [extra options]: in the background, its pid in $pid
+  local dir=$1; shift
+  if [ "$ranks" -gt 1 ]; then
+    mpirun --oversubscribe -np "$ranks" "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
+  else
+    "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
+  fi
+  pid=$!
+}
+wait_for_step() { # wait_for_step DIR N: until the manifest names step >= N
+  for _ in $(seq 1200); do
+    local s
+    s=$(sed -n 's/^step = //p' "$1/checkpoint/manifest.txt" 2> /dev/null)
+    [ -n "$s" ] && [ "$s" -ge "$2" ] && return 0
+    sleep 0.1
+  done
+  echo "no checkpoint of step $2 in $1"; exit 1
+}
+compare() { # compare DIR: against the uninterrupted run
+  numdiff -q -r 1e-12 -a 1e-14 "$work/whole/summary.json" "$1/summary.json" ||
+    { echo "$1/summary.json differs:"; diff "$work/whole/summary.json" "$1/summary.json"; exit 1; }
+  for f in timeseries.csv body.pvd fibers.pvd fibers_00002.pvtu body_00003.0.vtu; do
+    cmp -s "$work/whole/$f" "$1/$f" || { echo "$1/$f differs"; exit 1; }
+  done
+  echo "$1: reproduces the uninterrupted run"
+}
+
+run "$work/whole"; wait $pid || { cat "$work/whole.log"; exit 1; }
+
+# SIGKILL, at a moment that depends on the machine's speed: after the
+# checkpoint of 8 ms, within the next steps (perhaps while writing one).
+run "$work/killed"
+wait_for_step "$work/killed" 8
+sleep 0.$((RANDOM % 10))
+pkill -9 -f -- "-o $work/killed" ; wait $pid 2> /dev/null
+echo "killed at checkpoint step $(sed -n 's/^step = //p' "$work/killed/checkpoint/manifest.txt")"
+run "$work/killed" --restart; wait $pid || { cat "$work/killed.log"; exit 1; }
+compare "$work/killed"
+
+# SIGTERM: a clean stop at the end of the running step, exit status 4,
+# to go on from the latest checkpoint.
+run "$work/stopped"
+wait_for_step "$work/stopped" 4
+# To the ranks only (mpirun would turn a SIGTERM of its own into a kill).
+for p in $(pgrep -f -- "-o $work/stopped"); do
+  [ "$(cat /proc/$p/comm 2> /dev/null)" = myocem ] && kill -TERM "$p"
+done
+wait $pid; status=$?
+[ $status = 4 ] || { echo "SIGTERM: exit status $status, expected 4"; cat "$work/stopped.log"; exit 1; }
+grep -q "go on with --restart" "$work/stopped.log" || { cat "$work/stopped.log"; exit 1; }
+run "$work/stopped" --restart; wait $pid || { cat "$work/stopped.log"; exit 1; }
+compare "$work/stopped"
+
+# A restart with other parameters is refused.
+sed 's/End time            = 30/End time            = 31/' "$prm" > "$work/other.prm"
+if "$myocem" "$work/other.prm" -o "$work/whole" --restart 2> "$work/other.err"; then
+  echo "a restart with other parameters was accepted"; exit 1
+fi
+grep -q "the parameters differ" "$work/other.err" || { cat "$work/other.err"; exit 1; }
+echo "restart with other parameters refused"
