@@ -32,6 +32,19 @@ def fail(message):
     sys.exit(2)
 
 
+def show_scalar_bar(lut, view, display, title, x):
+    """A horizontal scalar bar in black along the bottom, starting at x."""
+    bar = pv.GetScalarBar(lut, view)
+    bar.Title = title
+    bar.ComponentTitle = ""
+    bar.TitleColor = bar.LabelColor = [0, 0, 0]
+    bar.WindowLocation = "Any Location"
+    bar.Position = [x, 0.05]
+    bar.Orientation = "Horizontal"
+    bar.ScalarBarLength = 0.33
+    display.SetScalarBarVisibility(view, True)
+
+
 def main(argv):
     args = parse_arguments(argv)
     body_file = os.path.join(args.run_dir, "body.pvd")
@@ -72,15 +85,7 @@ def main(argv):
     gamma_lut.InvertTransferFunction()
     gamma_lut.RescaleTransferFunction(0.0, 1.0)
     body_display.Opacity = 0.3
-    bar = pv.GetScalarBar(gamma_lut, view)
-    bar.Title = "gamma (active stress / Pmax)"
-    bar.ComponentTitle = ""
-    bar.TitleColor = bar.LabelColor = [0, 0, 0]
-    bar.WindowLocation = "Any Location"
-    bar.Position = [0.12, 0.05]
-    bar.Orientation = "Horizontal"
-    bar.ScalarBarLength = 0.33
-    body_display.SetScalarBarVisibility(view, True)
+    show_scalar_bar(gamma_lut, view, body_display, "gamma (active stress / Pmax)", 0.12)
     outline = pv.Show(pv.FeatureEdges(Input=surface), view)
     outline.DiffuseColor = outline.AmbientColor = [0.2, 0.2, 0.2]
     outline.ColorArrayName = [None, ""]
@@ -95,15 +100,7 @@ def main(argv):
     vm_lut.ApplyPreset("Jet", True)
     vm_lut.RescaleTransferFunction(-90.0, 40.0)
     vm_lut.AutomaticRescaleRangeMode = "Never"
-    vm_bar = pv.GetScalarBar(vm_lut, view)
-    vm_bar.Title = "Vm (mV)"
-    vm_bar.ComponentTitle = ""
-    vm_bar.TitleColor = vm_bar.LabelColor = [0, 0, 0]
-    vm_bar.WindowLocation = "Any Location"
-    vm_bar.Position = [0.56, 0.05]
-    vm_bar.Orientation = "Horizontal"
-    vm_bar.ScalarBarLength = 0.33
-    fiber_display.SetScalarBarVisibility(view, True)
+    show_scalar_bar(vm_lut, view, fiber_display, "Vm (mV)", 0.56)
 
     text = pv.Text(Text="t = %g ms" % time)
     text_display = pv.Show(text, view)

@@ -61,6 +61,13 @@ namespace myocem::mechanics
         reader.fail(std::string("expected ") + what);
       return value;
     }
+
+    /// A line that holds one count (of nodes, elements, tags).
+    long count(MshReader &reader, const char *what)
+    {
+      std::istringstream s(reader.need(what));
+      return parse<long>(reader, s, what);
+    }
   } // namespace
 
   ElementVectors read_gmsh_element_vectors(const std::string &msh_file, const std::string &view)
@@ -84,8 +91,7 @@ namespace myocem::mechanics
           }
         else if (text == "$Nodes")
           {
-            std::istringstream s(reader.need("the node count"));
-            const long         n = parse<long>(reader, s, "the node count");
+            const long n = count(reader, "the node count");
             for (long i = 0; i < n; ++i)
               {
                 std::istringstream l(reader.need("a node"));
@@ -98,8 +104,7 @@ namespace myocem::mechanics
           }
         else if (text == "$Elements")
           {
-            std::istringstream s(reader.need("the element count"));
-            const long         n = parse<long>(reader, s, "the element count");
+            const long n = count(reader, "the element count");
             for (long i = 0; i < n; ++i)
               {
                 std::istringstream l(reader.need("an element"));
@@ -127,27 +132,21 @@ namespace myocem::mechanics
           {
             // String tags (the view's name first), real tags, integer tags
             // (time step, number of components, number of values), values.
-            std::istringstream s(reader.need("the number of string tags"));
-            const int          n_strings = parse<int>(reader, s, "the number of string tags");
+            const long         n_strings = count(reader, "the number of string tags");
             std::string        name;
-            for (int k = 0; k < n_strings; ++k)
+            for (long k = 0; k < n_strings; ++k)
               {
                 std::string tag = reader.need("a string tag");
                 if (k == 0)
                   name = tag.size() >= 2 && tag.front() == '"' && tag.back() == '"' ? tag.substr(1, tag.size() - 2) : tag;
               }
-            std::istringstream r(reader.need("the number of real tags"));
-            const int          n_reals = parse<int>(reader, r, "the number of real tags");
-            for (int k = 0; k < n_reals; ++k)
+            const long n_reals = count(reader, "the number of real tags");
+            for (long k = 0; k < n_reals; ++k)
               reader.need("a real tag");
-            std::istringstream ints(reader.need("the number of integer tags"));
-            const int          n_ints = parse<int>(reader, ints, "the number of integer tags");
-            std::vector<long>  integer_tags;
-            for (int k = 0; k < n_ints; ++k)
-              {
-                std::istringstream t(reader.need("an integer tag"));
-                integer_tags.push_back(parse<long>(reader, t, "an integer tag"));
-              }
+            const long        n_ints = count(reader, "the number of integer tags");
+            std::vector<long> integer_tags;
+            for (long k = 0; k < n_ints; ++k)
+              integer_tags.push_back(count(reader, "an integer tag"));
             if (integer_tags.size() < 3)
               reader.fail("$ElementData '" + name + "' needs 3 integer tags (time step, components, values)");
             const long n_components = integer_tags[1], n_values = integer_tags[2];
