@@ -11,7 +11,7 @@ packages=(
   numdiff
   libopenblas0-pthread
   python3 gnuplot-nox
-  paraview python3-paraview xvfb
+  paraview python3-paraview xvfb procps
 )
 
 missing=()
