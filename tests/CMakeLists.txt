@@ -109,3 +109,15 @@ foreach(ranks 1 2)
       ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/mpi-${ranks} ${ranks})
   set_tests_properties(checkpoint/restart.mpi-${ranks} PROPERTIES LABELS checkpoint PROCESSORS ${ranks} TIMEOUT 600)
 endforeach()
+
+# Short fuzz runs (scripts/fuzz.sh): the parameter reader with libFuzzer
+# (clang, AddressSanitizer) and the CellML reader with mutation fuzzing.
+find_program(CLANGXX clang++)
+if(CLANGXX)
+  add_test(NAME fuzz/parameter_file COMMAND ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh parameters 60 ${CMAKE_BINARY_DIR})
+  set_tests_properties(fuzz/parameter_file PROPERTIES LABELS fuzz TIMEOUT 600)
+else()
+  message(WARNING "clang++ not found: the libFuzzer test is left out (scripts/install-dependencies.sh installs it)")
+endif()
+add_test(NAME fuzz/cellml COMMAND ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh cellml 60 ${CMAKE_BINARY_DIR})
+set_tests_properties(fuzz/cellml PROPERTIES LABELS fuzz TIMEOUT 300)

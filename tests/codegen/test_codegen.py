@@ -104,6 +104,18 @@ class Errors(unittest.TestCase):
         with self.assertRaisesRegex(CellMLError, "undeclared variable 'nope'"):
             Model(write(simple_model(cell_math=bad)))
 
+    def test_derivative_by_an_undeclared_variable(self):
+        # Found by tests/fuzz/cellml_fuzz.py: was a KeyError.
+        bad = ('<apply><eq/><apply><diff/><bvar><ci>tme</ci></bvar><ci>y</ci></apply>'
+               '<apply><minus/><ci>k</ci></apply></apply>')
+        with self.assertRaisesRegex(CellMLError, "with respect to undeclared variable 'tme'"):
+            Model(write(simple_model(cell_math=bad)))
+
+    def test_nul_in_a_file_name(self):
+        # Found by tests/fuzz/cellml_fuzz.py: was a ValueError from open().
+        with self.assertRaisesRegex(CellMLError, "not a usable file name"):
+            Model("hod\x00gkin.cellml")
+
     def test_undefined_units(self):
         text = simple_model().replace('units="per_ms" initial_value', 'units="furlongs" initial_value')
         with self.assertRaisesRegex(CellMLError, "units 'furlongs' are not defined"):

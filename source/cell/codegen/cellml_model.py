@@ -226,6 +226,8 @@ class Model:
             raise CellMLError(f"{filename}: not well-formed XML: {e}")
         except OSError as e:
             raise CellMLError(f"{filename}: cannot be read: {e.strerror}")
+        except ValueError as e:  # e.g. a NUL character in the file name
+            raise CellMLError(f"{filename!r}: not a usable file name: {e}")
         root = tree.getroot()
         if _local(root.tag) != "model" or _ns(root.tag) not in CELLML_NS:
             raise CellMLError(
@@ -375,6 +377,9 @@ class Model:
                 expr = substitute(expr, {self.canonical[a]: ("var", self.canonical[b])
                                          for a, b in self._replacements.items()})
             if kind == "state":
+                if f"{cname}/{extra}" not in self.canonical:
+                    raise CellMLError(f"{self.filename}: component '{cname}': the derivative of '{target}' "
+                                      f"is taken with respect to undeclared variable '{extra}'")
                 tq = self.canonical[f"{cname}/{extra}"]
                 if self.time is None:
                     self.time = tq
