@@ -110,7 +110,9 @@ def main(argv):
     view.CameraPosition = [-4.0, -9.0, 7.0]
     view.CameraViewUp = [0, 0, 1]
     view.ResetCamera()
-    view.CameraPosition = [f + (p - f) / 1.7 for p, f in zip(view.CameraPosition, view.CameraFocalPoint)]
+    pv.Render(view)
+    # ResetCamera leaves room for any orientation: closer, for a long body.
+    view.GetActiveCamera().Zoom(1.5)
     pv.Render(view)
 
     output = args.output or os.path.join(args.run_dir, "fig9_%gms.png" % time)

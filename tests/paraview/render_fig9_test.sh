@@ -12,9 +12,11 @@ rm -rf "$work" && mkdir -p "$work"
   [ $status = 3 ] || { cat "$work/run.log"; exit 1; }
 }
 # Debian's ParaView renders through X: a private display for this test,
-# waited for until its socket exists (xvfb-run races on a loaded machine).
+# waited for until its socket exists (xvfb-run races on a loaded machine),
+# and kept from resetting when a client leaves (-noreset: connections made
+# during a reset fail with "bad X server connection").
 display=$(( 100 + $$ % 400 ))
-Xvfb ":$display" -screen 0 1920x1200x24 -nolisten tcp > "$work/xvfb.log" 2>&1 &
+Xvfb ":$display" -screen 0 1920x1200x24 -nolisten tcp -noreset > "$work/xvfb.log" 2>&1 &
 xvfb_pid=$!
 trap 'kill $xvfb_pid 2> /dev/null || true' EXIT
 for _ in $(seq 100); do
