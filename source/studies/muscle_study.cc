@@ -286,18 +286,18 @@ namespace myocem::studies
                                            "coupling_residual", "newton_iterations"};
     io::TimeseriesWriter csv;
     io::PolylineSeries fibers_vtu(context.output->path(), "fibers", comm), body_vtu(context.output->path(), "body", comm);
-    const auto         output = [&](const double t) {
-      if (!write_output || output_interval <= 0)
-        return;
-      fibers_vtu.write(t, muscle.fiber_output(t));
-      body_vtu.write(t, solver.body_output());
-    };
-    const auto output_failure_state = [&](const double t) {
+    // The fibers and the body at t; the regular outputs only with an output
+    // interval, the last good state of a failed run always.
+    const auto write_vtu = [&](const double t) {
       if (write_output)
         {
           fibers_vtu.write(t, muscle.fiber_output(t));
           body_vtu.write(t, solver.body_output());
         }
+    };
+    const auto output = [&](const double t) {
+      if (output_interval > 0)
+        write_vtu(t);
     };
 
     const long   n_steps = std::lround(end_time / dt_3d);
@@ -372,7 +372,7 @@ namespace myocem::studies
             if (csv.is_open())
               csv.close();
             if (every == 0 || k % every != 0)
-              output_failure_state(t);
+              write_vtu(t);
             std::ostringstream message;
             message << "the mechanics step from t = " << t << " ms failed: " << e.what()
                     << "; timeseries.csv and the body and fibers at t = " << t << " ms are written";
