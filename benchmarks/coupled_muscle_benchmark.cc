@@ -1,14 +1,17 @@
 // Where the time of the coupled model goes per simulated millisecond: the
 // 12 x 2 x 2 cm cuboid of the fig10 twitches (prestretched to 1.2, fixed
 // ends, a single twitch at the fibers' centres), deal.II TimerOutput
-// sections (fibers 0D + 1D, homogenization, 3D assembly, factorization,
+// sections (fibers 0D + 1D, split by the fiber solvers' clocks into the
+// cell models and the 1D diffusion; homogenization, 3D assembly, factorization,
 // solves, transfer of the kinematics) and the peak resident memory.
 //
 //   build/bin/coupled_muscle_benchmark
 //   mpirun -np 2 build/bin/coupled_muscle_benchmark
 //
 // Arguments: fibers per direction (2: 4 fibers, 4: 16 as in the paper's
-// runs), node spacing in um. Each iteration is one mechanics step of 1 ms
+// runs, 8: 64 on the same 3D mesh, for the cost and memory per fiber node),
+// node spacing in um. Run one size per process
+// (--benchmark_filter=BM_CoupledStep/8/100) for its own peak memory. Each iteration is one mechanics step of 1 ms
 // during the rise of the twitch (from 5 ms on).
 #include <myocem/cell/active_stress_calibration.h>
 #include <myocem/cell/cell_model.h>
@@ -26,6 +29,7 @@
 
 #include "mpi_benchmark_main.h"
 
+#include <cmath>
 #include <iostream>
 
 using namespace myocem;
@@ -66,6 +70,7 @@ namespace
     dealii::TimerOutput timer(comm, std::cout, dealii::TimerOutput::never, dealii::TimerOutput::wall_times);
     solver.set_timer(&timer);
     muscle.set_timer(&timer);
+    const auto [cells_before, diffusion_before] = muscle.fiber_seconds();
     for (auto _ : state)
       {
         muscle.step(t, 0.2 * 12, nullptr);
@@ -73,16 +78,26 @@ namespace
       }
     for (const auto &[section, seconds] : timer.get_summary_data(dealii::TimerOutput::total_wall_time))
       state.counters[section + " s/ms"] = seconds / state.iterations();
+    // The fibers' section split by the fiber solvers' own clocks.
+    const auto [cells_after, diffusion_after] = muscle.fiber_seconds();
+    state.counters["  of which cell models s/ms"]   = (cells_after - cells_before) / state.iterations();
+    state.counters["  of which 1D diffusion s/ms"] = (diffusion_after - diffusion_before) / state.iterations();
     const auto memory = dealii::Utilities::System::get_memory_stats;
     dealii::Utilities::System::MemoryStats stats;
     memory(stats);
     state.counters["peak_RSS_MB (rank 0)"] = stats.VmHWM / 1024.0;
-    state.counters["fiber_nodes"]          = double(fp.box.n_y * fp.box.n_z) * (12.0 / fp.box.ds + 1);
+    const double nodes = double(fp.box.n_y * fp.box.n_z) * (std::lround(12.0 / fp.box.ds) + 1);
+    state.counters["fiber_nodes"] = nodes;
+    // Cell-milliseconds per core-second of the cell models alone and of
+    // the whole fiber part (0D + 1D), over all ranks' cores.
+    const double ranks  = dealii::Utilities::MPI::n_mpi_processes(comm);
+    const double ms     = state.iterations();
+    state.counters["cell-ms per core-s (cell models)"] = nodes * ms / (ranks * (cells_after - cells_before));
     state.counters["dofs_3d"]              = solver.n_dofs();
   }
 } // namespace
 
-BENCHMARK(BM_CoupledStep)->Args({2, 250})->Args({4, 100})->Iterations(10)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CoupledStep)->Args({2, 250})->Args({4, 100})->Args({8, 100})->Iterations(10)->Unit(benchmark::kMillisecond);
 
 int main(int argc, char **argv)
 {

@@ -109,6 +109,12 @@ foreach(ranks 1 2)
       ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/mpi-${ranks} ${ranks})
   set_tests_properties(checkpoint/restart.mpi-${ranks} PROPERTIES LABELS checkpoint PROCESSORS ${ranks} TIMEOUT 600)
 endforeach()
+# The same for the sequences (force-length, force-velocity), on one rank:
+# the per-rank files and the manifest are those tested above.
+add_test(NAME checkpoint/sequence_restart
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/sequence_restart_test.sh $<TARGET_FILE:myocem-bin>
+    ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/sequence 1)
+set_tests_properties(checkpoint/sequence_restart PROPERTIES LABELS checkpoint TIMEOUT 900)
 
 # Short fuzz runs (scripts/fuzz.sh): the parameter reader with libFuzzer
 # (clang, AddressSanitizer) and the CellML reader with mutation fuzzing.

@@ -269,6 +269,17 @@ namespace myocem::coupling
       }
   }
 
+  std::pair<double, double> CoupledMuscle::fiber_seconds() const
+  {
+    double s0 = 0, s1 = 0;
+    for (const auto &g : groups)
+      {
+        s0 += g.solver->seconds_0d();
+        s1 += g.solver->seconds_1d();
+      }
+    return {dealii::Utilities::MPI::max(s0, comm), dealii::Utilities::MPI::max(s1, comm)};
+  }
+
   void CoupledMuscle::check_finite(const double t) const
   {
     // The first bad node over all ranks (global numbering), then its owner

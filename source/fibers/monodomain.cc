@@ -2,6 +2,7 @@
 #include <myocem/fibers/monodomain.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -137,11 +138,11 @@ namespace myocem::fibers
     return batches[f]->state(vm, node);
   }
 
-  void MonodomainSolver::advance_cells(const std::size_t f, const double t, const double duration)
+  void MonodomainSolver::advance_cells(const std::size_t f, const double t, const double duration, const double dt)
   {
-    cell::CellBatch &batch   = *batches[f];
+    const auto       start    = std::chrono::steady_clock::now();
+    cell::CellBatch &batch    = *batches[f];
     const auto      &protocol = stimuli[f];
-    const double     dt      = parameters.dt_0d;
     const long       n_steps = std::lround(duration / dt);
     for (long k = 0; k < n_steps; ++k)
       {
@@ -151,17 +152,18 @@ namespace myocem::fibers
           batch.input(0, i) = I;
         integrator->step(batch, ts, dt);
       }
+    time_0d += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
 
-  void MonodomainSolver::diffuse(const std::size_t f, const double duration)
+  void MonodomainSolver::diffuse(const std::size_t f, const double duration, const double dt)
   {
+    const auto start = std::chrono::steady_clock::now();
     // (M + dt/2 D K) V+ = (M - dt/2 D K) V with the lumped mass M_i =
     // (h_{i-1} + h_i)/2 and the stiffness of linear elements, 1/h.
     cell::CellBatch           &batch = *batches[f];
     const std::size_t          n     = batch.n_cells();
     const std::vector<double> &h     = element_lengths[f];
     double                    *V     = batch.y() + vm * batch.ld();
-    const double               dt    = parameters.dt_1d;
     const long                 steps = std::lround(duration / dt);
     const double               c     = 0.5 * dt * diffusivity;
     for (long k = 0; k < steps; ++k)
@@ -189,36 +191,84 @@ namespace myocem::fibers
         for (std::size_t i = n - 1; i-- > 0;)
           V[i] = (rhs[i] - upper[i] * V[i + 1]) / diagonal[i];
       }
+    time_1d += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
 
-  void MonodomainSolver::step(const double t)
+  void MonodomainSolver::step(const double t, const unsigned refinement)
   {
-    const double dt = parameters.dt_splitting;
+    const double parts = std::ldexp(1.0, int(refinement));
+    const double dt    = parameters.dt_splitting / parts;
     for (std::size_t f = 0; f < fibers.size(); ++f)
+      for (long p = 0; p < std::lround(parts); ++p)
+        split_step(f, t + p * dt, dt, parameters.dt_0d / parts, parameters.dt_1d / parts);
+  }
+
+  void MonodomainSolver::split_step(const std::size_t f, const double t, const double dt, const double dt_0d,
+                                    const double dt_1d)
+  {
+    const cell::CellBatch &batch = *batches[f];
+    const std::size_t      n     = batch.n_cells();
+    for (std::size_t i = 0; i < n; ++i)
+      previous_vm[i] = batch.state(vm, i);
+    if (parameters.splitting == Splitting::strang)
+      {
+        advance_cells(f, t, 0.5 * dt, dt_0d);
+        check_membrane_potential(f, t + 0.5 * dt);
+        diffuse(f, dt, dt_1d);
+        advance_cells(f, t + 0.5 * dt, 0.5 * dt, dt_0d);
+        check_membrane_potential(f, t + dt);
+      }
+    else
+      {
+        advance_cells(f, t, dt, dt_0d);
+        check_membrane_potential(f, t + dt);
+        diffuse(f, dt, dt_1d);
+      }
+    // Activation: the first upward crossing of the threshold, linear in time.
+    const double theta = parameters.activation_threshold;
+    for (std::size_t i = 0; i < n; ++i)
+      {
+        const double v = batch.state(vm, i);
+        if (std::isnan(activation[f][i]) && previous_vm[i] < theta && v >= theta)
+          activation[f][i] = t + dt * (theta - previous_vm[i]) / (v - previous_vm[i]);
+      }
+  }
+
+  void MonodomainSolver::check_membrane_potential(const std::size_t f, const double t)
+  {
+    if (first_failure)
+      return;
+    const cell::CellBatch &batch = *batches[f];
+    const double          *V     = batch.y() + vm * batch.ld();
+    bool                   ok    = true;
+    for (std::size_t i = 0; i < batch.n_cells(); ++i)
+      ok = ok && std::isfinite(V[i]);
+    if (ok)
+      return;
+    for (std::size_t i = 0; i < batch.n_cells(); ++i)
+      if (!std::isfinite(V[i]))
+        {
+          // The first state of that node that is not finite (Vm at the latest).
+          unsigned k = 0;
+          while (k < model.n_states() && std::isfinite(batch.state(k, i)))
+            ++k;
+          first_failure = Failure{t, f, i, k < model.n_states() ? k : vm};
+          return;
+        }
+  }
+
+  void MonodomainSolver::check_all_states(const double t)
+  {
+    for (std::size_t f = 0; f < batches.size() && !first_failure; ++f)
       {
         const cell::CellBatch &batch = *batches[f];
-        const std::size_t      n     = batch.n_cells();
-        for (std::size_t i = 0; i < n; ++i)
-          previous_vm[i] = batch.state(vm, i);
-        if (parameters.splitting == Splitting::strang)
-          {
-            advance_cells(f, t, 0.5 * dt);
-            diffuse(f, dt);
-            advance_cells(f, t + 0.5 * dt, 0.5 * dt);
-          }
-        else
-          {
-            advance_cells(f, t, dt);
-            diffuse(f, dt);
-          }
-        // Activation: the first upward crossing of the threshold, linear in time.
-        const double theta = parameters.activation_threshold;
-        for (std::size_t i = 0; i < n; ++i)
-          {
-            const double v = batch.state(vm, i);
-            if (std::isnan(activation[f][i]) && previous_vm[i] < theta && v >= theta)
-              activation[f][i] = t + dt * (theta - previous_vm[i]) / (v - previous_vm[i]);
-          }
+        for (std::size_t i = 0; i < batch.n_cells() && !first_failure; ++i)
+          for (unsigned k = 0; k < model.n_states(); ++k)
+            if (!std::isfinite(batch.state(k, i)))
+              {
+                first_failure = Failure{t, f, i, k};
+                break;
+              }
       }
   }
 

@@ -12,6 +12,8 @@
 
 #include <fstream>
 #include <sstream>
+#include <optional>
+#include <string>
 #include <tuple>
 
 #include <algorithm>
@@ -21,6 +23,65 @@
 
 namespace myocem::studies
 {
+  namespace
+  {
+    struct FiberFailure
+    {
+      double      t;
+      std::size_t fiber; ///< global number
+      std::size_t node;
+      std::string field;
+      double      position[3]; ///< reference, cm
+    };
+
+    /// n_steps splitting steps of every fiber from t0, each as 2^refinement
+    /// finer ones; the first failure over all ranks (earliest time, then
+    /// lowest fiber number), the same on every rank. Collective.
+    std::optional<FiberFailure> advance_window(std::vector<fibers::FiberGroup> &groups, const double t0,
+                                               const long n_steps, const double dt, const unsigned refinement,
+                                               const MPI_Comm comm)
+    {
+      // Local candidate: time, global fiber, node, group, state (time inf: none).
+      std::vector<double> local{std::numeric_limits<double>::infinity(), 0, 0, 0, 0};
+      for (std::size_t gi = 0; gi < groups.size(); ++gi)
+        {
+          auto &solver = *groups[gi].solver;
+          solver.clear_failure();
+          for (long k = 0; k < n_steps && !solver.failure(); ++k)
+            solver.step(t0 + k * dt, refinement);
+          solver.check_all_states(t0 + n_steps * dt);
+          if (const auto &f = solver.failure())
+            {
+              const double global = groups[gi].global[f->fiber];
+              if (f->t < local[0] || (f->t == local[0] && global < local[1]))
+                local = {f->t, global, double(f->node), double(gi), double(f->state)};
+            }
+        }
+      const auto all  = dealii::Utilities::MPI::all_gather(comm, local);
+      unsigned   from = 0;
+      for (unsigned r = 1; r < all.size(); ++r)
+        if (all[r][0] < all[from][0] || (all[r][0] == all[from][0] && all[r][1] < all[from][1]))
+          from = r;
+      if (!std::isfinite(all[from][0]))
+        return std::nullopt;
+      // The owner describes the node; the others receive it.
+      std::vector<double> where(3, 0.0);
+      std::string         field;
+      if (dealii::Utilities::MPI::this_mpi_process(comm) == from)
+        {
+          const auto &g     = groups[std::size_t(local[3])];
+          const auto &fiber = g.solver->fiber(g.solver->failure()->fiber);
+          for (unsigned d = 0; d < 3; ++d)
+            where[d] = fiber.nodes[std::size_t(local[2])][d];
+          field = g.model->kernels().state_names[unsigned(local[4])];
+        }
+      where = dealii::Utilities::MPI::broadcast(comm, where, from);
+      field = dealii::Utilities::MPI::broadcast(comm, field, from);
+      return FiberFailure{all[from][0], std::size_t(all[from][1]), std::size_t(all[from][2]), field,
+                          {where[0], where[1], where[2]}};
+    }
+  } // namespace
+
   FiberStudy::FiberStudy()
     : model("shorten_2007_fast")
     , model_type_1("shorten_2007_slow")
@@ -46,6 +107,12 @@ namespace myocem::studies
     prm.leave_subsection();
     prm.enter_subsection("Time stepping");
     prm.declare_entry("End time", "40", dealii::Patterns::Double(0), "Simulated time, ms.");
+    prm.declare_entry("Maximum step halvings", "3", dealii::Patterns::Integer(0, 10),
+                      "Steps in which a state of some fiber node becomes NaN or infinite are done again "
+                      "from the last output (or the last whole ms) with the splitting, 0D and 1D time steps "
+                      "halved, up to this many times; then the run stops with a message naming the time, "
+                      "the state, the fiber and the node, after writing the outputs up to the last good "
+                      "state. 0: stop at the first failure.");
     prm.leave_subsection();
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "1", dealii::Patterns::Double(0),
@@ -66,7 +133,8 @@ namespace myocem::studies
     diffusion_on_deformed = prm.get("Diffusion geometry") == "deformed";
     prm.leave_subsection();
     prm.enter_subsection("Time stepping");
-    end_time_ms = prm.get_double("End time");
+    end_time_ms       = prm.get_double("End time");
+    max_step_halvings = prm.get_integer("Maximum step halvings");
     prm.leave_subsection();
     prm.enter_subsection("Output");
     output_interval_ms = prm.get_double("Output interval");
@@ -157,18 +225,58 @@ namespace myocem::studies
         write_vtu(t);
     };
     sample(0);
-    for (long k = 0; k < n_steps; ++k)
+    // The steps go in windows (an output interval, or 1 ms without
+    // output); a window in which a state stops being finite on any rank is
+    // done again from its start with all time steps halved, and the run
+    // goes on with them (an instability grows over many steps before it
+    // overflows: back at the larger steps it would grow again), up to
+    // max_step_halvings times in all. Every rank does the same, so that the
+    // result does not depend on the rank count.
+    const long window = every > 0 ? every : std::max(1L, std::lround(1.0 / dt));
+    std::vector<fibers::MonodomainSolver::State> backup(groups.size());
+    unsigned                                     halvings = 0;
+    for (long k0 = 0; k0 < n_steps; k0 += window)
       {
-        const double t = (k + 1) * dt;
-        for (auto &g : groups)
+        const long k1 = std::min(n_steps, k0 + window);
+        if (max_step_halvings > 0)
+          for (std::size_t i = 0; i < groups.size(); ++i)
+            backup[i] = groups[i].solver->save_state();
+        for (;; ++halvings) // the halvings so far give the steps: dt / 2^halvings
           {
-            g.solver->step(k * dt);
-            for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
-              if (!std::isfinite(g.solver->membrane_potential(f, 0)))
-                throw RunError("Vm is not finite at t = " + std::to_string(t) + " ms on fiber " +
-                               std::to_string(g.global[f]) + "; try smaller time steps");
+            const unsigned refinement = halvings;
+            const auto     failure    = advance_window(groups, k0 * dt, k1 - k0, dt, refinement, comm);
+            if (!failure)
+              break;
+            std::ostringstream what;
+            what << failure->field << " is not finite at t = " << failure->t << " ms at node " << failure->node
+                 << " of fiber " << failure->fiber << " (reference position " << failure->position[0] << ", "
+                 << failure->position[1] << ", " << failure->position[2] << " cm; splitting step "
+                 << dt / std::ldexp(1.0, int(refinement)) << " ms)";
+            if (refinement >= max_step_halvings)
+              {
+                // The last good state is the window's start: its outputs, then stop.
+                for (std::size_t i = 0; i < groups.size() && max_step_halvings > 0; ++i)
+                  groups[i].solver->restore_state(backup[i]);
+                if (context.is_root())
+                  csv.close();
+                if (output_interval_ms == 0 && max_step_halvings > 0)
+                  write_vtu(k0 * dt);
+                std::ostringstream message;
+                message << what.str() << " after " << refinement << " halvings of the time steps; timeseries.csv";
+                if (max_step_halvings > 0)
+                  message << " and fibers.pvd up to the last good state at t = " << k0 * dt << " ms are written";
+                else
+                  message << " up to t = " << k0 * dt << " ms is written";
+                throw NumericalFailure(message.str() + "; try smaller time steps");
+              }
+            for (std::size_t i = 0; i < groups.size(); ++i)
+              groups[i].solver->restore_state(backup[i]);
+            if (context.log)
+              *context.log << "  " << what.str() << ": on from t = " << k0 * dt << " ms with the splitting step "
+                           << dt / std::ldexp(1.0, int(refinement + 1)) << " ms" << std::endl;
           }
-        if (every > 0 && (k + 1) % every == 0)
+        const double t = k1 * dt;
+        if (every > 0 && k1 % every == 0)
           sample(t);
         progress.update(t);
       }
@@ -197,6 +305,7 @@ namespace myocem::studies
           local.insert(local.end(), {double(g.global[f]), std::fabs(s[b] - s[a]) / std::fabs(ta[b] - ta[a]) * 10.0,
                                      std::max(ta.front(), ta.back()), fraction}); // cm/ms -> m/s
         }
+    const unsigned      total_halvings = halvings;
     std::vector<double> gathered;
     for (const auto &part : dealii::Utilities::MPI::gather(comm, local, 0))
       gathered.insert(gathered.end(), part.begin(), part.end());
@@ -233,6 +342,7 @@ namespace myocem::studies
     context.summary->add("stretch", stretch);
     context.summary->add("n_fibers", static_cast<double>(n));
     context.summary->add("nodes_per_fiber", static_cast<double>(all.front().nodes.size()));
+    context.summary->add("step_halvings", static_cast<double>(total_halvings));
   }
 
   MYOCEM_REGISTER_STUDY(FiberStudy, "fibers",

@@ -108,7 +108,9 @@ namespace myocem::studies
                       "0: none) of a time course with one stretch, in OUTPUT/checkpoint/. `myocem FILE.prm "
                       "--restart` goes on from the latest one and reproduces the uninterrupted run; SIGTERM "
                       "or SIGINT stop the run at the end of the running step (exit 4), to go on from the "
-                      "latest checkpoint.");
+                      "latest checkpoint. With several stretches (force-length) any value > 0 checkpoints "
+                      "the results after each stretch, and a restart goes on with the next one; the "
+                      "force-velocity study checkpoints the activated state and each velocity window done.");
     prm.declare_entry("Stop at zero overlap", "false", dealii::Patterns::Bool(),
                       "Stop when a sarcomere reaches Phi = 0 of the force-length relation.");
     prm.declare_entry("Fiber direction from fibers", "true", dealii::Patterns::Bool(),
@@ -219,8 +221,8 @@ namespace myocem::studies
     file.check(calibration_time >= 100, "Muscle/Calibration time", "must be at least 100 ms");
     file.check(checkpoint_interval == 0 || whole(checkpoint_interval, dt_3d), "Muscle/Checkpoint interval",
                "must be 0 or a whole multiple of the mechanics time step");
-    file.check(checkpoint_interval == 0 || (!force_velocity && stretches.size() == 1), "Muscle/Checkpoint interval",
-               "checkpoints are written for a time course of one stretch only");
+    file.check(checkpoint_interval == 0 || stretches.size() == 1 || !force_velocity, "Muscle/Checkpoint interval",
+               "the force-velocity study takes one stretch");
     if (force_velocity)
       {
         file.check(stretches.size() == 1, "Muscle/Stretches", "force velocity takes one stretch");
@@ -302,7 +304,11 @@ namespace myocem::studies
 
     const long   n_steps = std::lround(end_time / dt_3d);
     const long   every   = output_interval > 0 ? std::lround(output_interval / dt_3d) : 0;
-    const long   checkpoint_every = write_output && checkpoint_interval > 0 ? std::lround(checkpoint_interval / dt_3d) : 0;
+    // Checkpoints of the time course for a single stretch; a sequence keeps
+    // its own (run()) and only stops here on a signal.
+    const bool   time_course_checkpoints = checkpoint_interval > 0 && stretches.size() == 1;
+    const bool   sequence_checkpoints    = checkpoint_interval > 0 && stretches.size() > 1;
+    const long   checkpoint_every = time_course_checkpoints ? std::lround(checkpoint_interval / dt_3d) : 0;
     const double u_pre   = (stretch - 1) * L0;
     PeakTracker  peak;
     double       previous_stress = result.passive;
@@ -324,7 +330,7 @@ namespace myocem::studies
       c.manifest["body_vtu"]   = series_entries(body_vtu.entries());
       write_checkpoint(context.output->path(), c, comm);
     };
-    if (context.restart)
+    if (context.restart && time_course_checkpoints)
       {
         const Checkpoint c = read_checkpoint(context.output->path(), comm);
         muscle.restore_checkpoint_data(c.rank_data);
@@ -400,6 +406,10 @@ namespace myocem::studies
             ++k;
             break;
           }
+        if (sequence_checkpoints && termination_requested(comm))
+          throw Interrupted("stopped by a signal at t = " + std::to_string(t_next) + " ms of the stretch " +
+                            std::to_string(stretch) +
+                            "; go on with --restart from the checkpoint of the stretches done before it");
         if (checkpoint_every > 0)
           {
             if ((k + 1) % checkpoint_every == 0)
@@ -439,6 +449,10 @@ namespace myocem::studies
     result.velocity          = muscle.conduction_velocity();
     result.max_volume_change = solver.max_volume_change();
     result.step_halvings     = muscle.step_halvings();
+    const auto [cells_s, diffusion_s] = muscle.fiber_seconds();
+    if (context.log && write_output)
+      *context.log << "  fibers (0D + 1D): " << cells_s << " s in the cell models, " << diffusion_s
+                   << " s in the 1D diffusion solves (wall, slowest rank)" << std::endl;
     return result;
   }
 
@@ -452,20 +466,72 @@ namespace myocem::studies
     auto        &solver   = *prepared.solver;
     auto        &muscle   = *prepared.muscle;
     const double L0 = prepared.L0, u_pre = (stretch - 1) * L0;
+    // With checkpoints: the activated state once reached, and the result
+    // of each velocity window done. A restart restores the activated state
+    // and takes the windows done from the checkpoint: the search for vmax
+    // then asks for the same velocities, in the same order.
+    const bool                             checkpoints = checkpoint_interval > 0;
+    std::vector<std::pair<double, double>> windows_done; // velocity, active stress at the window's end
+    std::string                            activated_data;
+    bool                                   restored = false;
+    if (checkpoints)
+      {
+        install_termination_handler();
+        if (context.restart && has_checkpoint(context.output->path()))
+          {
+            const Checkpoint c = read_checkpoint(context.output->path(), context.comm);
+            muscle.restore_checkpoint_data(c.rank_data);
+            activated_data    = c.rank_data;
+            const auto values = parse_exact_numbers(c.manifest.at("windows"));
+            for (std::size_t i = 0; i + 1 < values.size(); i += 2)
+              windows_done.emplace_back(values[i], values[i + 1]);
+            restored = true;
+            if (context.log)
+              *context.log << "  restarted from the activated state with " << windows_done.size()
+                           << " velocity windows done" << std::endl;
+          }
+      }
+    const auto stop_on_signal = [&](const std::string &where) {
+      if (checkpoints && termination_requested(context.comm))
+        throw Interrupted("stopped by a signal " + where + "; go on with --restart");
+    };
     // The isometric tetanus up to the activated state.
     const long n_activation = std::lround(activation_time / dt_3d), n_window = std::lround(velocity_window / dt_3d);
-    ProgressReporter progress(context.log, activation_time);
-    for (long k = 0; k < n_activation; ++k)
+    if (!restored)
       {
-        muscle.step(k * dt_3d, u_pre, context.log);
-        progress.update((k + 1) * dt_3d);
+        ProgressReporter progress(context.log, activation_time);
+        for (long k = 0; k < n_activation; ++k)
+          {
+            muscle.step(k * dt_3d, u_pre, context.log);
+            progress.update((k + 1) * dt_3d);
+            stop_on_signal("before the muscle was activated (no checkpoint yet)");
+          }
+        progress.finish(activation_time);
+        if (checkpoints)
+          activated_data = muscle.checkpoint_data();
       }
-    progress.finish(activation_time);
     const auto activated = muscle.save_state();
+    const auto save_progress = [&]() {
+      if (!checkpoints)
+        return;
+      Checkpoint          c;
+      std::vector<double> values;
+      for (const auto &[v, f] : windows_done)
+        values.insert(values.end(), {v, f});
+      c.step                = windows_done.size();
+      c.rank_data           = activated_data;
+      c.manifest["windows"] = exact_numbers(values);
+      write_checkpoint(context.output->path(), c, context.comm);
+    };
+    if (!restored)
+      save_progress();
     // One window at end-face velocity v (specimen lengths per second, > 0
     // shortening): the active nominal stress at its end, the passive stress
     // of the homogeneous stretch at the end length deducted (N/cm^2).
     const auto window = [&](const double v) {
+      for (const auto &[v_done, f] : windows_done)
+        if (v_done == v)
+          return f;
       muscle.restore_state(activated);
       double lambda = stretch;
       for (long k = 0; k < n_window; ++k)
@@ -474,8 +540,13 @@ namespace myocem::studies
           const double u = u_pre - v * L0 * (k + 1) * dt_3d / 1000.0;
           lambda         = 1 + u / L0;
           muscle.step(t, u, context.log);
+          stop_on_signal("in the velocity window at " + std::to_string(v) + " lengths/s");
         }
-      return 0.1 * (solver.nominal_stress() - material->uniaxial_nominal_stress(lambda));
+      const double f = 0.1 * (solver.nominal_stress() - material->uniaxial_nominal_stress(lambda));
+      windows_done.emplace_back(v, f);
+      save_progress();
+      stop_on_signal("after the velocity window at " + std::to_string(v) + " lengths/s");
+      return f;
     };
     const double isometric = window(0);
     if (!(isometric > 0))
@@ -573,7 +644,30 @@ namespace myocem::studies
         return;
       }
     std::vector<Result> results;
-    for (std::size_t s = 0; s < stretches.size(); ++s)
+    // A force-length sequence with checkpoints: the results of the
+    // stretches done so far go into a checkpoint after each one; a restart
+    // takes them from there and goes on with the next stretch.
+    const bool sequence_checkpoints = checkpoint_interval > 0 && stretches.size() > 1;
+    if (sequence_checkpoints)
+      {
+        install_termination_handler();
+        if (context.restart && has_checkpoint(context.output->path()))
+          {
+            const auto values =
+              parse_exact_numbers(read_checkpoint(context.output->path(), context.comm).manifest.at("stretch_results"));
+            for (std::size_t i = 0; i + 1 < values.size(); i += 2)
+              {
+                Result r;
+                r.passive = values[i];
+                r.peak    = values[i + 1];
+                results.push_back(r);
+              }
+            if (context.log)
+              *context.log << "  restarted with " << results.size() << " of " << stretches.size()
+                           << " stretches done" << std::endl;
+          }
+      }
+    for (std::size_t s = results.size(); s < stretches.size(); ++s)
       {
         if (context.log && stretches.size() > 1)
           *context.log << "  stretch " << stretches[s] << std::endl;
@@ -589,6 +683,10 @@ namespace myocem::studies
           {
             results.push_back(run_one(stretches[s], s + 1 == stretches.size(), context));
           }
+        catch (const Interrupted &)
+          {
+            throw;
+          }
         catch (const RunError &e)
           {
             if (context.log)
@@ -596,6 +694,20 @@ namespace myocem::studies
             Result failed;
             failed.passive = failed.peak = std::nan("");
             results.push_back(failed);
+          }
+        if (sequence_checkpoints)
+          {
+            Checkpoint          c;
+            std::vector<double> values;
+            for (const auto &r : results)
+              values.insert(values.end(), {r.passive, r.peak});
+            c.step                        = results.size();
+            c.manifest["stretch_results"] = exact_numbers(values);
+            write_checkpoint(context.output->path(), c, context.comm);
+            if (termination_requested(context.comm))
+              throw Interrupted("stopped by a signal after " + std::to_string(results.size()) + " of " +
+                                std::to_string(stretches.size()) +
+                                " stretches; go on with --restart from the checkpoint of the stretches done");
           }
       }
     if (!context.is_root())

@@ -12,6 +12,7 @@
 #include <deal.II/base/parameter_handler.h>
 
 #include <cmath>
+#include <functional>
 #include <sstream>
 #include <ostream>
 
@@ -62,6 +63,11 @@ namespace myocem::studies
                       dealii::Patterns::Selection(cell::TimeIntegrator::scheme_names() + "|cvode"),
                       "Time integration: a fixed-step scheme, or cvode (SUNDIALS BDF, adaptive, "
                       "the verification reference).");
+    prm.declare_entry("Maximum step halvings", "3", dealii::Patterns::Integer(0, 10),
+                      "A fixed step after which a state is NaN or infinite is done again as two half "
+                      "steps, nested up to this many times; then the run stops with a message naming "
+                      "the time and the state, after writing timeseries.csv and last_good_state.txt. "
+                      "0: stop at the first failure. Not used by cvode.");
     prm.declare_entry("Relative tolerance", "1e-10", dealii::Patterns::Double(0),
                       "Relative tolerance of the cvode scheme.");
     prm.declare_entry("Absolute tolerance", "1e-10", dealii::Patterns::Double(0),
@@ -94,6 +100,7 @@ namespace myocem::studies
     scheme      = prm.get("Scheme");
     rtol        = prm.get_double("Relative tolerance");
     atol        = prm.get_double("Absolute tolerance");
+    max_step_halvings = prm.get_integer("Maximum step halvings");
     prm.leave_subsection();
     prm.enter_subsection("Output");
     output_interval_ms = prm.get_double("Output interval");
@@ -176,27 +183,90 @@ namespace myocem::studies
     };
 
     sample(0.0, 0);
-    for (std::size_t step = 0; step < n_steps; ++step)
-      {
-        const double t = step * dt_ms;
-        // The stimulus is held over a step at its value in the middle of the
-        // step, so that pulse edges on step boundaries are taken exactly.
-        inputs[0] = stimulus.current(t + 0.5 * dt_ms);
-        if (reference)
+    if (reference)
+      for (std::size_t step = 0; step < n_steps; ++step)
+        {
+          const double t = step * dt_ms;
+          // The stimulus is held over a step at its value in the middle of
+          // the step, so that pulse edges on step boundaries are taken exactly.
+          inputs[0] = stimulus.current(t + 0.5 * dt_ms);
           reference->advance(t + dt_ms, inputs);
-        else
-          {
-            batch.input(0, 0) = inputs[0];
-            integrator->step(batch, t, dt_ms);
-          }
-        const double t_new = (step + 1) * dt_ms;
+          for (unsigned k = 0; k < model.n_states(); ++k)
+            if (!std::isfinite(state(k)))
+              throw NumericalFailure("state '" + std::string(gm.state_names[k]) + "' is not finite at t = " +
+                                     std::to_string(t + dt_ms) + " ms (cvode)");
+          sample(t + dt_ms, step + 1);
+          progress.update(t + dt_ms);
+        }
+    // The fixed-step schemes go in windows of one output interval. A state
+    // that becomes NaN or infinite sends the cell back to the window's
+    // start (the last row of timeseries.csv), from where the run goes on
+    // with the time step halved, up to max_step_halvings times in all. An
+    // explicit scheme beyond its stability limit grows an oscillation over
+    // many steps before a state overflows: retrying only the step that
+    // overflowed would start from an already wrong state, and going back
+    // to the larger step after the window lets the oscillation grow again
+    // (finite but wrong values, measured on the PMR twitch with Heun at
+    // twice its stable step), so the smaller step is kept.
+    std::vector<double> y_start(model.n_states());
+    unsigned            halvings = 0;
+    for (std::size_t w0 = 0; w0 < n_steps && !reference; w0 += output_every)
+      {
+        const std::size_t w1 = std::min(n_steps, w0 + output_every);
         for (unsigned k = 0; k < model.n_states(); ++k)
-          if (!std::isfinite(state(k)))
-            throw RunError("state '" + std::string(gm.state_names[k]) + "' is not finite at t = " +
-                           std::to_string(t_new) + " ms (scheme " + scheme +
-                           ", time step " + std::to_string(dt_ms) + " ms); try a smaller time step");
-        sample(t_new, step + 1);
-        progress.update(t_new);
+          y_start[k] = batch.state(k, 0);
+        const auto        roles_start = roles;
+        const std::size_t pulse_start = next_pulse;
+        for (;; ++halvings) // the halvings so far give the step: dt / 2^halvings
+          {
+            const std::size_t parts = std::size_t(1) << halvings;
+            const double      h     = dt_ms / parts;
+            unsigned          bad   = model.n_states();
+            double            t_bad = 0;
+            for (std::size_t step = w0; step < w1 && bad == model.n_states(); ++step)
+              {
+                for (std::size_t p = 0; p < parts && bad == model.n_states(); ++p)
+                  {
+                    const double t = step * dt_ms + p * h;
+                    // The stimulus is held over a step at its value in the
+                    // middle of the step, so that pulse edges on step
+                    // boundaries are taken exactly.
+                    batch.input(0, 0) = stimulus.current(t + 0.5 * h);
+                    integrator->step(batch, t, h);
+                    for (unsigned k = 0; k < model.n_states() && bad == model.n_states(); ++k)
+                      if (!std::isfinite(batch.state(k, 0)))
+                        bad = k, t_bad = t + h;
+                  }
+                if (bad == model.n_states())
+                  {
+                    sample((step + 1) * dt_ms, step + 1);
+                    progress.update((step + 1) * dt_ms);
+                  }
+              }
+            if (bad == model.n_states())
+              break;
+            // Back to the window's start.
+            for (unsigned k = 0; k < model.n_states(); ++k)
+              batch.state(k, 0) = y_start[k];
+            roles      = roles_start;
+            next_pulse = pulse_start;
+            std::ostringstream what;
+            what << "state '" << gm.state_names[bad] << "' is not finite at t = " << t_bad << " ms (scheme "
+                 << scheme << ", time step " << h << " ms)";
+            const double t_good = w0 * dt_ms;
+            if (halvings >= max_step_halvings)
+              {
+                // The last good state and the timeseries up to it, then stop.
+                csv.close();
+                cell::write_state_file(context.output->file("last_good_state.txt"), model, y_start, t_good);
+                throw NumericalFailure(what.str() + " after " + std::to_string(halvings) +
+                                       " halvings of the time step; timeseries.csv and last_good_state.txt at "
+                                       "t = " + std::to_string(t_good) + " ms are written; try a smaller time step");
+              }
+            if (context.log)
+              *context.log << "  " << what.str() << ": on from t = " << t_good << " ms at " << 0.5 * h << " ms"
+                           << std::endl;
+          }
       }
     progress.finish(end_time_ms);
     csv.close();
@@ -234,6 +304,8 @@ namespace myocem::studies
     io::write_plot(context.output->file("timeseries.csv"), "timeseries", title.str(), "time (ms)", panels,
                    context.log);
 
+    if (!reference)
+      context.summary->add("step_halvings", double(halvings));
     context.summary->add_text("cell_model", model.name());
     context.summary->add_text("scheme", scheme);
     if (reference && context.log)

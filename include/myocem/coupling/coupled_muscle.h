@@ -126,6 +126,10 @@ namespace myocem::coupling
     io::PolylineData fiber_output(double t) const;
 
     void set_timer(dealii::TimerOutput *t) { timer = t; }
+    /// The TimerOutput section "fibers (0D + 1D)" split by the fiber
+    /// solvers' own clocks: wall seconds so far in the cell models and in
+    /// the 1D diffusion, the largest over the ranks. Collective.
+    std::pair<double, double> fiber_seconds() const;
 
   private:
     struct LocalFiber

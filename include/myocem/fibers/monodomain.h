@@ -9,6 +9,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <vector>
 
 namespace myocem::fibers
@@ -83,8 +84,35 @@ namespace myocem::fibers
     State save_state() const;
     void  restore_state(const State &state);
 
-    /// Advances every fiber by one splitting step from time @p t.
-    void step(double t);
+    /// Advances every fiber by one splitting step from time @p t; with
+    /// @p refinement r > 0 as 2^r splitting steps with all three time steps
+    /// divided by 2^r (the retry of a step that failed numerically).
+    void step(double t, unsigned refinement = 0);
+
+    /// Where a fiber's states stopped being finite.
+    struct Failure
+    {
+      double      t;     ///< ms, the end of the step that produced it
+      std::size_t fiber; ///< in this solver
+      std::size_t node;
+      unsigned    state; ///< index in the cell model
+    };
+    /// The first failure since clear_failure(): Vm is checked after every
+    /// 0D part of a splitting step, before the diffusion solve would spread
+    /// a NaN over the whole fiber, so that the node is where it arose;
+    /// the other states by check_all_states(). Empty if none.
+    const std::optional<Failure> &failure() const { return first_failure; }
+    void                          clear_failure() { first_failure.reset(); }
+    /// Scans every state of every node (at the end of a window of steps):
+    /// records a failure at time @p t if one is not finite.
+    void check_all_states(double t);
+
+    /// Wall-clock seconds spent so far in the cell models (0D steps) and in
+    /// the 1D diffusion solves, summed over all fibers of this solver. Kept
+    /// with a steady clock around each fiber's 0D and 1D parts: a
+    /// TimerOutput section there would cost more than the diffusion solve.
+    double seconds_0d() const { return time_0d; }
+    double seconds_1d() const { return time_1d; }
 
     std::size_t         n_fibers() const { return fibers.size(); }
     double              splitting_time_step() const { return parameters.dt_splitting; }
@@ -101,8 +129,12 @@ namespace myocem::fibers
     void outputs(std::size_t f, double t, std::vector<double> &values) const;
 
   private:
-    void advance_cells(std::size_t f, double t, double duration);
-    void diffuse(std::size_t f, double duration);
+    void advance_cells(std::size_t f, double t, double duration, double dt);
+    void diffuse(std::size_t f, double duration, double dt);
+    /// Records a failure if Vm of fiber @p f is not finite at some node.
+    void check_membrane_potential(std::size_t f, double t);
+    /// One splitting step of fiber @p f with the given steps.
+    void split_step(std::size_t f, double t, double dt_split, double dt_0d, double dt_1d);
 
     const cell::CellModel                         &model;
     std::vector<Fiber>                             fibers;
@@ -116,6 +148,8 @@ namespace myocem::fibers
     std::vector<double>                            lower, diagonal, upper, rhs, previous_vm; // scratch
     unsigned                                       vm;
     double                                         diffusivity; ///< sigma / (Am Cm), cm^2/ms
+    double                                         time_0d = 0, time_1d = 0; ///< wall s
+    std::optional<Failure>                         first_failure;
   };
 } // namespace myocem::fibers
 

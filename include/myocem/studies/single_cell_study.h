@@ -35,6 +35,7 @@ namespace myocem::studies
     std::string         scheme;
     double              end_time_ms = 0, dt_ms = 0, output_interval_ms = 0;
     double              rtol = 0, atol = 0;
+    unsigned            max_step_halvings = 3;
   };
 } // namespace myocem::studies
 

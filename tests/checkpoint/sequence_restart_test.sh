@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Checkpoints of study sequences: a force-length sequence (the results of
+# each stretch done) and the force-velocity study (the activated state and
+# each velocity window done). Killed with SIGKILL after a checkpoint, or
+# stopped with SIGTERM (exit status 4), each goes on with --restart and
+# reproduces the uninterrupted run: summary.json to 1e-12 relative, the
+# relation's CSV byte for byte.
+#   sequence_restart_test.sh MYOCEM SOURCE_DIR WORK_DIR RANKS
+set -uo pipefail
+myocem=$1 source_dir=$2 work=$3 ranks=$4
+rm -rf "$work" && mkdir -p "$work"
+run() { # run PRM DIR [extra options]: in the background, its pid in $pid
+  local prm=$1 dir=$2; shift 2
+  if [ "$ranks" -gt 1 ]; then
+    mpirun --oversubscribe -np "$ranks" "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
+  else
+    "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
+  fi
+  pid=$!
+}
+wait_for_step() { # wait_for_step DIR N: until the manifest names step >= N
+  for _ in $(seq 3000); do
+    local s
+    s=$(sed -n 's/^step = //p' "$1/checkpoint/manifest.txt" 2> /dev/null)
+    [ -n "$s" ] && [ "$s" -ge "$2" ] && return 0
+    sleep 0.1
+  done
+  echo "no checkpoint of step $2 in $1"; exit 1
+}
+compare() { # compare WHOLE DIR CSV
+  numdiff -q -r 1e-12 -a 1e-14 "$1/summary.json" "$2/summary.json" ||
+    { echo "$2/summary.json differs:"; diff "$1/summary.json" "$2/summary.json"; exit 1; }
+  cmp -s "$1/$3" "$2/$3" || { echo "$2/$3 differs"; exit 1; }
+  echo "$2: reproduces the uninterrupted run"
+}
+check_restarted() { # the restart took the work done from the checkpoint
+  grep -q "restarted" "$1.log" || { echo "$1: the restart did not use the checkpoint"; cat "$1.log"; exit 1; }
+}
+
+for study in force_length force_velocity; do
+  prm=$source_dir/tests/checkpoint/${study}_checkpoints.prm
+  run "$prm" "$work/$study-whole"; wait $pid || { cat "$work/$study-whole.log"; exit 1; }
+
+  # SIGKILL after the first checkpoint (a stretch, or the activated state),
+  # at a moment that depends on the machine's speed.
+  run "$prm" "$work/$study-killed"
+  wait_for_step "$work/$study-killed" 1
+  sleep 0.$((RANDOM % 10))
+  pkill -9 -f -- "-o $work/$study-killed" ; wait $pid 2> /dev/null
+  echo "$study: killed at checkpoint step $(sed -n 's/^step = //p' "$work/$study-killed/checkpoint/manifest.txt")"
+  run "$prm" "$work/$study-killed" --restart; wait $pid || { cat "$work/$study-killed.log"; exit 1; }
+  check_restarted "$work/$study-killed"
+  compare "$work/$study-whole" "$work/$study-killed" "$study.csv"
+
+  # SIGTERM to the ranks (mpirun would turn a SIGTERM of its own into a kill).
+  run "$prm" "$work/$study-stopped"
+  wait_for_step "$work/$study-stopped" 1
+  for p in $(pgrep -f -- "-o $work/$study-stopped"); do
+    [ "$(cat /proc/$p/comm 2> /dev/null)" = myocem ] && kill -TERM "$p"
+  done
+  wait $pid; status=$?
+  [ $status = 4 ] || { echo "$study SIGTERM: exit status $status, expected 4"; cat "$work/$study-stopped.log"; exit 1; }
+  grep -q "go on with --restart" "$work/$study-stopped.log" || { cat "$work/$study-stopped.log"; exit 1; }
+  run "$prm" "$work/$study-stopped" --restart; wait $pid || { cat "$work/$study-stopped.log"; exit 1; }
+  check_restarted "$work/$study-stopped"
+  compare "$work/$study-whole" "$work/$study-stopped" "$study.csv"
+done

@@ -1,0 +1,145 @@
+// Retry with smaller steps in the single-cell and fiber studies: Heun at
+// twice its stable step (5e-4 ms on the PMR model; the explicit limit is
+// about 4e-4 ms) overflows Ca_1 during the release of a twitch. With step
+// halvings the run goes back to the last output and on at half the step,
+// and then agrees with a run at that step from the start; without, it stops
+// with exit status 3, naming the state and the time, and leaves the outputs
+// up to the last good state.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace
+{
+  std::string read(const fs::path &file)
+  {
+    std::ifstream     in(file);
+    std::stringstream text;
+    text << in.rdbuf();
+    return text.str();
+  }
+
+  double summary_number(const fs::path &file, const std::string &key)
+  {
+    std::smatch       m;
+    const std::string s = read(file);
+    if (!std::regex_search(s, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)")))
+      return std::nan("");
+    return std::stod(m[1]);
+  }
+
+  struct StudyRun
+  {
+    int      status;
+    fs::path out;
+    std::string log; ///< stdout and stderr
+  };
+
+  // Writes @p prm into a fresh directory, runs myocem on it.
+  StudyRun run(const std::string &name, const std::string &prm)
+  {
+    const fs::path dir = fs::path(testing::TempDir()) / ("myocem_retry_" + std::to_string(getpid()) + "_" + name);
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    std::ofstream(dir / "study.prm") << prm;
+    const std::string command = std::string(MYOCEM_BINARY) + " " + (dir / "study.prm").string() + " -o " +
+                                (dir / "out").string() + " > " + (dir / "log").string() + " 2>&1";
+    const int status = std::system(command.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, dir / "out", read(dir / "log")};
+  }
+
+  std::string single_cell(const std::string &dt, const unsigned halvings)
+  {
+    return "set Study type = single cell\n"
+           "subsection Stimulus\n  set Amplitude = 150\n  set Pulse duration = 0.5\nend\n"
+           "subsection Time stepping\n  set End time = 20\n  set Scheme = heun\n  set Time step = " +
+           dt + "\n  set Maximum step halvings = " + std::to_string(halvings) +
+           "\nend\nsubsection Output\n  set Output interval = 0.1\nend\n";
+  }
+
+  std::string fiber(const std::string &dt_split, const std::string &dt_0d, const unsigned halvings)
+  {
+    return "set Study type = fibers\n"
+           "subsection Fibers\n  set Length = 2\n  set Fibers in y = 1\n  set Fibers in z = 1\n"
+           "  set Node spacing = 0.01\nend\n"
+           "subsection Monodomain\n  set Scheme = heun\n  set Splitting time step = " +
+           dt_split + "\n  set 1D time step = " + dt_split + "\n  set 0D time step = " + dt_0d +
+           "\nend\nsubsection Time stepping\n  set End time = 7\n  set Maximum step halvings = " +
+           std::to_string(halvings) + "\nend\nsubsection Output\n  set Output interval = 0.5\nend\n";
+  }
+} // namespace
+
+TEST(StepRetry, SingleCellHeunBeyondItsLimitGoesOnAtHalfTheStep)
+{
+  const StudyRun rescued = run("cell_rescued", single_cell("5e-4", 3));
+  ASSERT_EQ(rescued.status, 0) << rescued.log;
+  EXPECT_EQ(summary_number(rescued.out / "summary.json", "step_halvings"), 1);
+  EXPECT_NE(rescued.log.find("is not finite"), std::string::npos) << rescued.log;
+  const StudyRun halved = run("cell_halved", single_cell("2.5e-4", 0));
+  ASSERT_EQ(halved.status, 0) << halved.log;
+  for (const char *key : {"peak_Vm_mV", "peak_Ca1_uM", "peak_A2_uM", "time_of_peak_A2_ms"})
+    {
+      const double a = summary_number(rescued.out / "summary.json", key);
+      const double b = summary_number(halved.out / "summary.json", key);
+      EXPECT_NEAR(a, b, 1e-5 * std::fabs(b)) << key;
+    }
+}
+
+TEST(StepRetry, SingleCellWithoutHalvingsStopsWithTheLastGoodState)
+{
+  const StudyRun failed = run("cell_failed", single_cell("5e-4", 0));
+  EXPECT_EQ(failed.status, 3) << failed.log;
+  EXPECT_TRUE(std::regex_search(failed.log, std::regex("state '[a-z_]*/Ca_1' is not finite at t = 2\\.5[0-9]* ms")))
+    << failed.log;
+  EXPECT_FALSE(fs::exists(failed.out / "summary.json"));
+  ASSERT_TRUE(fs::exists(failed.out / "last_good_state.txt"));
+  // The timeseries ends at the last good state, t = 2.5 ms, all finite.
+  const std::string csv = read(failed.out / "timeseries.csv");
+  const auto        last = csv.rfind('\n', csv.size() - 2);
+  EXPECT_EQ(std::stod(csv.substr(last + 1)), 2.5) << csv.substr(last + 1);
+  EXPECT_EQ(csv.find("nan"), std::string::npos);
+  EXPECT_NE(read(failed.out / "last_good_state.txt").find("2.5"), std::string::npos);
+}
+
+TEST(StepRetry, FiberHeunBeyondItsLimitGoesOnAtHalfTheSteps)
+{
+  const StudyRun rescued = run("fiber_rescued", fiber("1e-3", "5e-4", 2));
+  ASSERT_EQ(rescued.status, 0) << rescued.log;
+  EXPECT_EQ(summary_number(rescued.out / "summary.json", "step_halvings"), 1);
+  const StudyRun halved = run("fiber_halved", fiber("5e-4", "2.5e-4", 0));
+  ASSERT_EQ(halved.status, 0) << halved.log;
+  for (const char *key : {"conduction_velocity_m_per_s", "activation_time_at_end_ms"})
+    {
+      const double a = summary_number(rescued.out / "summary.json", key);
+      const double b = summary_number(halved.out / "summary.json", key);
+      EXPECT_NEAR(a, b, 1e-5 * std::fabs(b)) << key;
+    }
+}
+
+TEST(StepRetry, FiberWithoutHalvingsNamesStateNodeAndPosition)
+{
+  const StudyRun failed = run("fiber_failed", fiber("1e-3", "5e-4", 0));
+  EXPECT_EQ(failed.status, 3) << failed.log;
+  // The node where it arose: near the junction at 1 cm, before the
+  // diffusion solve could spread it over the fiber.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(failed.log, m,
+                                std::regex("Ca_1 is not finite at t = [0-9.]+ ms at node ([0-9]+) of fiber 0 "
+                                           "\\(reference position ([0-9.]+), ")))
+    << failed.log;
+  EXPECT_NEAR(std::stod(m[2]), 0.01 * std::stod(m[1]), 1e-9);
+  EXPECT_NEAR(std::stod(m[2]), 1.0, 0.3);
+  EXPECT_FALSE(fs::exists(failed.out / "summary.json"));
+  EXPECT_TRUE(fs::exists(failed.out / "timeseries.csv"));
+  EXPECT_TRUE(fs::exists(failed.out / "fibers.pvd"));
+}
