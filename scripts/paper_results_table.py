@@ -3,8 +3,11 @@
 
     scripts/paper_results_table.py RESULTS_DIR OUTPUT.md [--quick]
 
-Every number of every summary goes into a table, one per figure; the plots
-(PNG) are copied next to OUTPUT.md under results/ and linked.
+The summary and the plots (PNG) of every run in RESULTS_DIR are copied next
+to OUTPUT.md under results/ (RUN.summary.json, RUN_*.png); the page is then
+written from all summaries kept there, so that runs done at different times
+(one study again, the others kept) make one page. Every number of every
+summary goes into a table, one per figure.
 """
 import json
 import os
@@ -25,10 +28,21 @@ def fmt(v):
 def main(argv):
     results_dir, output = argv[1], argv[2]
     quick = "--quick" in argv
-    runs = sorted(d for d in os.listdir(results_dir)
-                  if os.path.isfile(os.path.join(results_dir, d, "summary.json")))
     figure_dir = os.path.join(os.path.dirname(os.path.abspath(output)), "results")
     os.makedirs(figure_dir, exist_ok=True)
+    # The runs of RESULTS_DIR replace what was kept of them.
+    for run in os.listdir(results_dir):
+        run_dir = os.path.join(results_dir, run)
+        if not os.path.isfile(os.path.join(run_dir, "summary.json")):
+            continue
+        for name in os.listdir(figure_dir):
+            if name.startswith(run + "_") and name.endswith(".png") or name == run + ".summary.json":
+                os.remove(os.path.join(figure_dir, name))
+        shutil.copy(os.path.join(run_dir, "summary.json"), os.path.join(figure_dir, run + ".summary.json"))
+        for name in os.listdir(run_dir):
+            if name.endswith(".png"):
+                shutil.copy(os.path.join(run_dir, name), os.path.join(figure_dir, "%s_%s" % (run, name)))
+    runs = sorted(n[:-len(".summary.json")] for n in os.listdir(figure_dir) if n.endswith(".summary.json"))
     lines = ["# Results of the paper's studies", ""]
     lines.append("Written by `scripts/run-paper-studies`%s from the summaries of `prm/paper/` "
                  "(Heidlauf & Roehrle 2014, Figs. 6-10, Table 3). Stresses are nominal, "
@@ -41,9 +55,12 @@ def main(argv):
     for figure, members in sorted(groups.items()):
         lines += ["## " + figure, ""]
         summaries = {}
+        recovered = []
         for run in members:
-            with open(os.path.join(results_dir, run, "summary.json")) as f:
+            with open(os.path.join(figure_dir, run + ".summary.json")) as f:
                 summaries[run] = json.load(f)
+            if summaries[run].pop("_recovered", None):
+                recovered.append(run)
         keys = []
         for s in summaries.values():
             keys += [k for k in s if k not in keys]
@@ -63,12 +80,13 @@ def main(argv):
             ser6a = summaries["fig10_twitch_ser6a"].get("active_peak_nominal_stress_N_per_cm2")
             if ser6 and ser6a:
                 lines += ["Peak active stress of SER·6a relative to SER·6: %.4g." % (ser6a / ser6), ""]
+        if recovered:
+            lines += ["Kept to 4 significant digits only (their run directories were not kept): " +
+                      ", ".join("`%s`" % r for r in recovered) + ".", ""]
         for run in members:
-            for name in sorted(os.listdir(os.path.join(results_dir, run))):
-                if name.endswith(".png"):
-                    target = "%s_%s" % (run, name)
-                    shutil.copy(os.path.join(results_dir, run, name), os.path.join(figure_dir, target))
-                    lines.append("![%s](results/%s)" % (run, target))
+            for name in sorted(os.listdir(figure_dir)):
+                if name.startswith(run + "_") and name.endswith(".png"):
+                    lines.append("![%s](results/%s)" % (run, name))
         lines.append("")
     paper = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "prm", "paper")
     missing = sorted(n[:-4] for n in os.listdir(paper) if n.endswith(".prm") and n[:-4] not in runs)
