@@ -53,9 +53,10 @@ namespace
     fp.box.n_y = fp.box.n_z = state.range(0);
     fp.box.ds               = state.range(1) * 1e-4; // um -> cm
     fp.probes               = {0.6667, 0.8333};
-    fp.monodomain.dt_splitting = 5e-3;
-    fp.monodomain.dt_0d        = 2.5e-3;
-    fp.monodomain.dt_1d        = 5e-3;
+    // The fiber time steps of the fig10 studies (doc/coupling.md).
+    fp.monodomain.dt_splitting = 1e-2;
+    fp.monodomain.dt_0d        = 5e-3;
+    fp.monodomain.dt_1d        = 1e-2;
     const cell::Stimulus stimulus = cell::Stimulus::from_times(150, 0.5, {0.0});
     cell::CellModel      fast("shorten_2007_fast_heidlauf2014"), slow("shorten_2007_slow_heidlauf2014");
     for (cell::CellModel *m : {&fast, &slow})

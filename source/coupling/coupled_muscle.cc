@@ -132,7 +132,7 @@ namespace myocem::coupling
     last_residual = dealii::Utilities::MPI::max(residual, comm);
   }
 
-  unsigned CoupledMuscle::single_step(const double t, const double dt, const double end_displacement, std::ostream *log)
+  unsigned CoupledMuscle::single_step(const double t, const double dt, const double end_displacement)
   {
     if (fault_injection)
       fault_injection(t, dt);
@@ -201,7 +201,6 @@ namespace myocem::coupling
         q_increment[q] += q_lambda[q]; // the predicted lambda_f at the end of the step
       solver.set_active_stress_at_points(q_gamma, q_slope, q_increment);
     }
-    (void)log; // the retry notices only; Newton's residuals would flood a run's log
     const unsigned iterations = solver.solve_end_displacement(end_displacement, nullptr);
     transfer_kinematics(dt);
     q_lambda                 = solver.fiber_stretch_at_points();
@@ -212,6 +211,9 @@ namespace myocem::coupling
 
   unsigned CoupledMuscle::step(const double t, const double end_displacement, std::ostream *log)
   {
+    // The last good state, also without halvings: a failed step leaves it
+    // for the outputs written before the run stops (about 9 MB at the
+    // fig10 size, copied in a few ms of a step of about 1 s).
     const State before = snapshot();
     try
       {
@@ -231,7 +233,7 @@ namespace myocem::coupling
     const double u_start = current_end_displacement;
     try
       {
-        return single_step(t, dt, end_displacement, log);
+        return single_step(t, dt, end_displacement);
       }
     catch (const NumericalFailure &e)
       {

@@ -148,7 +148,7 @@ namespace myocem::coupling
 
     void transfer_kinematics(double dt);
     /// One attempt at a step of @p dt without retry.
-    unsigned single_step(double t, double dt, double end_displacement, std::ostream *log);
+    unsigned single_step(double t, double dt, double end_displacement);
     /// A step of @p dt, halved on failure down to @p depth_left more levels.
     unsigned step_with_retry(double t, double dt, double end_displacement, unsigned depth_left, const State *backup,
                              std::ostream *log);
