@@ -87,6 +87,8 @@ namespace
     dealii::Utilities::System::MemoryStats stats;
     memory(stats);
     state.counters["peak_RSS_MB (rank 0)"] = stats.VmHWM / 1024.0;
+    // Resident now, after the steps (the peak may come from the set-up).
+    state.counters["RSS_MB after the steps (rank 0)"] = stats.VmRSS / 1024.0;
     const double nodes = double(fp.box.n_y * fp.box.n_z) * (std::lround(12.0 / fp.box.ds) + 1);
     state.counters["fiber_nodes"] = nodes;
     // Cell-milliseconds per core-second of the cell models alone and of
