@@ -705,6 +705,31 @@ namespace myocem::mechanics
     return solve_end_displacement((lambda - 1.0) * specimen_length(), log);
   }
 
+  unsigned QuasiStaticSolver::solve_stretch_with_retry(const double lambda, const unsigned max_halvings,
+                                                       std::ostream *log, unsigned *halvings)
+  {
+    const double from  = 1.0 + (end_free ? end_displacement() : end_u) / specimen_length();
+    const State  start = save_state();
+    try
+      {
+        return solve_stretch(lambda, log);
+      }
+    catch (const NumericalFailure &e)
+      {
+        restore_state(start);
+        if (max_halvings == 0)
+          throw;
+        if (halvings)
+          ++*halvings;
+        if (log)
+          *log << "  the load step from lambda = " << from << " to " << lambda << " failed (" << e.what()
+               << "): two steps of half the increment" << std::endl;
+        const double middle = 0.5 * (from + lambda);
+        const unsigned first = solve_stretch_with_retry(middle, max_halvings - 1, log, halvings);
+        return first + solve_stretch_with_retry(lambda, max_halvings - 1, log, halvings);
+      }
+  }
+
   unsigned QuasiStaticSolver::solve_end_displacement(const double u_end, std::ostream *log)
   {
     // Predictor: the change of the end displacement spread linearly along
@@ -797,6 +822,13 @@ namespace myocem::mechanics
           *log << " " << r;
         if (!std::isfinite(r))
           break;
+      }
+    // Converged in the last iteration allowed.
+    if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
+      {
+        if (log)
+          *log << "  (" << parameters.max_newton_iterations << " Newton iterations)" << std::endl;
+        return parameters.max_newton_iterations;
       }
     std::ostringstream message;
     message << "Newton did not converge at " << what << " (|R| = " << r << " after "

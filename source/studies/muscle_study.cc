@@ -247,7 +247,7 @@ namespace myocem::studies
     p.L0     = p.solver->specimen_length();
     const int steps = std::max(1, int(std::ceil(std::fabs(stretch - 1) / max_increment - 1e-9)));
     for (int k = 1; k <= steps; ++k)
-      p.solver->solve_stretch(1 + (stretch - 1) * k / steps);
+      p.solver->solve_stretch_with_retry(1 + (stretch - 1) * k / steps, max_step_halvings);
     p.passive = 0.1 * p.solver->nominal_stress(); // kPa -> N/cm^2
     // Both fiber types with the program's own normalization of gamma.
     p.type_2 = std::make_unique<cell::CellModel>(model);

@@ -10,6 +10,7 @@
 #include <deal.II/base/utilities.h>
 
 #include <algorithm>
+#include <sstream>
 #include <cstdio>
 #include <cmath>
 #include <map>
@@ -32,6 +33,10 @@ namespace myocem::studies
                       "Fiber stretches lambda of the end face, in any order.");
     prm.declare_entry("Maximum increment", "0.05", dealii::Patterns::Double(0),
                       "Largest stretch increment of a load step on the way to a stretch.");
+    prm.declare_entry("Maximum step halvings", "3", dealii::Patterns::Integer(0, 10),
+                      "A load step whose Newton iteration does not converge is done again as two of half "
+                      "the increment, nested up to this many times; then the run stops with a message "
+                      "naming the stretch, after writing the body at the last converged one.");
     prm.leave_subsection();
   }
 
@@ -48,7 +53,8 @@ namespace myocem::studies
     stretches.clear();
     for (const auto &s : dealii::Utilities::split_string_list(prm.get("Stretches")))
       stretches.push_back(std::stod(s));
-    max_increment = prm.get_double("Maximum increment");
+    max_increment     = prm.get_double("Maximum increment");
+    max_step_halvings = prm.get_integer("Maximum step halvings");
     prm.leave_subsection();
     file.check(!stretches.empty() && *std::min_element(stretches.begin(), stretches.end()) > 0,
                "Passive stretch/Stretches", "needs stretches > 0");
@@ -88,7 +94,24 @@ namespace myocem::studies
               {
                 const int steps = std::max(1, int(std::ceil(std::fabs(target - current) / max_increment - 1e-9)));
                 for (int k = 1; k <= steps; ++k)
-                  solver.solve_stretch(current + (target - current) * k / steps, context.log);
+                  {
+                    const double lambda = current + (target - current) * k / steps;
+                    try
+                      {
+                        solver.solve_stretch_with_retry(lambda, max_step_halvings, context.log);
+                      }
+                    catch (const NumericalFailure &e)
+                      {
+                        // The body at the last converged stretch, then stop.
+                        const double good = current + (target - current) * (k - 1) / steps;
+                        body.write(good, solver.body_output());
+                        std::ostringstream message;
+                        message << "the load step to lambda = " << lambda << " failed after " << max_step_halvings
+                                << " halvings of its increment: " << e.what()
+                                << "; body.pvd holds the last converged state, lambda = " << good;
+                        throw NumericalFailure(message.str());
+                      }
+                  }
                 current        = target;
                 stress[target] = {solver.nominal_stress(), solver.max_volume_change()};
                 if (level == refinements.back())

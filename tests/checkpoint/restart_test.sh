@@ -8,24 +8,8 @@ set -uo pipefail
 myocem=$1 source_dir=$2 work=$3 ranks=$4
 prm=$source_dir/tests/checkpoint/twitch_checkpoints.prm
 rm -rf "$work" && mkdir -p "$work"
-run() { # run DIR [extra options]: in the background, its pid in $pid
-  local dir=$1; shift
-  if [ "$ranks" -gt 1 ]; then
-    mpirun --oversubscribe -np "$ranks" "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
-  else
-    "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
-  fi
-  pid=$!
-}
-wait_for_step() { # wait_for_step DIR N: until the manifest names step >= N
-  for _ in $(seq 1200); do
-    local s
-    s=$(sed -n 's/^step = //p' "$1/checkpoint/manifest.txt" 2> /dev/null)
-    [ -n "$s" ] && [ "$s" -ge "$2" ] && return 0
-    sleep 0.1
-  done
-  echo "no checkpoint of step $2 in $1"; exit 1
-}
+source "$(dirname "$0")/helpers.sh"
+run() { run_myocem "$prm" "$@"; }
 compare() { # compare DIR: against the uninterrupted run
   numdiff -q -r 1e-12 -a 1e-14 "$work/whole/summary.json" "$1/summary.json" ||
     { echo "$1/summary.json differs:"; diff "$work/whole/summary.json" "$1/summary.json"; exit 1; }
@@ -51,10 +35,7 @@ compare "$work/killed"
 # to go on from the latest checkpoint.
 run "$work/stopped"
 wait_for_step "$work/stopped" 4
-# To the ranks only (mpirun would turn a SIGTERM of its own into a kill).
-for p in $(pgrep -f -- "-o $work/stopped"); do
-  [ "$(cat /proc/$p/comm 2> /dev/null)" = myocem ] && kill -TERM "$p"
-done
+stop_ranks "$work/stopped"
 wait $pid; status=$?
 [ $status = 4 ] || { echo "SIGTERM: exit status $status, expected 4"; cat "$work/stopped.log"; exit 1; }
 grep -q "go on with --restart" "$work/stopped.log" || { cat "$work/stopped.log"; exit 1; }

@@ -9,24 +9,8 @@
 set -uo pipefail
 myocem=$1 source_dir=$2 work=$3 ranks=$4
 rm -rf "$work" && mkdir -p "$work"
-run() { # run PRM DIR [extra options]: in the background, its pid in $pid
-  local prm=$1 dir=$2; shift 2
-  if [ "$ranks" -gt 1 ]; then
-    mpirun --oversubscribe -np "$ranks" "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
-  else
-    "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
-  fi
-  pid=$!
-}
-wait_for_step() { # wait_for_step DIR N: until the manifest names step >= N
-  for _ in $(seq 3000); do
-    local s
-    s=$(sed -n 's/^step = //p' "$1/checkpoint/manifest.txt" 2> /dev/null)
-    [ -n "$s" ] && [ "$s" -ge "$2" ] && return 0
-    sleep 0.1
-  done
-  echo "no checkpoint of step $2 in $1"; exit 1
-}
+source "$(dirname "$0")/helpers.sh"
+run() { run_myocem "$@"; }
 compare() { # compare WHOLE DIR CSV
   numdiff -q -r 1e-12 -a 1e-14 "$1/summary.json" "$2/summary.json" ||
     { echo "$2/summary.json differs:"; diff "$1/summary.json" "$2/summary.json"; exit 1; }
@@ -52,12 +36,10 @@ for study in force_length force_velocity; do
   check_restarted "$work/$study-killed"
   compare "$work/$study-whole" "$work/$study-killed" "$study.csv"
 
-  # SIGTERM to the ranks (mpirun would turn a SIGTERM of its own into a kill).
+  # SIGTERM: a clean stop, exit status 4.
   run "$prm" "$work/$study-stopped"
   wait_for_step "$work/$study-stopped" 1
-  for p in $(pgrep -f -- "-o $work/$study-stopped"); do
-    [ "$(cat /proc/$p/comm 2> /dev/null)" = myocem ] && kill -TERM "$p"
-  done
+  stop_ranks "$work/$study-stopped"
   wait $pid; status=$?
   [ $status = 4 ] || { echo "$study SIGTERM: exit status $status, expected 4"; cat "$work/$study-stopped.log"; exit 1; }
   grep -q "go on with --restart" "$work/$study-stopped.log" || { cat "$work/$study-stopped.log"; exit 1; }

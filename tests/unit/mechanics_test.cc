@@ -239,3 +239,31 @@ TEST(Mechanics, GenericUniaxialStressMatchesTheClosedForm)
   EXPECT_NE(std::find(material_names().begin(), material_names().end(), "transversely isotropic muscle"),
             material_names().end());
 }
+
+// A load step that Newton cannot take within its iteration limit is taken
+// as halves: the same state as small steps from the start.
+TEST(Mechanics, AFailedLoadStepIsRetriedAsHalfIncrements)
+{
+  const TransverselyIsotropicMuscle m;
+  auto                              p = small_box();
+  p.max_newton_iterations             = 3;
+  const double lambda                 = 0.6;
+  {
+    QuasiStaticSolver direct(m, p);
+    ASSERT_THROW(direct.solve_stretch(lambda), myocem::NumericalFailure);
+  }
+  {
+    // No halvings allowed: the failure is passed on, the solver back at rest.
+    QuasiStaticSolver direct(m, p);
+    EXPECT_THROW(direct.solve_stretch_with_retry(lambda, 0), myocem::NumericalFailure);
+    EXPECT_NEAR(direct.end_displacement(), 0.0, 1e-12);
+  }
+  QuasiStaticSolver  retried(m, p);
+  unsigned           halvings = 0;
+  std::ostringstream log;
+  retried.solve_stretch_with_retry(lambda, 6, &log, &halvings);
+  EXPECT_GT(halvings, 0u);
+  EXPECT_NE(log.str().find("two steps of half the increment"), std::string::npos);
+  EXPECT_NEAR(retried.nominal_stress(), m.uniaxial_nominal_stress(lambda),
+              1e-8 * std::fabs(m.uniaxial_nominal_stress(lambda)));
+}

@@ -125,6 +125,13 @@ namespace myocem::mechanics
     /// Moves the end face to stretch @p lambda of the specimen's length and
     /// solves; returns the Newton iterations. Throws RunError if Newton fails.
     unsigned solve_stretch(double lambda, std::ostream *log = nullptr);
+    /// solve_stretch() from the current stretch with retry: a load step
+    /// whose Newton iteration fails is done again from its start as two of
+    /// half the increment, nested up to @p max_halvings times (counted in
+    /// @p halvings); if the smallest still fails, the solver is back at its
+    /// last converged state and the NumericalFailure is passed on.
+    unsigned solve_stretch_with_retry(double lambda, unsigned max_halvings, std::ostream *log = nullptr,
+                                      unsigned *halvings = nullptr);
     /// The same with the end face's axial displacement in cm.
     unsigned solve_end_displacement(double u_end, std::ostream *log = nullptr);
     /// Releases u_x of the end face and loads it with the axial force @p

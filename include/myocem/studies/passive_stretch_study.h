@@ -30,6 +30,7 @@ namespace myocem::studies
     mechanics::QuasiStaticSolver::Parameters geometry;
     std::vector<double>                     stretches;
     double                                  max_increment = 0.05;
+    unsigned                                max_step_halvings = 3;
     std::vector<unsigned>                   refinements{0};
   };
 } // namespace myocem::studies

@@ -1,0 +1,26 @@
+# Shell functions of the checkpoint tests; source after setting $myocem and
+# $ranks.
+run_myocem() { # run_myocem PRM DIR [extra options]: in the background, its pid in $pid
+  local prm=$1 dir=$2; shift 2
+  if [ "$ranks" -gt 1 ]; then
+    mpirun --oversubscribe -np "$ranks" "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
+  else
+    "$myocem" "$prm" -o "$dir" "$@" >> "$dir.log" 2>&1 &
+  fi
+  pid=$!
+}
+wait_for_step() { # wait_for_step DIR N: until the manifest names step >= N (5 min at most)
+  for _ in $(seq 3000); do
+    local s
+    s=$(sed -n 's/^step = //p' "$1/checkpoint/manifest.txt" 2> /dev/null)
+    [ -n "$s" ] && [ "$s" -ge "$2" ] && return 0
+    sleep 0.1
+  done
+  echo "no checkpoint of step $2 in $1"; exit 1
+}
+stop_ranks() { # stop_ranks DIR: SIGTERM to the ranks of the run writing DIR
+  # (not to mpirun, which would turn a SIGTERM of its own into a kill)
+  for p in $(pgrep -f -- "-o $1"); do
+    [ "$(cat /proc/$p/comm 2> /dev/null)" = myocem ] && kill -TERM "$p"
+  done
+}
