@@ -242,34 +242,28 @@ namespace myocem::fibers
     const double          *V     = batch.y() + vm * batch.ld();
     bool                   ok    = true;
     for (std::size_t i = 0; i < batch.n_cells(); ++i)
-      ok = ok && std::isfinite(V[i]);
-    if (ok)
-      return;
-    for (std::size_t i = 0; i < batch.n_cells(); ++i)
+      ok &= std::isfinite(V[i]); // no early exit: one vectorized pass
+    for (std::size_t i = 0; !ok && i < batch.n_cells() && !first_failure; ++i)
       if (!std::isfinite(V[i]))
-        {
-          // The first state of that node that is not finite (Vm at the latest).
-          unsigned k = 0;
-          while (k < model.n_states() && std::isfinite(batch.state(k, i)))
-            ++k;
-          first_failure = Failure{t, f, i, k < model.n_states() ? k : vm};
-          return;
-        }
+        record_failure(f, i, t); // the first state of that node that is not finite: Vm at the latest
   }
 
   void MonodomainSolver::check_all_states(const double t)
   {
     for (std::size_t f = 0; f < batches.size() && !first_failure; ++f)
-      {
-        const cell::CellBatch &batch = *batches[f];
-        for (std::size_t i = 0; i < batch.n_cells() && !first_failure; ++i)
-          for (unsigned k = 0; k < model.n_states(); ++k)
-            if (!std::isfinite(batch.state(k, i)))
-              {
-                first_failure = Failure{t, f, i, k};
-                break;
-              }
-      }
+      for (std::size_t i = 0; i < batches[f]->n_cells() && !first_failure; ++i)
+        record_failure(f, i, t);
+  }
+
+  void MonodomainSolver::record_failure(const std::size_t f, const std::size_t node, const double t)
+  {
+    const cell::CellBatch &batch = *batches[f];
+    for (unsigned k = 0; k < model.n_states(); ++k)
+      if (!std::isfinite(batch.state(k, node)))
+        {
+          first_failure = Failure{t, f, node, k};
+          return;
+        }
   }
 
   void MonodomainSolver::outputs(const std::size_t f, const double t, std::vector<double> &values) const

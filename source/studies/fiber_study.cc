@@ -108,11 +108,11 @@ namespace myocem::studies
     prm.enter_subsection("Time stepping");
     prm.declare_entry("End time", "40", dealii::Patterns::Double(0), "Simulated time, ms.");
     prm.declare_entry("Maximum step halvings", "3", dealii::Patterns::Integer(0, 10),
-                      "Steps in which a state of some fiber node becomes NaN or infinite are done again "
-                      "from the last output (or the last whole ms) with the splitting, 0D and 1D time steps "
-                      "halved, up to this many times; then the run stops with a message naming the time, "
-                      "the state, the fiber and the node, after writing the outputs up to the last good "
-                      "state. 0: stop at the first failure.");
+                      "A state of some fiber node that becomes NaN or infinite sends all fibers back to "
+                      "the last output (or the last whole ms), from where the run goes on with the "
+                      "splitting, 0D and 1D time steps halved, up to this many halvings in all; then the "
+                      "run stops with a message naming the time, the state, the fiber and the node, after "
+                      "writing the outputs up to the last good state. 0: stop at the first failure.");
     prm.leave_subsection();
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "1", dealii::Patterns::Double(0),

@@ -50,6 +50,24 @@ namespace myocem::studies
       return values;
     }
 
+    /// Pairs (a, b) as exact numbers "a b a b ...", and back.
+    std::string exact_pairs(const std::vector<std::pair<double, double>> &pairs)
+    {
+      std::vector<double> values;
+      for (const auto &[a, b] : pairs)
+        values.insert(values.end(), {a, b});
+      return exact_numbers(values);
+    }
+
+    std::vector<std::pair<double, double>> parse_exact_pairs(const std::string &text)
+    {
+      const auto                             values = parse_exact_numbers(text);
+      std::vector<std::pair<double, double>> pairs;
+      for (std::size_t i = 0; i + 1 < values.size(); i += 2)
+        pairs.emplace_back(values[i], values[i + 1]);
+      return pairs;
+    }
+
     std::string series_entries(const std::vector<std::pair<double, std::string>> &entries)
     {
       std::string text;
@@ -221,8 +239,6 @@ namespace myocem::studies
     file.check(calibration_time >= 100, "Muscle/Calibration time", "must be at least 100 ms");
     file.check(checkpoint_interval == 0 || whole(checkpoint_interval, dt_3d), "Muscle/Checkpoint interval",
                "must be 0 or a whole multiple of the mechanics time step");
-    file.check(checkpoint_interval == 0 || stretches.size() == 1 || !force_velocity, "Muscle/Checkpoint interval",
-               "the force-velocity study takes one stretch");
     if (force_velocity)
       {
         file.check(stretches.size() == 1, "Muscle/Stretches", "force velocity takes one stretch");
@@ -306,8 +322,7 @@ namespace myocem::studies
     const long   every   = output_interval > 0 ? std::lround(output_interval / dt_3d) : 0;
     // Checkpoints of the time course for a single stretch; a sequence keeps
     // its own (run()) and only stops here on a signal.
-    const bool   time_course_checkpoints = checkpoint_interval > 0 && stretches.size() == 1;
-    const bool   sequence_checkpoints    = checkpoint_interval > 0 && stretches.size() > 1;
+    const bool   time_course_checkpoints = checkpoint_interval > 0 && !sequence_checkpoints();
     const long   checkpoint_every = time_course_checkpoints ? std::lround(checkpoint_interval / dt_3d) : 0;
     const double u_pre   = (stretch - 1) * L0;
     PeakTracker  peak;
@@ -406,7 +421,7 @@ namespace myocem::studies
             ++k;
             break;
           }
-        if (sequence_checkpoints && termination_requested(comm))
+        if (sequence_checkpoints() && termination_requested(comm))
           throw Interrupted("stopped by a signal at t = " + std::to_string(t_next) + " ms of the stretch " +
                             std::to_string(stretch) +
                             "; go on with --restart from the checkpoint of the stretches done before it");
@@ -482,9 +497,7 @@ namespace myocem::studies
             const Checkpoint c = read_checkpoint(context.output->path(), context.comm);
             muscle.restore_checkpoint_data(c.rank_data);
             activated_data    = c.rank_data;
-            const auto values = parse_exact_numbers(c.manifest.at("windows"));
-            for (std::size_t i = 0; i + 1 < values.size(); i += 2)
-              windows_done.emplace_back(values[i], values[i + 1]);
+            windows_done      = parse_exact_pairs(c.manifest.at("windows"));
             restored = true;
             if (context.log)
               *context.log << "  restarted from the activated state with " << windows_done.size()
@@ -514,13 +527,10 @@ namespace myocem::studies
     const auto save_progress = [&]() {
       if (!checkpoints)
         return;
-      Checkpoint          c;
-      std::vector<double> values;
-      for (const auto &[v, f] : windows_done)
-        values.insert(values.end(), {v, f});
+      Checkpoint c;
       c.step                = windows_done.size();
       c.rank_data           = activated_data;
-      c.manifest["windows"] = exact_numbers(values);
+      c.manifest["windows"] = exact_pairs(windows_done);
       write_checkpoint(context.output->path(), c, context.comm);
     };
     if (!restored)
@@ -647,19 +657,17 @@ namespace myocem::studies
     // A force-length sequence with checkpoints: the results of the
     // stretches done so far go into a checkpoint after each one; a restart
     // takes them from there and goes on with the next stretch.
-    const bool sequence_checkpoints = checkpoint_interval > 0 && stretches.size() > 1;
-    if (sequence_checkpoints)
+    if (sequence_checkpoints())
       {
         install_termination_handler();
         if (context.restart && has_checkpoint(context.output->path()))
           {
-            const auto values =
-              parse_exact_numbers(read_checkpoint(context.output->path(), context.comm).manifest.at("stretch_results"));
-            for (std::size_t i = 0; i + 1 < values.size(); i += 2)
+            const auto done = read_checkpoint(context.output->path(), context.comm).manifest.at("stretch_results");
+            for (const auto &[passive, peak] : parse_exact_pairs(done))
               {
                 Result r;
-                r.passive = values[i];
-                r.peak    = values[i + 1];
+                r.passive = passive;
+                r.peak    = peak;
                 results.push_back(r);
               }
             if (context.log)
@@ -695,14 +703,14 @@ namespace myocem::studies
             failed.passive = failed.peak = std::nan("");
             results.push_back(failed);
           }
-        if (sequence_checkpoints)
+        if (sequence_checkpoints())
           {
-            Checkpoint          c;
-            std::vector<double> values;
+            Checkpoint                             c;
+            std::vector<std::pair<double, double>> done;
             for (const auto &r : results)
-              values.insert(values.end(), {r.passive, r.peak});
+              done.emplace_back(r.passive, r.peak);
             c.step                        = results.size();
-            c.manifest["stretch_results"] = exact_numbers(values);
+            c.manifest["stretch_results"] = exact_pairs(done);
             write_checkpoint(context.output->path(), c, context.comm);
             if (termination_requested(context.comm))
               throw Interrupted("stopped by a signal after " + std::to_string(results.size()) + " of " +

@@ -12,7 +12,6 @@
 #include <deal.II/base/parameter_handler.h>
 
 #include <cmath>
-#include <functional>
 #include <sstream>
 #include <ostream>
 
@@ -64,10 +63,11 @@ namespace myocem::studies
                       "Time integration: a fixed-step scheme, or cvode (SUNDIALS BDF, adaptive, "
                       "the verification reference).");
     prm.declare_entry("Maximum step halvings", "3", dealii::Patterns::Integer(0, 10),
-                      "A fixed step after which a state is NaN or infinite is done again as two half "
-                      "steps, nested up to this many times; then the run stops with a message naming "
-                      "the time and the state, after writing timeseries.csv and last_good_state.txt. "
-                      "0: stop at the first failure. Not used by cvode.");
+                      "A state that becomes NaN or infinite sends the cell back to the last output, from "
+                      "where the run goes on at half the time step, up to this many halvings in all; then "
+                      "the run stops with a message naming the time and the state, after writing "
+                      "timeseries.csv and last_good_state.txt. 0: stop at the first failure. Not used by "
+                      "cvode.");
     prm.declare_entry("Relative tolerance", "1e-10", dealii::Patterns::Double(0),
                       "Relative tolerance of the cvode scheme.");
     prm.declare_entry("Absolute tolerance", "1e-10", dealii::Patterns::Double(0),

@@ -99,16 +99,23 @@ TEST(StepRetry, SingleCellWithoutHalvingsStopsWithTheLastGoodState)
 {
   const StudyRun failed = run("cell_failed", single_cell("5e-4", 0));
   EXPECT_EQ(failed.status, 3) << failed.log;
-  EXPECT_TRUE(std::regex_search(failed.log, std::regex("state '[a-z_]*/Ca_1' is not finite at t = 2\\.5[0-9]* ms")))
+  // The message names the state, the time of the failure and the last good
+  // time, which lies within the output interval before it.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(failed.log, m,
+                                std::regex("state '[a-z_]*/Ca_1' is not finite at t = ([0-9.]+) ms.*"
+                                           "last_good_state.txt at t = ([0-9.]+) ms are written")))
     << failed.log;
+  const double t_bad = std::stod(m[1]), t_good = std::stod(m[2]);
+  EXPECT_GT(t_bad, t_good);
+  EXPECT_LE(t_bad, t_good + 0.1 + 1e-12);
   EXPECT_FALSE(fs::exists(failed.out / "summary.json"));
   ASSERT_TRUE(fs::exists(failed.out / "last_good_state.txt"));
-  // The timeseries ends at the last good state, t = 2.5 ms, all finite.
-  const std::string csv = read(failed.out / "timeseries.csv");
+  // The timeseries ends at the last good state, all finite.
+  const std::string csv  = read(failed.out / "timeseries.csv");
   const auto        last = csv.rfind('\n', csv.size() - 2);
-  EXPECT_EQ(std::stod(csv.substr(last + 1)), 2.5) << csv.substr(last + 1);
+  EXPECT_NEAR(std::stod(csv.substr(last + 1)), t_good, 1e-9) << csv.substr(last + 1);
   EXPECT_EQ(csv.find("nan"), std::string::npos);
-  EXPECT_NE(read(failed.out / "last_good_state.txt").find("2.5"), std::string::npos);
 }
 
 TEST(StepRetry, FiberHeunBeyondItsLimitGoesOnAtHalfTheSteps)

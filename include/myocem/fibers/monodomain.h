@@ -133,6 +133,8 @@ namespace myocem::fibers
     void diffuse(std::size_t f, double duration, double dt);
     /// Records a failure if Vm of fiber @p f is not finite at some node.
     void check_membrane_potential(std::size_t f, double t);
+    /// Records a failure at time @p t if a state of the node is not finite.
+    void record_failure(std::size_t f, std::size_t node, double t);
     /// One splitting step of fiber @p f with the given steps.
     void split_step(std::size_t f, double t, double dt_split, double dt_0d, double dt_1d);
 

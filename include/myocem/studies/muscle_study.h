@@ -78,6 +78,10 @@ namespace myocem::studies
     unsigned n_nearest            = 4;
     unsigned max_step_halvings    = 3;
     double   checkpoint_interval  = 0; ///< ms, 0: none
+
+    /// With several stretches (force-length) checkpoints hold the stretches
+    /// done, not the time course of one.
+    bool sequence_checkpoints() const { return checkpoint_interval > 0 && stretches.size() > 1; }
   };
 } // namespace myocem::studies
 
