@@ -50,6 +50,22 @@ namespace myocem::cell
     throw InputError("unknown time integration scheme '" + name + "'; known: " + scheme_names());
   }
 
+  std::string TimeIntegrator::scheme_name(const Scheme scheme)
+  {
+    switch (scheme)
+      {
+        case Scheme::explicit_euler:
+          return "explicit euler";
+        case Scheme::heun:
+          return "heun";
+        case Scheme::rush_larsen:
+          return "rush larsen";
+        case Scheme::semi_implicit:
+          return "semi implicit";
+      }
+    return "unknown";
+  }
+
   unsigned TimeIntegrator::order(const Scheme scheme)
   {
     return (scheme == Scheme::heun || scheme == Scheme::semi_implicit) ? 2 : 1;

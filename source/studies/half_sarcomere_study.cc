@@ -3,6 +3,7 @@
 #include <myocem/base/peak_tracker.h>
 #include <myocem/cell/active_stress_calibration.h>
 #include <myocem/cell/batch_runner.h>
+#include <myocem/cell/state_file.h>
 #include <myocem/io/plot.h>
 #include <myocem/io/timeseries_writer.h>
 #include <myocem/studies/half_sarcomere_study.h>
@@ -54,6 +55,13 @@ namespace myocem::studies
       s << x;
       return s.str();
     }
+
+    /// "nu = 3.4, theta = 1000": the parameter set of @p m, for messages.
+    std::string parameter_set_text(const cell::CellModel &m)
+    {
+      return "nu = " + number_text(m.parameter("heidlauf_xb/nu")) +
+             ", theta = " + number_text(m.parameter("heidlauf_xb/theta"));
+    }
   } // namespace
 
   HalfSarcomereStudy::HalfSarcomereStudy()
@@ -71,6 +79,12 @@ namespace myocem::studies
     prm.declare_entry("Scheme", "semi implicit",
                       dealii::Patterns::Selection(cell::TimeIntegrator::scheme_names()),
                       "Time integration scheme (doc/verification.md compares them).");
+    prm.declare_entry("Maximum step halvings", "3", dealii::Patterns::Integer(0, 10),
+                      "A state of any cell that becomes NaN or infinite sends the cells back to the start "
+                      "of the 0.1 ms window, from where they go on at half the time step (kept for the rest "
+                      "of the study), up to this many halvings in all; then the study stops with a message "
+                      "naming the time, the state and the cell, after writing the outputs up to the last "
+                      "good state and last_good_state.txt. 0: stop at the first failure.");
     prm.leave_subsection();
     prm.enter_subsection("Half sarcomere");
     prm.declare_entry("Experiment", "twitch", dealii::Patterns::Selection("twitch|force velocity|shortening"),
@@ -112,6 +126,7 @@ namespace myocem::studies
     end_time_ms = prm.get_double("End time");
     dt_ms       = prm.get_double("Time step");
     scheme      = cell::TimeIntegrator::parse_scheme(prm.get("Scheme"));
+    max_step_halvings = prm.get_integer("Maximum step halvings");
     prm.leave_subsection();
     prm.enter_subsection("Half sarcomere");
     experiment          = prm.get("Experiment");
@@ -195,35 +210,114 @@ namespace myocem::studies
     return cell::Stimulus::from_times(stimulus.amplitude(), stimulus.duration(), onsets);
   }
 
+  void HalfSarcomereStudy::set_retry(cell::BatchRunner &run, const RunContext &context) const
+  {
+    run.set_step_retry(max_step_halvings, step_halvings, 0.1, context.log);
+  }
+
+  template <typename Observer>
+  void HalfSarcomereStudy::advance(cell::BatchRunner &run, const double t_end, const cell::Stimulus &stim,
+                                   Observer &observer)
+  {
+    try
+      {
+        run.advance(t_end, stim, observer);
+      }
+    catch (const cell::BatchFailure &)
+      {
+        step_halvings = run.step_halvings();
+        throw;
+      }
+    step_halvings = run.step_halvings();
+  }
+
+  void HalfSarcomereStudy::stop(const cell::BatchFailure &failure, const cell::CellModel &m,
+                                const std::string &where, const RunContext &context,
+                                const std::string &also_written) const
+  {
+    cell::write_state_file(context.output->file("last_good_state.txt"), m, failure.last_good_state,
+                           failure.last_good_time);
+    throw failure.in(where, " is written to last_good_state.txt" + also_written);
+  }
+
   cell::CellModel HalfSarcomereStudy::prepared_model(const double nu, const double theta,
-                                                     const RunContext &context) const
+                                                     const RunContext &context)
   {
     cell::CellModel m = model;
     m.set_parameter("heidlauf_xb/nu", nu);
     m.set_parameter("heidlauf_xb/theta", theta);
-    const auto c = cell::calibrate_active_stress(m, scheme, dt_ms, frequency_hz, calibration_ms,
-                                                 stimulus.amplitude(), stimulus.duration());
+    cell::ActiveStressCalibration c{};
+    try
+      {
+        c = cell::calibrate_active_stress(m, scheme, dt_ms, frequency_hz, calibration_ms, stimulus.amplitude(),
+                                          stimulus.duration(), max_step_halvings, context.log);
+      }
+    catch (const cell::BatchFailure &e)
+      {
+        stop(e, m, parameter_set_text(m), context);
+      }
+    step_halvings = std::max(step_halvings, c.step_halvings);
     cell::apply_calibration(m, c);
     if (context.log)
       *context.log << "  nu = " << nu << ", theta = " << theta << ": B(0,0) = " << c.B_rest
                    << " uM um, B(fs_max,0) = " << c.B_max << " uM um at " << c.time_of_B_max << " ms"
+                   << (c.step_halvings > 0 ? " (" + std::to_string(c.step_halvings) + " step halvings)" : "")
                    << std::endl;
     return m;
   }
 
-  std::vector<double> HalfSarcomereStudy::isometric_state(const cell::CellModel &m) const
+  std::vector<double> HalfSarcomereStudy::isometric_state(const cell::CellModel &m, const RunContext &context)
   {
     cell::BatchRunner run(m, scheme, dt_ms, 1);
+    set_retry(run, context);
     run.batch().input(m.input_index("sarcomere length"), 0) = sarcomere_length_um;
-    run.advance(isometric_ms, tetanus(0, isometric_ms));
+    struct Unobserved
+    {
+      void step(double) {}
+      void window_done() {}
+    } none;
+    try
+      {
+        advance(run, isometric_ms, tetanus(0, isometric_ms), none);
+      }
+    catch (const cell::BatchFailure &e)
+      {
+        stop(e, m, "the isometric tetanus of " + parameter_set_text(m), context);
+      }
     return run.state(0);
   }
 
+  namespace
+  {
+    /// Sums gamma of every cell over the steps after @p from.
+    struct GammaAverage
+    {
+      cell::BatchRunner  *run;
+      unsigned            gamma;
+      double              from;
+      std::vector<double> sum;
+      unsigned            samples = 0;
+
+      void step(const double t)
+      {
+        if (t <= from + 1e-9)
+          return;
+        run->evaluate_outputs();
+        for (std::size_t c = 0; c < sum.size(); ++c)
+          sum[c] += run->output(gamma, c);
+        ++samples;
+      }
+      void window_done() {}
+    };
+  } // namespace
+
   std::vector<double> HalfSarcomereStudy::gamma_at_velocities(const cell::CellModel &m,
                                                               const std::vector<double> &y0,
-                                                              const std::vector<double> &velocities) const
+                                                              const std::vector<double> &velocities,
+                                                              const RunContext &context)
   {
     cell::BatchRunner run(m, scheme, dt_ms, velocities.size());
+    set_retry(run, context);
     run.reset(y0, isometric_ms);
     for (std::size_t c = 0; c < velocities.size(); ++c)
       {
@@ -231,29 +325,31 @@ namespace myocem::studies
         run.batch().input(m.input_index("sarcomere length"), c)   = sarcomere_length_um;
         run.batch().input(m.input_index("sarcomere velocity"), c) = velocities[c];
       }
-    const double        end = isometric_ms + velocity_ms, window = 1000.0 / frequency_hz;
-    const unsigned      gamma = m.output_index("gamma");
-    std::vector<double> sum(velocities.size(), 0.0);
-    unsigned            samples = 0;
-    run.advance(end, tetanus(isometric_ms, end), [&](const double t) {
-      if (t <= end - window + 1e-9)
-        return;
-      run.evaluate_outputs();
-      for (std::size_t c = 0; c < velocities.size(); ++c)
-        sum[c] += run.output(gamma, c);
-      ++samples;
-    });
-    for (auto &s : sum)
-      s /= samples;
-    return sum;
+    const double end = isometric_ms + velocity_ms, window = 1000.0 / frequency_hz;
+    GammaAverage average{&run, m.output_index("gamma"), end - window, std::vector<double>(velocities.size(), 0.0)};
+    try
+      {
+        advance(run, end, tetanus(isometric_ms, end), average);
+      }
+    catch (const cell::BatchFailure &e)
+      {
+        stop(e, m,
+             "the velocity phase of " + parameter_set_text(m) + " at dl_S/dt = " +
+               number_text(velocities[run.last_failure().cell]) + " um/ms",
+             context);
+      }
+    for (auto &s : average.sum)
+      s /= average.samples;
+    return average.sum;
   }
 
-  double HalfSarcomereStudy::find_vmax(const cell::CellModel &m, const std::vector<double> &y0) const
+  double HalfSarcomereStudy::find_vmax(const cell::CellModel &m, const std::vector<double> &y0,
+                                       const RunContext &context)
   {
     // Bracket the zero of gamma(shortening rate), then narrow it with 16
     // rates per round (one vectorized batch each).
     double lo = 0, hi = 1e-3;
-    while (gamma_at_velocities(m, y0, {-hi})[0] > 0)
+    while (gamma_at_velocities(m, y0, {-hi}, context)[0] > 0)
       {
         lo = hi;
         hi *= 2;
@@ -265,7 +361,7 @@ namespace myocem::studies
         std::vector<double> v;
         for (int k = 1; k <= 16; ++k)
           v.push_back(-(lo + (hi - lo) * k / 17.0));
-        const auto g = gamma_at_velocities(m, y0, v);
+        const auto g = gamma_at_velocities(m, y0, v, context);
         double     new_lo = lo, new_hi = hi;
         for (int k = 0; k < 16; ++k)
           if (g[k] > 0)
@@ -292,31 +388,72 @@ namespace myocem::studies
     else
       run_shortening(context);
     context.summary->add_text("cell_model", model.name());
+    context.summary->add("step_halvings", static_cast<double>(step_halvings));
   }
+
+  namespace
+  {
+    /// The twitch's peak of gamma (every step) and its rows of
+    /// timeseries.csv (every @p every steps, written per window).
+    struct TwitchObserver
+    {
+      cell::BatchRunner                *run;
+      io::TimeseriesWriter             *csv;
+      unsigned                          gamma, B, A2, Vm;
+      long                              every;
+      long                              steps = 0;
+      PeakTracker                       peak;
+      std::vector<std::vector<double>> rows;
+
+      void step(const double t)
+      {
+        run->evaluate_outputs();
+        peak.add(t, run->output(gamma, 0));
+        if (steps++ % every == 0)
+          rows.push_back({t, run->output(gamma, 0), run->output(B, 0), run->batch().state(A2, 0),
+                          run->batch().state(Vm, 0)});
+      }
+      void window_done()
+      {
+        for (const auto &row : rows)
+          csv->add_row(row);
+        rows.clear();
+      }
+    };
+  } // namespace
 
   void HalfSarcomereStudy::run_twitch(const RunContext &context)
   {
     const auto [nu, theta] = parameter_sets.front();
     const cell::CellModel m = prepared_model(nu, theta, context);
     cell::BatchRunner     run(m, scheme, dt_ms, 1);
+    set_retry(run, context);
     run.batch().input(m.input_index("sarcomere length"), 0) = sarcomere_length_um;
-    const unsigned gamma = m.output_index("gamma"), B = m.output_index("B");
-    const unsigned A2 = m.state_index("A2"), Vm = m.state_index("Vm");
     io::TimeseriesWriter csv(context.output->file("timeseries.csv"),
                              {"time_ms", "gamma", "B_uM_um", "A2_uM", "Vm_mV"});
-    PeakTracker          peak;
-    const double         every = std::max(1.0, std::round(0.1 / dt_ms));
-    long                 step  = 0;
-    auto                 sample = [&](const double t) {
-      run.evaluate_outputs();
-      peak.add(t, run.output(gamma, 0));
-      if (step++ % static_cast<long>(every) == 0)
-        csv.add_row({t, run.output(gamma, 0), run.output(B, 0), run.batch().state(A2, 0),
-                     run.batch().state(Vm, 0)});
-    };
-    sample(0);
-    run.advance(end_time_ms, stimulus, sample);
+    TwitchObserver       observer{&run,
+                            &csv,
+                            m.output_index("gamma"),
+                            m.output_index("B"),
+                            m.state_index("A2"),
+                            m.state_index("Vm"),
+                            std::max(1L, std::lround(0.1 / dt_ms)),
+                            0,
+                            PeakTracker(),
+                            {}};
+    observer.step(0);
+    observer.window_done();
+    try
+      {
+        advance(run, end_time_ms, stimulus, observer);
+      }
+    catch (const cell::BatchFailure &e)
+      {
+        csv.close();
+        stop(e, m, "the twitch", context, ", timeseries.csv up to it");
+      }
     csv.close();
+    const PeakTracker &peak = observer.peak;
     const auto onsets = stimulus.onsets(end_time_ms);
     io::write_plot(context.output->file("timeseries.csv"), "timeseries",
                    m.name() + ", single twitch at l_S = " + number_text(sarcomere_length_um) + " um",
@@ -341,12 +478,12 @@ namespace myocem::studies
     for (const auto &[nu, theta] : parameter_sets)
       {
         const cell::CellModel m  = prepared_model(nu, theta, context);
-        const auto            y0 = isometric_state(m);
-        const double          v  = find_vmax(m, y0);
+        const auto            y0 = isometric_state(m, context);
+        const double          v  = find_vmax(m, y0, context);
         std::vector<double>   velocities{0.0}; // the isometric continuation first
         for (double xi : x)
           velocities.push_back(-xi * v); // shortening: the length decreases
-        const auto g = gamma_at_velocities(m, y0, velocities);
+        const auto g = gamma_at_velocities(m, y0, velocities, context);
         const std::string tag = "nu" + number_text(nu) + "_theta" + number_text(theta);
         io::TimeseriesWriter csv(context.output->file("force_velocity_" + tag + ".csv"),
                                  {"dl_S_dt_um_per_ms", "dl_S_dt_over_vmax", "gamma", "gamma_over_gamma_iso"});
@@ -396,12 +533,58 @@ namespace myocem::studies
     context.summary->add("hill_kappa", kappas);
   }
 
+  namespace
+  {
+    /// Sets the inputs of the shortening cells (from the end of the
+    /// isometric phase) and samples gamma and l_S every @p every steps.
+    struct ShorteningObserver
+    {
+      cell::BatchRunner                *run;
+      io::TimeseriesWriter             *csv;
+      unsigned                          length, velocity, gamma;
+      double                            isometric_ms, l0_um, dt_ms;
+      long                              every;
+      std::vector<double>               velocities; ///< per cell, um/ms
+      std::vector<double>               final_gamma;
+      long                              steps = 0;
+      std::vector<std::vector<double>> rows;
+
+      void step(const double t)
+      {
+        // From the end of the isometric phase on, the inputs of the next
+        // step: the prescribed rate and l_S integrated to the step's middle,
+        // where Phi(l_S) applies (held over the substeps of a halved step).
+        if (t >= isometric_ms - 1e-9)
+          for (std::size_t c = 1; c < velocities.size(); ++c)
+            {
+              run->batch().input(velocity, c) = velocities[c];
+              run->batch().input(length, c)   = l0_um + velocities[c] * (t + 0.5 * dt_ms - isometric_ms);
+            }
+        if (++steps % every != 0)
+          return;
+        run->evaluate_outputs();
+        std::vector<double> row{t};
+        for (std::size_t c = 0; c < velocities.size(); ++c)
+          row.push_back(final_gamma[c] = run->output(gamma, c));
+        for (std::size_t c = 1; c < velocities.size(); ++c)
+          row.push_back(run->batch().input(length, c));
+        rows.push_back(row);
+      }
+      void window_done()
+      {
+        for (const auto &row : rows)
+          csv->add_row(row);
+        rows.clear();
+      }
+    };
+  } // namespace
+
   void HalfSarcomereStudy::run_shortening(const RunContext &context)
   {
     const auto [nu, theta] = parameter_sets.front();
     const cell::CellModel m    = prepared_model(nu, theta, context);
-    const auto            y0   = isometric_state(m);
-    const double          vmax = find_vmax(m, y0);
+    const auto            y0   = isometric_state(m, context);
+    const double          vmax = find_vmax(m, y0, context);
     const std::size_t     n    = shortening_fractions.size() + 1; // cell 0: isometric
     const unsigned        length = m.input_index("sarcomere length"), velocity = m.input_index("sarcomere velocity");
     const unsigned        gamma  = m.output_index("gamma");
@@ -414,35 +597,28 @@ namespace myocem::studies
       columns.push_back("l_S_" + number_text(100 * f) + "pct_vmax_um");
     io::TimeseriesWriter csv(context.output->file("timeseries.csv"), columns);
     cell::BatchRunner    run(m, scheme, dt_ms, n);
+    set_retry(run, context);
     for (std::size_t c = 0; c < n; ++c)
       run.batch().input(length, c) = sarcomere_length_um;
-    const double end   = isometric_ms + shortening_ms;
-    const auto   stim  = tetanus(0, end);
-    const long   every = std::max(1L, std::lround(0.5 / dt_ms));
-    long         step  = 0;
-    std::vector<double> final_gamma(n);
-    run.advance(end, stim, [&](const double t) {
-      // From the end of the isometric phase on, the inputs of the next step:
-      // the prescribed rate and l_S integrated to the step's middle, where
-      // Phi(l_S) applies.
-      if (t >= isometric_ms - 1e-9)
-        for (std::size_t c = 1; c < n; ++c)
-          {
-            const double v                = -shortening_fractions[c - 1] * vmax;
-            run.batch().input(velocity, c) = v;
-            run.batch().input(length, c)   = sarcomere_length_um + v * (t + 0.5 * dt_ms - isometric_ms);
-          }
-      if (++step % every != 0)
-        return;
-      run.evaluate_outputs();
-      std::vector<double> row{t};
-      for (std::size_t c = 0; c < n; ++c)
-        row.push_back(final_gamma[c] = run.output(gamma, c));
-      for (std::size_t c = 1; c < n; ++c)
-        row.push_back(run.batch().input(length, c));
-      csv.add_row(row);
-    });
+    const double     end = isometric_ms + shortening_ms;
+    std::vector<double> velocities{0.0};
+    for (double f : shortening_fractions)
+      velocities.push_back(-f * vmax);
+    ShorteningObserver observer{&run,   &csv, length, velocity, gamma, isometric_ms, sarcomere_length_um,
+                                dt_ms, std::max(1L, std::lround(0.5 / dt_ms)), velocities,
+                                std::vector<double>(n), 0, {}};
+    try
+      {
+        advance(run, end, tetanus(0, end), observer);
+      }
+    catch (const cell::BatchFailure &e)
+      {
+        csv.close();
+        stop(e, m, "the shortening at dl_S/dt = " + number_text(velocities[run.last_failure().cell]) + " um/ms",
+             context, ", timeseries.csv up to it");
+      }
     csv.close();
+    const std::vector<double> &final_gamma = observer.final_gamma;
     io::write_plot(context.output->file("timeseries.csv"), "timeseries",
                    "shortening at fractions of vmax after 500 ms isometric (Fig. 5)", "time (ms)",
                    {{"gamma", {columns.begin() + 1, columns.begin() + 1 + n}},

@@ -272,7 +272,8 @@ namespace myocem::studies
       cell::apply_calibration(*m, cell::calibrate_active_stress(*m, fiber_parameters.monodomain.scheme,
                                                                 fiber_parameters.monodomain.dt_0d,
                                                                 calibration_frequency, calibration_time,
-                                                                stimulus.amplitude(), stimulus.duration()));
+                                                                stimulus.amplitude(), stimulus.duration(),
+                                                                max_step_halvings, context.log));
     p.solver->set_timer(timer);
     coupling::CoupledMuscle::Parameters cp;
     cp.dt_3d_ms         = dt_3d;

@@ -67,6 +67,16 @@ namespace
            "\nend\nsubsection Output\n  set Output interval = 0.1\nend\n";
   }
 
+  std::string half_sarcomere_twitch(const std::string &dt, const unsigned halvings)
+  {
+    return "set Study type = half sarcomere\n"
+           "subsection Cell model\n  set Model = shorten_2007_fast_heidlauf2014\nend\n"
+           "subsection Stimulus\n  set Amplitude = 150\n  set Pulse duration = 0.5\nend\n"
+           "subsection Time stepping\n  set End time = 30\n  set Scheme = heun\n  set Time step = " +
+           dt + "\n  set Maximum step halvings = " + std::to_string(halvings) +
+           "\nend\nsubsection Half sarcomere\n  set Experiment = twitch\nend\n";
+  }
+
   std::string fiber(const std::string &dt_split, const std::string &dt_0d, const unsigned halvings)
   {
     return "set Study type = fibers\n"
@@ -149,4 +159,48 @@ TEST(StepRetry, FiberWithoutHalvingsNamesStateNodeAndPosition)
   EXPECT_FALSE(fs::exists(failed.out / "summary.json"));
   EXPECT_TRUE(fs::exists(failed.out / "timeseries.csv"));
   EXPECT_TRUE(fs::exists(failed.out / "fibers.pvd"));
+}
+
+// The half-sarcomere study: Heun at 5e-4 ms overflows in the calibration
+// run of gamma (100 Hz), which goes on at 2.5e-4 ms, and so does the twitch.
+TEST(StepRetry, HalfSarcomereHeunBeyondItsLimitGoesOnAtHalfTheStep)
+{
+  const StudyRun rescued = run("half_sarcomere_rescued", half_sarcomere_twitch("5e-4", 3));
+  ASSERT_EQ(rescued.status, 0) << rescued.log;
+  EXPECT_EQ(summary_number(rescued.out / "summary.json", "step_halvings"), 1);
+  EXPECT_NE(rescued.log.find("is not finite at t = 2.522 ms"), std::string::npos) << rescued.log;
+  const StudyRun halved = run("half_sarcomere_halved", half_sarcomere_twitch("2.5e-4", 0));
+  ASSERT_EQ(halved.status, 0) << halved.log;
+  for (const char *key : {"twitch_rise_time_ms", "peak_gamma", "B_max_uM_um"})
+    {
+      const double a = summary_number(rescued.out / "summary.json", key);
+      const double b = summary_number(halved.out / "summary.json", key);
+      EXPECT_NEAR(a, b, 1e-5 * std::fabs(b)) << key;
+    }
+}
+
+TEST(StepRetry, HalfSarcomereWithoutHalvingsStopsWithTheLastGoodState)
+{
+  const StudyRun failed = run("half_sarcomere_failed", half_sarcomere_twitch("5e-4", 0));
+  EXPECT_EQ(failed.status, 3) << failed.log;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(failed.log, m,
+                                std::regex("nu = 3.4, theta = 1000: the calibration run of gamma .*: state "
+                                           "'razumova/Ca_1' of cell 0 is not finite at t = ([0-9.]+) ms .*"
+                                           "last good state at t = ([0-9.]+) ms is written to "
+                                           "last_good_state.txt")))
+    << failed.log;
+  EXPECT_GT(std::stod(m[1]), std::stod(m[2]));
+  EXPECT_LE(std::stod(m[1]), std::stod(m[2]) + 0.1 + 1e-12);
+  EXPECT_FALSE(fs::exists(failed.out / "summary.json"));
+  // The state file is one the single-cell study can start from (the input
+  // is accepted and the run ends at its end time).
+  ASSERT_TRUE(fs::exists(failed.out / "last_good_state.txt"));
+  const StudyRun resumed =
+    run("half_sarcomere_resumed",
+        "set Study type = single cell\nsubsection Cell model\n  set Model = shorten_2007_fast_heidlauf2014\n"
+        "  set Initial state file = " + (failed.out / "last_good_state.txt").string() +
+          "\nend\nsubsection Time stepping\n  set End time = 0.1\n  set Time step = 1e-4\nend\n");
+  EXPECT_NE(resumed.status, 2) << resumed.log;
+  EXPECT_TRUE(fs::exists(resumed.out / "final_state.txt")) << resumed.log;
 }

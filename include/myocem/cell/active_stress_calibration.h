@@ -5,6 +5,7 @@
 #include <myocem/cell/time_integrator.h>
 
 #include <cstddef>
+#include <iosfwd>
 
 namespace myocem::cell
 {
@@ -23,14 +24,19 @@ namespace myocem::cell
   {
     double B_rest;          ///< uM um
     double B_max;           ///< uM um
-    double time_of_B_max;   ///< ms
+    double   time_of_B_max; ///< ms
+    unsigned step_halvings; ///< of the time step, by the retry of BatchRunner
   };
 
   /// The model needs an output "B" and inputs "sarcomere length" and
   /// "sarcomere velocity" (the Heidlauf 2014 extension); InputError if not.
+  /// A state that becomes NaN or infinite is retried with up to
+  /// @p max_step_halvings halvings of the step (see BatchRunner); then
+  /// BatchFailure; each halving is reported on @p log, if given.
   ActiveStressCalibration calibrate_active_stress(const CellModel &model, TimeIntegrator::Scheme scheme,
                                                   double dt_ms, double frequency_hz, double duration_ms,
-                                                  double amplitude, double pulse_duration_ms);
+                                                  double amplitude, double pulse_duration_ms,
+                                                  unsigned max_step_halvings = 3, std::ostream *log = nullptr);
 
   /// Number of calibrations computed so far (each cached result counts once).
   std::size_t n_computed_calibrations();

@@ -48,6 +48,8 @@ namespace myocem::cell
     /// "explicit euler|heun|rush larsen"
     static std::string scheme_names();
     static Scheme      parse_scheme(const std::string &name);
+    /// The name parse_scheme() takes ("semi implicit", ...).
+    static std::string scheme_name(Scheme scheme);
     static unsigned    order(Scheme scheme);
 
     TimeIntegrator(const CellModel &model, Scheme scheme, std::size_t n_cells);

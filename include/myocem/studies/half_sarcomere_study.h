@@ -1,6 +1,7 @@
 #ifndef MYOCEM_STUDIES_HALF_SARCOMERE_STUDY_H
 #define MYOCEM_STUDIES_HALF_SARCOMERE_STUDY_H
 
+#include <myocem/cell/batch_runner.h>
 #include <myocem/cell/cell_model.h>
 #include <myocem/cell/stimulus.h>
 #include <myocem/cell/time_integrator.h>
@@ -41,16 +42,28 @@ namespace myocem::studies
     void run_shortening(const RunContext &context);
 
     /// The model with (nu, theta) set and gamma calibrated.
-    cell::CellModel prepared_model(double nu, double theta, const RunContext &context) const;
+    cell::CellModel prepared_model(double nu, double theta, const RunContext &context);
     /// State after the isometric tetanus at the sarcomere length.
-    std::vector<double> isometric_state(const cell::CellModel &model) const;
+    std::vector<double> isometric_state(const cell::CellModel &model, const RunContext &context);
     /// gamma averaged over the last stimulation period of a velocity phase,
     /// for each velocity (um/ms, lengthening > 0), from the isometric state.
     std::vector<double> gamma_at_velocities(const cell::CellModel &model, const std::vector<double> &y0,
-                                            const std::vector<double> &velocities) const;
+                                            const std::vector<double> &velocities, const RunContext &context);
     /// The shortening rate (um/ms, > 0) at which gamma vanishes.
-    double find_vmax(const cell::CellModel &model, const std::vector<double> &y0) const;
+    double find_vmax(const cell::CellModel &model, const std::vector<double> &y0, const RunContext &context);
     cell::Stimulus tetanus(double from, double to) const;
+
+    /// Gives @p run the study's retry, starting from the halvings that
+    /// earlier runs needed.
+    void set_retry(cell::BatchRunner &run, const RunContext &context) const;
+    /// run.advance(), keeping the halvings it needed for the later runs.
+    template <typename Observer>
+    void advance(cell::BatchRunner &run, double t_end, const cell::Stimulus &stimulus, Observer &observer);
+    /// Writes last_good_state.txt of a failure, then throws it on, its
+    /// message prefixed by @p where and naming the files written.
+    [[noreturn]] void stop(const cell::BatchFailure &failure, const cell::CellModel &model,
+                           const std::string &where, const RunContext &context,
+                           const std::string &also_written = "") const;
 
     cell::CellModel                        model;
     cell::Stimulus                         stimulus;
@@ -63,6 +76,10 @@ namespace myocem::studies
     unsigned                               velocity_points = 21;
     std::vector<std::pair<double, double>> parameter_sets; // (nu, theta)
     std::vector<double>                    shortening_fractions;
+    unsigned                               max_step_halvings = 3;
+    /// Halvings of the time step needed so far (they are kept, see
+    /// cell::BatchRunner).
+    unsigned step_halvings = 0;
   };
 } // namespace myocem::studies
 
