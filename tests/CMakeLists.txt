@@ -109,6 +109,13 @@ foreach(ranks 1 2)
       ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/mpi-${ranks} ${ranks})
   set_tests_properties(checkpoint/restart.mpi-${ranks} PROPERTIES LABELS checkpoint PROCESSORS ${ranks} TIMEOUT 600)
 endforeach()
+# The fiber study, on 1 and 2 ranks.
+foreach(ranks 1 2)
+  add_test(NAME checkpoint/fiber_restart.mpi-${ranks}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/fiber_restart_test.sh $<TARGET_FILE:myocem-bin>
+      ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/fibers-mpi-${ranks} ${ranks})
+  set_tests_properties(checkpoint/fiber_restart.mpi-${ranks} PROPERTIES LABELS checkpoint PROCESSORS ${ranks} TIMEOUT 600)
+endforeach()
 # The same for the sequences (force-length, force-velocity), on one rank:
 # the per-rank files and the manifest are those tested above.
 add_test(NAME checkpoint/sequence_restart

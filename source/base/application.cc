@@ -1,4 +1,5 @@
 #include <myocem/base/application.h>
+#include <myocem/base/collective.h>
 #include <myocem/base/input_error.h>
 #include <myocem/base/output_directory.h>
 #include <myocem/base/parameter_file.h>
@@ -55,25 +56,6 @@ namespace myocem
                         "Comma-separated shared libraries (plugins) to load before the parameters "
                         "are read: user-defined studies, materials and cell models register "
                         "themselves when loaded. Relative paths are relative to the .prm file.");
-    }
-
-    // Runs @p action on rank 0 and carries an InputError from there to all ranks.
-    template <typename F>
-    void on_root_collectively(MPI_Comm comm, F action)
-    {
-      std::string error;
-      if (dealii::Utilities::MPI::this_mpi_process(comm) == 0)
-        try
-          {
-            action();
-          }
-        catch (const InputError &e)
-          {
-            error = e.what();
-          }
-      error = dealii::Utilities::MPI::broadcast(comm, error, 0);
-      if (!error.empty())
-        throw InputError(error);
     }
   } // namespace
 

@@ -6,6 +6,8 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -117,5 +119,63 @@ namespace myocem
   {
     if (position + n > data.size())
       throw InputError("checkpoint data end early: written by another version of myocem?");
+  }
+
+  std::string exact_numbers(const std::vector<double> &values)
+  {
+    std::string text;
+    char        buffer[40];
+    for (const double v : values)
+      {
+        std::snprintf(buffer, sizeof(buffer), "%a", v);
+        text += (text.empty() ? "" : " ") + std::string(buffer);
+      }
+    return text;
+  }
+
+  std::vector<double> parse_exact_numbers(const std::string &text)
+  {
+    std::vector<double> values;
+    std::istringstream  in(text);
+    std::string         word;
+    while (in >> word)
+      values.push_back(std::strtod(word.c_str(), nullptr));
+    return values;
+  }
+
+  /// Pairs (a, b) as exact numbers "a b a b ...", and back.
+  std::string exact_pairs(const std::vector<std::pair<double, double>> &pairs)
+  {
+    std::vector<double> values;
+    for (const auto &[a, b] : pairs)
+      values.insert(values.end(), {a, b});
+    return exact_numbers(values);
+  }
+
+  std::vector<std::pair<double, double>> parse_exact_pairs(const std::string &text)
+  {
+    const auto                             values = parse_exact_numbers(text);
+    std::vector<std::pair<double, double>> pairs;
+    for (std::size_t i = 0; i + 1 < values.size(); i += 2)
+      pairs.emplace_back(values[i], values[i + 1]);
+    return pairs;
+  }
+
+  std::string series_entries(const std::vector<std::pair<double, std::string>> &entries)
+  {
+    std::string text;
+    for (const auto &[t, file] : entries)
+      text += (text.empty() ? "" : " ") + exact_numbers({t}) + " " + file;
+    return text;
+  }
+
+  std::vector<std::pair<double, std::string>> parse_series_entries(const std::string &text)
+  {
+    std::vector<std::pair<double, std::string>> entries;
+    std::istringstream                          in(text);
+    std::string                                 t, file;
+    while (in >> t >> file)
+      entries.emplace_back(std::strtod(t.c_str(), nullptr), file);
+    return entries;
   }
 } // namespace myocem

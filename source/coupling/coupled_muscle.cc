@@ -346,12 +346,7 @@ namespace myocem::coupling
     BinaryWriter out;
     out.put<unsigned long>(state.fibers.size());
     for (const auto &f : state.fibers)
-      for (const auto *part : {&f.y, &f.inputs, &f.element_lengths, &f.activation})
-        {
-          out.put<unsigned long>(part->size());
-          for (const auto &v : *part)
-            out.put_vector(v);
-        }
+      fibers::MonodomainSolver::write_state(out, f);
     out.put<unsigned long>(state.lambda.size());
     for (std::size_t i = 0; i < state.lambda.size(); ++i)
       {
@@ -380,12 +375,7 @@ namespace myocem::coupling
     if (in.get<unsigned long>() != state.fibers.size())
       throw InputError("the checkpoint holds another set of fibers");
     for (auto &f : state.fibers)
-      for (auto *part : {&f.y, &f.inputs, &f.element_lengths, &f.activation})
-        {
-          part->resize(in.get<unsigned long>());
-          for (auto &v : *part)
-            v = in.get_vector<std::vector<double>>();
-        }
+      f = fibers::MonodomainSolver::read_state(in);
     state.lambda.resize(in.get<unsigned long>());
     state.increment.resize(state.lambda.size());
     for (std::size_t i = 0; i < state.lambda.size(); ++i)

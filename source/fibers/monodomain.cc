@@ -1,3 +1,4 @@
+#include <myocem/base/checkpoint.h>
 #include <myocem/base/input_error.h>
 #include <myocem/fibers/monodomain.h>
 
@@ -131,6 +132,42 @@ namespace myocem::fibers
       }
     element_lengths = state.element_lengths;
     activation      = state.activation;
+  }
+
+  void MonodomainSolver::write_state(BinaryWriter &out, const State &state)
+  {
+    for (const auto *part : {&state.y, &state.inputs, &state.element_lengths, &state.activation})
+      {
+        out.put<unsigned long>(part->size());
+        for (const auto &v : *part)
+          out.put_vector(v);
+      }
+  }
+
+  MonodomainSolver::State MonodomainSolver::read_state(BinaryReader &in)
+  {
+    State state;
+    for (auto *part : {&state.y, &state.inputs, &state.element_lengths, &state.activation})
+      {
+        part->resize(in.get<unsigned long>());
+        for (auto &v : *part)
+          v = in.get_vector<std::vector<double>>();
+      }
+    return state;
+  }
+
+  bool MonodomainSolver::same_layout(const State &a, const State &b)
+  {
+    const auto same = [](const std::vector<std::vector<double>> &x, const std::vector<std::vector<double>> &y) {
+      if (x.size() != y.size())
+        return false;
+      for (std::size_t i = 0; i < x.size(); ++i)
+        if (x[i].size() != y[i].size())
+          return false;
+      return true;
+    };
+    return same(a.y, b.y) && same(a.inputs, b.inputs) && same(a.element_lengths, b.element_lengths) &&
+           same(a.activation, b.activation);
   }
 
   double MonodomainSolver::membrane_potential(const std::size_t f, const std::size_t node) const

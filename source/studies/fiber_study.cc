@@ -1,3 +1,5 @@
+#include <myocem/base/checkpoint.h>
+#include <myocem/base/collective.h>
 #include <myocem/base/input_error.h>
 #include <myocem/base/parameter_file.h>
 #include <myocem/base/progress_reporter.h>
@@ -113,6 +115,12 @@ namespace myocem::studies
                       "splitting, 0D and 1D time steps halved, up to this many halvings in all; then the "
                       "run stops with a message naming the time, the state, the fiber and the node, after "
                       "writing the outputs up to the last good state. 0: stop at the first failure.");
+    prm.declare_entry("Checkpoint interval", "0", dealii::Patterns::Double(0),
+                      "Simulated time between checkpoints (ms, a whole multiple of the output interval, or "
+                      "of 1 ms without output; 0: none), in OUTPUT/checkpoint/. `myocem FILE.prm -o OUTPUT "
+                      "--restart` goes on from the latest one on the same number of ranks and gives the "
+                      "results of the uninterrupted run. With checkpoints, SIGTERM or SIGINT stop the run "
+                      "at the end of the running output interval, after a checkpoint there (exit status 4).");
     prm.leave_subsection();
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "1", dealii::Patterns::Double(0),
@@ -135,6 +143,7 @@ namespace myocem::studies
     prm.enter_subsection("Time stepping");
     end_time_ms       = prm.get_double("End time");
     max_step_halvings = prm.get_integer("Maximum step halvings");
+    checkpoint_interval_ms = prm.get_double("Checkpoint interval");
     prm.leave_subsection();
     prm.enter_subsection("Output");
     output_interval_ms = prm.get_double("Output interval");
@@ -148,6 +157,21 @@ namespace myocem::studies
     const double ratio = output_interval_ms / fiber_parameters.monodomain.dt_splitting;
     check(output_interval_ms == 0 || std::fabs(ratio - std::round(ratio)) < 1e-9 * ratio, "Output/Output interval",
           "must be 0 or a whole multiple of the splitting time step");
+    const double       window_ms = window_steps() * fiber_parameters.monodomain.dt_splitting;
+    const double       windows   = checkpoint_interval_ms / window_ms;
+    std::ostringstream window_text;
+    window_text << window_ms;
+    check(checkpoint_interval_ms == 0 ||
+            (windows >= 1 - 1e-9 && std::fabs(windows - std::round(windows)) < 1e-9 * windows),
+          "Time stepping/Checkpoint interval",
+          "must be 0 or a whole multiple of the output interval (without output: 1 ms) of " + window_text.str() +
+            " ms, the windows between which a run is checkpointed");
+  }
+
+  long FiberStudy::window_steps() const
+  {
+    const double dt = fiber_parameters.monodomain.dt_splitting;
+    return output_interval_ms > 0 ? std::lround(output_interval_ms / dt) : std::max(1L, std::lround(1.0 / dt));
   }
 
   void FiberStudy::run(const RunContext &context)
@@ -164,9 +188,10 @@ namespace myocem::studies
       g.solver->set_stretch(diffusion_on_deformed ? stretch : 1.0);
     const double resting_sarcomere_length_um = fiber_parameters.resting_sarcomere_length_um;
 
-    io::TimeseriesWriter csv;
-    if (context.is_root())
-      csv.open(context.output->file("timeseries.csv"), {"time_ms", "Vm_probe_1_mV", "Vm_probe_2_mV"});
+    io::TimeseriesWriter           csv;
+    const std::vector<std::string> csv_columns{"time_ms", "Vm_probe_1_mV", "Vm_probe_2_mV"};
+    if (context.is_root() && !context.restart)
+      csv.open(context.output->file("timeseries.csv"), csv_columns);
     io::PolylineSeries  vtu(context.output->path(), "fibers", comm);
     std::vector<double> output_values;
     const auto          write_vtu = [&](const double t) {
@@ -224,7 +249,51 @@ namespace myocem::studies
       if (output_interval_ms > 0)
         write_vtu(t);
     };
-    sample(0);
+    // Checkpoints between windows: the fibers' states, the halvings so far,
+    // how far timeseries.csv and fibers.pvd had got.
+    const long    window           = window_steps();
+    const long    checkpoint_every = std::lround(checkpoint_interval_ms / dt);
+    unsigned      halvings         = 0;
+    long          k_start          = 0;
+    const auto    checkpoint       = [&](const long steps_done) {
+      Checkpoint       c;
+      c.step = steps_done;
+      BinaryWriter out;
+      out.put<unsigned long>(groups.size());
+      for (const auto &g : groups)
+        fibers::MonodomainSolver::write_state(out, g.solver->save_state());
+      c.rank_data              = out.data;
+      c.manifest["halvings"]   = std::to_string(halvings);
+      c.manifest["csv_bytes"]  = std::to_string(csv.is_open() ? csv.flush() : 0);
+      c.manifest["fibers_vtu"] = series_entries(vtu.entries());
+      write_checkpoint(context.output->path(), c, comm);
+    };
+    if (checkpoint_every > 0)
+      install_termination_handler();
+    if (context.restart)
+      {
+        const Checkpoint c = read_checkpoint(context.output->path(), comm);
+        BinaryReader     in(c.rank_data);
+        if (in.get<unsigned long>() != groups.size())
+          throw InputError("the checkpoint in " + context.output->path() + " holds other fibers");
+        for (auto &g : groups)
+          {
+            const auto state = fibers::MonodomainSolver::read_state(in);
+            if (!fibers::MonodomainSolver::same_layout(state, g.solver->save_state()))
+              throw InputError("the checkpoint in " + context.output->path() + " holds other fibers");
+            g.solver->restore_state(state);
+          }
+        k_start  = c.step;
+        halvings = std::stoul(c.manifest.at("halvings"));
+        vtu.restore_entries(parse_series_entries(c.manifest.at("fibers_vtu")));
+        on_root_collectively(comm, [&]() {
+          csv.reopen(context.output->file("timeseries.csv"), csv_columns, std::stoul(c.manifest.at("csv_bytes")));
+        });
+        if (context.log)
+          *context.log << "  restarted from the checkpoint at t = " << k_start * dt << " ms" << std::endl;
+      }
+    else
+      sample(0);
     // The steps go in windows (an output interval, or 1 ms without
     // output); a window in which a state stops being finite on any rank is
     // done again from its start with all time steps halved, and the run
@@ -232,10 +301,8 @@ namespace myocem::studies
     // overflows: back at the larger steps it would grow again), up to
     // max_step_halvings times in all. Every rank does the same, so that the
     // result does not depend on the rank count.
-    const long window = every > 0 ? every : std::max(1L, std::lround(1.0 / dt));
     std::vector<fibers::MonodomainSolver::State> backup(groups.size());
-    unsigned                                     halvings = 0;
-    for (long k0 = 0; k0 < n_steps; k0 += window)
+    for (long k0 = k_start; k0 < n_steps; k0 += window)
       {
         const long k1 = std::min(n_steps, k0 + window);
         if (max_step_halvings > 0)
@@ -279,6 +346,20 @@ namespace myocem::studies
         if (every > 0 && k1 % every == 0)
           sample(t);
         progress.update(t);
+        if (checkpoint_every > 0)
+          {
+            // On a signal a checkpoint here, off the schedule: unlike the
+            // muscle's, the fibers' state is the whole state of the run.
+            const bool stop = termination_requested(comm);
+            if (stop || k1 % checkpoint_every == 0)
+              checkpoint(k1);
+            if (stop && k1 < n_steps)
+              {
+                std::ostringstream message;
+                message << "stopped by a signal at t = " << t << " ms; go on with --restart from the checkpoint there";
+                throw Interrupted(message.str());
+              }
+          }
       }
     progress.finish(end_time_ms);
     if (context.is_root())

@@ -1,4 +1,5 @@
 #include <myocem/base/checkpoint.h>
+#include <myocem/base/collective.h>
 #include <myocem/base/input_error.h>
 #include <myocem/base/output_directory.h>
 #include <myocem/base/parameter_file.h>
@@ -25,68 +26,6 @@
 
 namespace myocem::studies
 {
-  namespace
-  {
-    /// Doubles as hex floats, exactly: "0x1.8p+1 0x1p-3 ...".
-    std::string exact_numbers(const std::vector<double> &values)
-    {
-      std::string text;
-      char        buffer[40];
-      for (const double v : values)
-        {
-          std::snprintf(buffer, sizeof(buffer), "%a", v);
-          text += (text.empty() ? "" : " ") + std::string(buffer);
-        }
-      return text;
-    }
-
-    std::vector<double> parse_exact_numbers(const std::string &text)
-    {
-      std::vector<double> values;
-      std::istringstream  in(text);
-      std::string         word;
-      while (in >> word)
-        values.push_back(std::strtod(word.c_str(), nullptr));
-      return values;
-    }
-
-    /// Pairs (a, b) as exact numbers "a b a b ...", and back.
-    std::string exact_pairs(const std::vector<std::pair<double, double>> &pairs)
-    {
-      std::vector<double> values;
-      for (const auto &[a, b] : pairs)
-        values.insert(values.end(), {a, b});
-      return exact_numbers(values);
-    }
-
-    std::vector<std::pair<double, double>> parse_exact_pairs(const std::string &text)
-    {
-      const auto                             values = parse_exact_numbers(text);
-      std::vector<std::pair<double, double>> pairs;
-      for (std::size_t i = 0; i + 1 < values.size(); i += 2)
-        pairs.emplace_back(values[i], values[i + 1]);
-      return pairs;
-    }
-
-    std::string series_entries(const std::vector<std::pair<double, std::string>> &entries)
-    {
-      std::string text;
-      for (const auto &[t, file] : entries)
-        text += (text.empty() ? "" : " ") + exact_numbers({t}) + " " + file;
-      return text;
-    }
-
-    std::vector<std::pair<double, std::string>> parse_series_entries(const std::string &text)
-    {
-      std::vector<std::pair<double, std::string>> entries;
-      std::istringstream                          in(text);
-      std::string                                 t, file;
-      while (in >> t >> file)
-        entries.emplace_back(std::strtod(t.c_str(), nullptr), file);
-      return entries;
-    }
-  } // namespace
-
   MuscleStudy::MuscleStudy()
     : model("shorten_2007_fast_heidlauf2014")
     , model_type_1("shorten_2007_slow_heidlauf2014")
@@ -362,8 +301,9 @@ namespace myocem::studies
         peak.restore(parse_exact_numbers(c.manifest.at("peak")));
         fibers_vtu.restore_entries(parse_series_entries(c.manifest.at("fibers_vtu")));
         body_vtu.restore_entries(parse_series_entries(c.manifest.at("body_vtu")));
-        if (context.is_root())
+        on_root_collectively(comm, [&]() {
           csv.reopen(context.output->file("timeseries.csv"), columns, std::stoul(c.manifest.at("csv_bytes")));
+        });
         if (context.log)
           *context.log << "  restarted from the checkpoint at t = " << k * dt_3d << " ms" << std::endl;
       }

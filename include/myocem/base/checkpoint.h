@@ -5,6 +5,8 @@
 
 #include <map>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace myocem
 {
@@ -40,6 +42,17 @@ namespace myocem
 
   /// Whether a termination signal reached any rank. Collective.
   bool termination_requested(MPI_Comm comm);
+
+  /// Doubles as hex floats, exactly ("0x1.8p+1 0x1p-3 ..."), for a
+  /// manifest's lines, and back.
+  std::string         exact_numbers(const std::vector<double> &values);
+  std::vector<double> parse_exact_numbers(const std::string &text);
+  /// Pairs (a, b) as exact numbers "a b a b ...", and back.
+  std::string                            exact_pairs(const std::vector<std::pair<double, double>> &pairs);
+  std::vector<std::pair<double, double>> parse_exact_pairs(const std::string &text);
+  /// The entries (time, file) of a .pvd series, and back.
+  std::string series_entries(const std::vector<std::pair<double, std::string>> &entries);
+  std::vector<std::pair<double, std::string>> parse_series_entries(const std::string &text);
 
   /// Binary packing of numbers and vectors of numbers for rank_data.
   class BinaryWriter

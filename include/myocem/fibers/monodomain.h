@@ -12,6 +12,12 @@
 #include <optional>
 #include <vector>
 
+namespace myocem
+{
+  class BinaryReader;
+  class BinaryWriter;
+} // namespace myocem
+
 namespace myocem::fibers
 {
   /**
@@ -83,6 +89,11 @@ namespace myocem::fibers
     };
     State save_state() const;
     void  restore_state(const State &state);
+    /// A State into a checkpoint's binary data, and back.
+    static void  write_state(BinaryWriter &out, const State &state);
+    static State read_state(BinaryReader &in);
+    /// Whether two States have the same fibers, nodes and states.
+    static bool same_layout(const State &a, const State &b);
 
     /// Advances every fiber by one splitting step from time @p t; with
     /// @p refinement r > 0 as 2^r splitting steps with all three time steps

@@ -33,11 +33,16 @@ namespace myocem::studies
     void        run(const RunContext &context) override;
 
   private:
+    /// Splitting steps of a window: an output interval, or 1 ms without
+    /// output; a failed window is retried, and checkpoints lie between them.
+    long window_steps() const;
+
     cell::CellModel                        model;        ///< of type II fibers
     cell::CellModel                        model_type_1; ///< of type I fibers
     cell::Stimulus                         stimulus;
     fibers::FiberParameters                fiber_parameters;
     double                                 stretch = 1, end_time_ms = 0, output_interval_ms = 0;
+    double                                 checkpoint_interval_ms = 0;
     unsigned                               max_step_halvings = 3;
     bool                                   diffusion_on_deformed = true;
   };

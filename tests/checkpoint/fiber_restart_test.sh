@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Checkpoints of the fiber study: a run killed with SIGKILL after a
+# checkpoint, or stopped with SIGTERM (exit status 4, a checkpoint where it
+# stopped), goes on with --restart and reproduces the uninterrupted run:
+# summary.json to 1e-12 relative, timeseries.csv, fibers.pvd and the last
+# VTU byte for byte.
+#   fiber_restart_test.sh MYOCEM SOURCE_DIR WORK_DIR RANKS
+set -uo pipefail
+myocem=$1 source_dir=$2 work=$3 ranks=$4
+rm -rf "$work" && mkdir -p "$work"
+source "$(dirname "$0")/helpers.sh"
+prm=$source_dir/tests/checkpoint/fibers_checkpoints.prm
+compare() { # compare WHOLE DIR
+  numdiff -q -r 1e-12 -a 1e-14 "$1/summary.json" "$2/summary.json" ||
+    { echo "$2/summary.json differs:"; diff "$1/summary.json" "$2/summary.json"; exit 1; }
+  for f in timeseries.csv fibers.pvd fibers_00020.0.vtu; do
+    cmp -s "$1/$f" "$2/$f" || { echo "$2/$f differs"; exit 1; }
+  done
+  echo "$2: reproduces the uninterrupted run"
+}
+restart() { # restart DIR: --restart, which must take the checkpoint
+  run_myocem "$prm" "$1" --restart; wait $pid || { cat "$1.log"; exit 1; }
+  grep -q "restarted from the checkpoint" "$1.log" || { echo "$1: the restart did not use the checkpoint"; cat "$1.log"; exit 1; }
+}
+
+run_myocem "$prm" "$work/whole"; wait $pid || { cat "$work/whole.log"; exit 1; }
+
+# SIGKILL after the first checkpoint (2 ms), at a moment that depends on the
+# machine's speed (possibly while a checkpoint is being written).
+run_myocem "$prm" "$work/killed"
+wait_for_step "$work/killed" 1
+sleep 0.$((RANDOM % 10))
+pkill -9 -f -- "-o $work/killed"; wait $pid 2> /dev/null
+echo "killed at checkpoint step $(sed -n 's/^step = //p' "$work/killed/checkpoint/manifest.txt")"
+[ -f "$work/killed/summary.json" ] && { echo "the killed run had finished: kill it earlier"; exit 1; }
+restart "$work/killed"
+compare "$work/whole" "$work/killed"
+
+# SIGTERM: a checkpoint at the end of the running output interval, exit 4.
+run_myocem "$prm" "$work/stopped"
+wait_for_step "$work/stopped" 1
+stop_ranks "$work/stopped"
+wait $pid; status=$?
+[ $status = 4 ] || { echo "SIGTERM: exit status $status, expected 4"; cat "$work/stopped.log"; exit 1; }
+grep -q "go on with --restart" "$work/stopped.log" || { cat "$work/stopped.log"; exit 1; }
+restart "$work/stopped"
+compare "$work/whole" "$work/stopped"
