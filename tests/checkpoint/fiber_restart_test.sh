@@ -38,10 +38,6 @@ compare "$work/whole" "$work/killed"
 
 # SIGTERM: a checkpoint at the end of the running output interval, exit 4.
 run_myocem "$prm" "$work/stopped"
-wait_for_step "$work/stopped" 1
-stop_ranks "$work/stopped"
-wait $pid; status=$?
-[ $status = 4 ] || { echo "SIGTERM: exit status $status, expected 4"; cat "$work/stopped.log"; exit 1; }
-grep -q "go on with --restart" "$work/stopped.log" || { cat "$work/stopped.log"; exit 1; }
+stop_and_expect_exit_4 "$work/stopped"
 restart "$work/stopped"
 compare "$work/whole" "$work/stopped"

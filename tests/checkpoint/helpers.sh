@@ -24,3 +24,10 @@ stop_ranks() { # stop_ranks DIR: SIGTERM to the ranks of the run writing DIR
     [ "$(cat /proc/$p/comm 2> /dev/null)" = myocem ] && kill -TERM "$p"
   done
 }
+stop_and_expect_exit_4() { # stop_and_expect_exit_4 DIR: SIGTERM after the first checkpoint, exit 4
+  wait_for_step "$1" 1
+  stop_ranks "$1"
+  wait $pid; local status=$?
+  [ $status = 4 ] || { echo "$1: SIGTERM gave exit status $status, expected 4"; cat "$1.log"; exit 1; }
+  grep -q "go on with --restart" "$1.log" || { cat "$1.log"; exit 1; }
+}

@@ -38,11 +38,7 @@ for study in force_length force_velocity; do
 
   # SIGTERM: a clean stop, exit status 4.
   run "$prm" "$work/$study-stopped"
-  wait_for_step "$work/$study-stopped" 1
-  stop_ranks "$work/$study-stopped"
-  wait $pid; status=$?
-  [ $status = 4 ] || { echo "$study SIGTERM: exit status $status, expected 4"; cat "$work/$study-stopped.log"; exit 1; }
-  grep -q "go on with --restart" "$work/$study-stopped.log" || { cat "$work/$study-stopped.log"; exit 1; }
+  stop_and_expect_exit_4 "$work/$study-stopped"
   run "$prm" "$work/$study-stopped" --restart; wait $pid || { cat "$work/$study-stopped.log"; exit 1; }
   check_restarted "$work/$study-stopped"
   compare "$work/$study-whole" "$work/$study-stopped" "$study.csv"

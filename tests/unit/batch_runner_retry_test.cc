@@ -32,15 +32,27 @@ namespace
     for (std::size_t c = 0; c < run.batch().n_cells(); ++c)
       run.batch().input(model.input_index("sarcomere length"), c) = 2.4;
   }
+
+  /// @p n cells of the extended fast model with Heun at 5e-4 ms, up to
+  /// @p halvings halvings, at the optimal length.
+  struct HeunBeyondItsLimit
+  {
+    HeunBeyondItsLimit(const std::size_t n, const unsigned halvings)
+      : run(model, TimeIntegrator::Scheme::heun, 5e-4, n)
+    {
+      set_length(run, model);
+      run.set_step_retry(halvings);
+    }
+    const CellModel model{"shorten_2007_fast_heidlauf2014"};
+    BatchRunner     run;
+    Recorder        observer;
+  };
 } // namespace
 
 TEST(BatchRunnerRetry, ARetriedWindowStartsAgainAtHalfTheStepAndKeepsIt)
 {
-  const CellModel model("shorten_2007_fast_heidlauf2014");
-  BatchRunner     run(model, TimeIntegrator::Scheme::heun, 5e-4, 2);
-  set_length(run, model);
-  run.set_step_retry(3);
-  Recorder observer;
+  HeunBeyondItsLimit heun(2, 3);
+  auto &[model, run, observer] = heun;
   run.advance(5, twitch, observer);
   EXPECT_EQ(run.step_halvings(), 1u);
   EXPECT_EQ(run.last_failure().state, model.state_index_by_name("razumova/Ca_1"));
@@ -70,11 +82,8 @@ TEST(BatchRunnerRetry, ARetriedWindowStartsAgainAtHalfTheStepAndKeepsIt)
 
 TEST(BatchRunnerRetry, SpentHalvingsLeaveTheBatchAtTheLastGoodState)
 {
-  const CellModel model("shorten_2007_fast_heidlauf2014");
-  BatchRunner     run(model, TimeIntegrator::Scheme::heun, 5e-4, 1);
-  set_length(run, model);
-  run.set_step_retry(0);
-  Recorder observer;
+  HeunBeyondItsLimit heun(1, 0);
+  auto &[model, run, observer] = heun;
   try
     {
       run.advance(5, twitch, observer);

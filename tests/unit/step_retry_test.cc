@@ -16,6 +16,7 @@
 #include <string>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -58,6 +59,47 @@ namespace
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, dir / "out", read(dir / "log")};
   }
 
+  // The run of @p rescued_prm is rescued by one halving (the log names the
+  // failure by @p failure) and gives the summary numbers @p keys of the run
+  // of @p halved_prm (at the halved step from the start) to 1e-5 relative.
+  void expect_rescue(const std::string &name, const std::string &rescued_prm, const std::string &halved_prm,
+                     const std::string &failure, const std::vector<std::string> &keys)
+  {
+    const StudyRun rescued = run(name + "_rescued", rescued_prm);
+    ASSERT_EQ(rescued.status, 0) << rescued.log;
+    EXPECT_EQ(summary_number(rescued.out / "summary.json", "step_halvings"), 1);
+    EXPECT_NE(rescued.log.find(failure), std::string::npos) << rescued.log;
+    const StudyRun halved = run(name + "_halved", halved_prm);
+    ASSERT_EQ(halved.status, 0) << halved.log;
+    for (const auto &key : keys)
+      {
+        const double a = summary_number(rescued.out / "summary.json", key);
+        const double b = summary_number(halved.out / "summary.json", key);
+        EXPECT_NEAR(a, b, 1e-5 * std::fabs(b)) << key;
+      }
+  }
+
+  // A run that failed: exit status 3, no summary, a last_good_state.txt
+  // and a message that @p pattern matches, whose groups 1 and 2 are the
+  // time of the failure and the last good time: within the 0.1 ms window
+  // before it. Returns the last good time (NaN if there was no match).
+  double expect_failure(const StudyRun &failed, const std::string &pattern)
+  {
+    EXPECT_EQ(failed.status, 3) << failed.log;
+    EXPECT_FALSE(fs::exists(failed.out / "summary.json"));
+    EXPECT_TRUE(fs::exists(failed.out / "last_good_state.txt"));
+    std::smatch m;
+    if (!std::regex_search(failed.log, m, std::regex(pattern)))
+      {
+        ADD_FAILURE() << "no match of " << pattern << " in " << failed.log;
+        return std::nan("");
+      }
+    const double t_bad = std::stod(m[1]), t_good = std::stod(m[2]);
+    EXPECT_GT(t_bad, t_good);
+    EXPECT_LE(t_bad, t_good + 0.1 + 1e-12);
+    return t_good;
+  }
+
   std::string single_cell(const std::string &dt, const unsigned halvings)
   {
     return "set Study type = single cell\n"
@@ -91,36 +133,17 @@ namespace
 
 TEST(StepRetry, SingleCellHeunBeyondItsLimitGoesOnAtHalfTheStep)
 {
-  const StudyRun rescued = run("cell_rescued", single_cell("5e-4", 3));
-  ASSERT_EQ(rescued.status, 0) << rescued.log;
-  EXPECT_EQ(summary_number(rescued.out / "summary.json", "step_halvings"), 1);
-  EXPECT_NE(rescued.log.find("is not finite"), std::string::npos) << rescued.log;
-  const StudyRun halved = run("cell_halved", single_cell("2.5e-4", 0));
-  ASSERT_EQ(halved.status, 0) << halved.log;
-  for (const char *key : {"peak_Vm_mV", "peak_Ca1_uM", "peak_A2_uM", "time_of_peak_A2_ms"})
-    {
-      const double a = summary_number(rescued.out / "summary.json", key);
-      const double b = summary_number(halved.out / "summary.json", key);
-      EXPECT_NEAR(a, b, 1e-5 * std::fabs(b)) << key;
-    }
+  expect_rescue("cell", single_cell("5e-4", 3), single_cell("2.5e-4", 0), "is not finite",
+                {"peak_Vm_mV", "peak_Ca1_uM", "peak_A2_uM", "time_of_peak_A2_ms"});
 }
 
 TEST(StepRetry, SingleCellWithoutHalvingsStopsWithTheLastGoodState)
 {
-  const StudyRun failed = run("cell_failed", single_cell("5e-4", 0));
-  EXPECT_EQ(failed.status, 3) << failed.log;
   // The message names the state, the time of the failure and the last good
   // time, which lies within the output interval before it.
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(failed.log, m,
-                                std::regex("state '[a-z_]*/Ca_1' is not finite at t = ([0-9.]+) ms.*"
-                                           "last_good_state.txt at t = ([0-9.]+) ms are written")))
-    << failed.log;
-  const double t_bad = std::stod(m[1]), t_good = std::stod(m[2]);
-  EXPECT_GT(t_bad, t_good);
-  EXPECT_LE(t_bad, t_good + 0.1 + 1e-12);
-  EXPECT_FALSE(fs::exists(failed.out / "summary.json"));
-  ASSERT_TRUE(fs::exists(failed.out / "last_good_state.txt"));
+  const StudyRun failed = run("cell_failed", single_cell("5e-4", 0));
+  const double   t_good = expect_failure(failed, "state '[a-z_]*/Ca_1' is not finite at t = ([0-9.]+) ms.*"
+                                                 "last_good_state.txt at t = ([0-9.]+) ms are written");
   // The timeseries ends at the last good state, all finite.
   const std::string csv  = read(failed.out / "timeseries.csv");
   const auto        last = csv.rfind('\n', csv.size() - 2);
@@ -130,17 +153,8 @@ TEST(StepRetry, SingleCellWithoutHalvingsStopsWithTheLastGoodState)
 
 TEST(StepRetry, FiberHeunBeyondItsLimitGoesOnAtHalfTheSteps)
 {
-  const StudyRun rescued = run("fiber_rescued", fiber("1e-3", "5e-4", 2));
-  ASSERT_EQ(rescued.status, 0) << rescued.log;
-  EXPECT_EQ(summary_number(rescued.out / "summary.json", "step_halvings"), 1);
-  const StudyRun halved = run("fiber_halved", fiber("5e-4", "2.5e-4", 0));
-  ASSERT_EQ(halved.status, 0) << halved.log;
-  for (const char *key : {"conduction_velocity_m_per_s", "activation_time_at_end_ms"})
-    {
-      const double a = summary_number(rescued.out / "summary.json", key);
-      const double b = summary_number(halved.out / "summary.json", key);
-      EXPECT_NEAR(a, b, 1e-5 * std::fabs(b)) << key;
-    }
+  expect_rescue("fiber", fiber("1e-3", "5e-4", 2), fiber("5e-4", "2.5e-4", 0), "is not finite",
+                {"conduction_velocity_m_per_s", "activation_time_at_end_ms"});
 }
 
 TEST(StepRetry, FiberWithoutHalvingsNamesStateNodeAndPosition)
@@ -165,37 +179,18 @@ TEST(StepRetry, FiberWithoutHalvingsNamesStateNodeAndPosition)
 // run of gamma (100 Hz), which goes on at 2.5e-4 ms, and so does the twitch.
 TEST(StepRetry, HalfSarcomereHeunBeyondItsLimitGoesOnAtHalfTheStep)
 {
-  const StudyRun rescued = run("half_sarcomere_rescued", half_sarcomere_twitch("5e-4", 3));
-  ASSERT_EQ(rescued.status, 0) << rescued.log;
-  EXPECT_EQ(summary_number(rescued.out / "summary.json", "step_halvings"), 1);
-  EXPECT_NE(rescued.log.find("is not finite at t = 2.522 ms"), std::string::npos) << rescued.log;
-  const StudyRun halved = run("half_sarcomere_halved", half_sarcomere_twitch("2.5e-4", 0));
-  ASSERT_EQ(halved.status, 0) << halved.log;
-  for (const char *key : {"twitch_rise_time_ms", "peak_gamma", "B_max_uM_um"})
-    {
-      const double a = summary_number(rescued.out / "summary.json", key);
-      const double b = summary_number(halved.out / "summary.json", key);
-      EXPECT_NEAR(a, b, 1e-5 * std::fabs(b)) << key;
-    }
+  expect_rescue("half_sarcomere", half_sarcomere_twitch("5e-4", 3), half_sarcomere_twitch("2.5e-4", 0),
+                "is not finite at t = 2.522 ms", {"twitch_rise_time_ms", "peak_gamma", "B_max_uM_um"});
 }
 
 TEST(StepRetry, HalfSarcomereWithoutHalvingsStopsWithTheLastGoodState)
 {
   const StudyRun failed = run("half_sarcomere_failed", half_sarcomere_twitch("5e-4", 0));
-  EXPECT_EQ(failed.status, 3) << failed.log;
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(failed.log, m,
-                                std::regex("nu = 3.4, theta = 1000: the calibration run of gamma .*: state "
-                                           "'razumova/Ca_1' of cell 0 is not finite at t = ([0-9.]+) ms .*"
-                                           "last good state at t = ([0-9.]+) ms is written to "
-                                           "last_good_state.txt")))
-    << failed.log;
-  EXPECT_GT(std::stod(m[1]), std::stod(m[2]));
-  EXPECT_LE(std::stod(m[1]), std::stod(m[2]) + 0.1 + 1e-12);
-  EXPECT_FALSE(fs::exists(failed.out / "summary.json"));
+  expect_failure(failed, "nu = 3.4, theta = 1000: the calibration run of gamma .*: state 'razumova/Ca_1' of "
+                         "cell 0 is not finite at t = ([0-9.]+) ms .*last good state at t = ([0-9.]+) ms is "
+                         "written to last_good_state.txt");
   // The state file is one the single-cell study can start from (the input
   // is accepted and the run ends at its end time).
-  ASSERT_TRUE(fs::exists(failed.out / "last_good_state.txt"));
   const StudyRun resumed =
     run("half_sarcomere_resumed",
         "set Study type = single cell\nsubsection Cell model\n  set Model = shorten_2007_fast_heidlauf2014\n"
