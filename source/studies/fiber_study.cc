@@ -274,15 +274,18 @@ namespace myocem::studies
       {
         const Checkpoint c = read_checkpoint(context.output->path(), comm);
         BinaryReader     in(c.rank_data);
-        if (in.get<unsigned long>() != groups.size())
-          throw InputError("the checkpoint in " + context.output->path() + " holds other fibers");
-        for (auto &g : groups)
+        bool             same = in.get<unsigned long>() == groups.size();
+        std::vector<fibers::MonodomainSolver::State> states;
+        for (std::size_t i = 0; i < groups.size() && same; ++i)
           {
-            const auto state = fibers::MonodomainSolver::read_state(in);
-            if (!fibers::MonodomainSolver::same_layout(state, g.solver->save_state()))
-              throw InputError("the checkpoint in " + context.output->path() + " holds other fibers");
-            g.solver->restore_state(state);
+            states.push_back(fibers::MonodomainSolver::read_state(in));
+            same = fibers::MonodomainSolver::same_layout(states.back(), groups[i].solver->save_state());
           }
+        // Decided together, so that no rank waits for one that threw.
+        if (dealii::Utilities::MPI::min(int(same), comm) == 0)
+          throw InputError("the checkpoint in " + context.output->path() + " holds other fibers");
+        for (std::size_t i = 0; i < groups.size(); ++i)
+          groups[i].solver->restore_state(states[i]);
         k_start  = c.step;
         halvings = std::stoul(c.manifest.at("halvings"));
         vtu.restore_entries(parse_series_entries(c.manifest.at("fibers_vtu")));
