@@ -15,3 +15,12 @@ target_link_libraries(parameter_file_fuzzer ${MYOCEM_LIBRARY})
 target_compile_options(parameter_file_fuzzer PRIVATE -fsanitize=fuzzer,address -O1 -g)
 target_link_options(parameter_file_fuzzer PRIVATE -fsanitize=fuzzer,address)
 set_target_properties(parameter_file_fuzzer PROPERTIES CXX_STANDARD 17)
+
+# The CellML reader and generator (Python) in an embedded interpreter whose
+# line coverage goes to libFuzzer (cellml_fuzzer.cc); it links libpython.
+find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Embed)
+add_executable(cellml_fuzzer cellml_fuzzer.cc)
+target_compile_definitions(cellml_fuzzer PRIVATE MYOCEM_SOURCE_DIR="${MYOCEM_SOURCE_DIR}")
+target_link_libraries(cellml_fuzzer Python3::Python)
+target_compile_options(cellml_fuzzer PRIVATE -fsanitize=fuzzer,address -O1 -g)
+target_link_options(cellml_fuzzer PRIVATE -fsanitize=fuzzer,address)

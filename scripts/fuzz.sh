@@ -4,8 +4,9 @@
 # parameters: the libFuzzer target fuzz/parameter_file_fuzzer (clang,
 #   AddressSanitizer), built against BUILD_DIR (default build/), seeded with
 #   tests/fuzz/parameter_file_seeds and every shipped prm/ study;
-# cellml: tests/fuzz/cellml_fuzz.py, mutations of the seed model through the
-#   whole code generator.
+# cellml: the libFuzzer target fuzz/cellml_fuzzer (the Python code generator
+#   in an embedded interpreter, its line coverage fed to libFuzzer), seeded
+#   with tests/fuzz/cellml_seeds and the dictionary tests/fuzz/cellml.dict.
 # A crash, hang, sanitizer report or unexpected exception fails the run and
 # keeps the input.
 set -euo pipefail
@@ -13,26 +14,42 @@ source_dir=$(cd "$(dirname "$0")/.." && pwd)
 what=${1:?parameters or cellml}
 seconds=${2:-60}
 build=${3:-$source_dir/build}
+build_fuzzers() {
+  fuzz_build=$build/fuzz
+  # The system's Python to embed (not one that a version manager put first
+  # on PATH), where there is one.
+  local python=()
+  [ -x /usr/bin/python3 ] && python=(-DPython3_EXECUTABLE=/usr/bin/python3)
+  cmake -S "$source_dir/fuzz" -B "$fuzz_build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release \
+    -DMYOCEM_SOURCE_DIR="$source_dir" -DMYOCEM_BUILD_DIR="$build" "${python[@]}" > "$fuzz_build.log" 2>&1 ||
+    { cat "$fuzz_build.log"; exit 1; }
+  cmake --build "$fuzz_build" --target "$1" >> "$fuzz_build.log" 2>&1 || { tail -50 "$fuzz_build.log"; exit 1; }
+  work=$(mktemp -d)
+  trap 'rm -rf "$work"' EXIT
+  mkdir -p "$work/corpus" "$build/fuzz-artifacts"
+  cd "$work"
+}
+# libFuzzer's options of both targets; its progress lines are left out.
+run_fuzzer() { # run_fuzzer TARGET [libFuzzer options and corpus directories]
+  local target=$1; shift
+  "$fuzz_build/$target" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=4096 -close_fd_mask=1 \
+    -print_final_stats=1 -artifact_prefix="$build/fuzz-artifacts/$target-" "$work/corpus" "$@" 2>&1 |
+    grep -v "^INFO\|^#[0-9]" | tail -20
+  return "${PIPESTATUS[0]}"
+}
 case $what in
   parameters)
-    fuzz_build=$build/fuzz
-    cmake -S "$source_dir/fuzz" -B "$fuzz_build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release \
-      -DMYOCEM_SOURCE_DIR="$source_dir" -DMYOCEM_BUILD_DIR="$build" > "$fuzz_build.log" 2>&1 ||
-      { cat "$fuzz_build.log"; exit 1; }
-    cmake --build "$fuzz_build" >> "$fuzz_build.log" 2>&1 || { tail -50 "$fuzz_build.log"; exit 1; }
-    work=$(mktemp -d)
-    trap 'rm -rf "$work"' EXIT
-    mkdir -p "$work/corpus" "$build/fuzz-artifacts"
-    cd "$work"
+    build_fuzzers parameter_file_fuzzer
     # OpenMPI's own allocations at exit are not ours to chase.
     export ASAN_OPTIONS=detect_leaks=0
-    "$fuzz_build/parameter_file_fuzzer" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=4096 \
-      -close_fd_mask=1 -print_final_stats=1 -artifact_prefix="$build/fuzz-artifacts/" \
-      "$work/corpus" "$source_dir/tests/fuzz/parameter_file_seeds" "$source_dir/prm/cell" \
-      "$source_dir/prm/fibers" "$source_dir/prm/mechanics" "$source_dir/prm/paper" 2>&1 | grep -v "^INFO\|^#[0-9]" | tail -20
+    run_fuzzer parameter_file_fuzzer "$source_dir/tests/fuzz/parameter_file_seeds" "$source_dir/prm/cell" \
+      "$source_dir/prm/fibers" "$source_dir/prm/mechanics" "$source_dir/prm/paper"
     ;;
   cellml)
-    python3 "$source_dir/tests/fuzz/cellml_fuzz.py" --seconds "$seconds" --keep "$build/fuzz-artifacts/cellml"
+    build_fuzzers cellml_fuzzer
+    # The interpreter's own allocations at exit are not ours to chase.
+    export ASAN_OPTIONS=detect_leaks=0
+    run_fuzzer cellml_fuzzer -dict="$source_dir/tests/fuzz/cellml.dict" "$source_dir/tests/fuzz/cellml_seeds"
     ;;
   *) echo "fuzz.sh: parameters or cellml, not '$what'"; exit 2 ;;
 esac

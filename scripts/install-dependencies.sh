@@ -12,7 +12,7 @@ packages=(
   libopenblas0-pthread
   python3 gnuplot-nox
   paraview python3-paraview xvfb procps
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev python3-dev
 )
 
 missing=()

@@ -123,14 +123,16 @@ add_test(NAME checkpoint/sequence_restart
     ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/sequence 1)
 set_tests_properties(checkpoint/sequence_restart PROPERTIES LABELS checkpoint TIMEOUT 900)
 
-# Short fuzz runs (scripts/fuzz.sh): the parameter reader with libFuzzer
-# (clang, AddressSanitizer) and the CellML reader with mutation fuzzing.
+# Short fuzz runs (scripts/fuzz.sh) of the libFuzzer targets (clang,
+# AddressSanitizer): the parameter reader, and the CellML reader and code
+# generator in an embedded Python interpreter. They build in the same tree,
+# so they do not run at the same time.
 find_program(CLANGXX clang++)
 if(CLANGXX)
-  add_test(NAME fuzz/parameter_file COMMAND ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh parameters 60 ${CMAKE_BINARY_DIR})
-  set_tests_properties(fuzz/parameter_file PROPERTIES LABELS fuzz TIMEOUT 600)
+  foreach(target parameters cellml)
+    add_test(NAME fuzz/${target} COMMAND ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh ${target} 60 ${CMAKE_BINARY_DIR})
+    set_tests_properties(fuzz/${target} PROPERTIES LABELS fuzz TIMEOUT 600 RESOURCE_LOCK fuzz_build)
+  endforeach()
 else()
-  message(WARNING "clang++ not found: the libFuzzer test is left out (scripts/install-dependencies.sh installs it)")
+  message(WARNING "clang++ not found: the fuzz tests are left out (scripts/install-dependencies.sh installs it)")
 endif()
-add_test(NAME fuzz/cellml COMMAND ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh cellml 60 ${CMAKE_BINARY_DIR})
-set_tests_properties(fuzz/cellml PROPERTIES LABELS fuzz TIMEOUT 300)

@@ -105,14 +105,14 @@ class Errors(unittest.TestCase):
             Model(write(simple_model(cell_math=bad)))
 
     def test_derivative_by_an_undeclared_variable(self):
-        # Found by tests/fuzz/cellml_fuzz.py: was a KeyError.
+        # Found by the mutation fuzzer that fuzz/cellml_fuzzer replaced: was a KeyError.
         bad = ('<apply><eq/><apply><diff/><bvar><ci>tme</ci></bvar><ci>y</ci></apply>'
                '<apply><minus/><ci>k</ci></apply></apply>')
         with self.assertRaisesRegex(CellMLError, "with respect to undeclared variable 'tme'"):
             Model(write(simple_model(cell_math=bad)))
 
     def test_nul_in_a_file_name(self):
-        # Found by tests/fuzz/cellml_fuzz.py: was a ValueError from open().
+        # Found by the mutation fuzzer that fuzz/cellml_fuzzer replaced: was a ValueError.
         with self.assertRaisesRegex(CellMLError, "not a usable file name"):
             Model("hod\x00gkin.cellml")
 
@@ -137,7 +137,44 @@ class Errors(unittest.TestCase):
             cellml_to_cpp.RoleMap(f.name)
 
 
+    def test_unit_exponent_not_a_number(self):
+        # Found by fuzz/cellml_fuzzer: was a ValueError from float().
+        text = simple_model().replace('units="second" exponent="-1"', 'units="second" exponent="-:"')
+        with self.assertRaisesRegex(CellMLError, "the exponent '-:' of a unit in units 'per_ms' is not a number"):
+            Model(write(text))
+
+    def test_units_factor_out_of_range(self):
+        text = simple_model().replace('units="second" exponent="-1"', 'units="second" exponent="-1e9"')
+        with self.assertRaisesRegex(CellMLError, "the factor of units 'per_ms' is not a finite"):
+            Model(write(text))
+
+    def test_rational_number_with_zero_denominator(self):
+        bad = ('<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar><ci>y</ci></apply>'
+               '<cn type="rational" cellml:units="per_ms">1<sep/>0</cn></apply>')
+        with self.assertRaisesRegex(CellMLError, "cannot read number <cn type='rational'>"):
+            Model(write(simple_model(cell_math=bad)))
+
+    def test_role_map_not_utf8_names_the_line(self):
+        # Found by fuzz/cellml_fuzzer: was a UnicodeDecodeError.
+        f = tempfile.NamedTemporaryFile("wb", suffix=".roles", delete=False)
+        f.write(b"model = x.cellml\nname = t\ndescription = caf\xe9\n")
+        f.close()
+        with self.assertRaisesRegex(CellMLError, r"\.roles:3: not UTF-8 text \(byte 0xe9\)"):
+            cellml_to_cpp.RoleMap(f.name)
+
+
 class Expressions(unittest.TestCase):
+    def test_constants_that_python_cannot_fold_are_left_to_the_compiled_code(self):
+        # Python raises (or turns complex) where C gives inf or NaN: such
+        # constants stay expressions instead of stopping the generator.
+        self.assertEqual(ex.power(ex.num(-8.0), ex.num(1 / 3))[0], "pow")
+        self.assertEqual(ex.power(ex.num(0.0), ex.num(-1.0))[0], "pow")
+        self.assertEqual(ex.power(ex.num(10.0), ex.num(400.0))[0], "pow")
+        self.assertEqual(ex.call("exp", ex.num(1e4))[0], "call")
+        self.assertEqual(ex.call("log", ex.num(-1.0))[0], "call")
+        self.assertEqual(ex.power(ex.num(2.0), ex.num(3.0)), ex.num(8.0))
+        self.assertEqual(ex.call("exp", ex.num(0.0)), ex.num(1.0))
+
     def test_folding(self):
         x = ("var", "x")
         self.assertEqual(ex.mul(ex.num(1.0), x), x)

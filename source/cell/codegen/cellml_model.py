@@ -9,6 +9,7 @@ an error.  Only the standard library is used so that the build needs nothing
 beyond Python 3.
 """
 
+import math
 import xml.etree.ElementTree as ET
 
 CELLML_NS = ("http://www.cellml.org/cellml/1.0#", "http://www.cellml.org/cellml/1.1#")
@@ -118,11 +119,17 @@ class UnitSystem:
                     p = int(prefix)
                 except ValueError:
                     raise CellMLError(f"{self.filename}: unknown prefix '{prefix}' in units '{name}'")
-            exponent = float(unit.get("exponent", "1"))
-            multiplier = float(unit.get("multiplier", "1"))
-            if float(unit.get("offset", "0")) != 0.0:
+            exponent = self._attribute_number(unit, "exponent", "1", name)
+            multiplier = self._attribute_number(unit, "multiplier", "1", name)
+            if self._attribute_number(unit, "offset", "0", name) != 0.0:
                 raise CellMLError(f"{self.filename}: units '{name}' have an offset, which is not supported")
-            factor *= multiplier * (ufactor * 10.0 ** p) ** exponent
+            try:
+                factor *= multiplier * (ufactor * 10.0 ** p) ** exponent
+            except (OverflowError, ZeroDivisionError):
+                factor = math.inf
+            if not (isinstance(factor, float) and math.isfinite(factor) and factor != 0.0):
+                raise CellMLError(f"{self.filename}: the factor of units '{name}' is not a finite, "
+                                  "nonzero real number")
             for b in _BASE:
                 dims[b] = dims.get(b, 0.0) + exponent * udims.get(b, 0.0)
             for b, e in udims.items():
@@ -131,6 +138,14 @@ class UnitSystem:
         result = (factor, dims)
         self.cache[key] = result
         return result
+
+    def _attribute_number(self, unit, attribute, default, name):
+        text = unit.get(attribute, default)
+        try:
+            return float(text)
+        except ValueError:
+            raise CellMLError(f"{self.filename}: the {attribute} '{text}' of a unit in units '{name}' "
+                              "is not a number")
 
 
 def _same_dimension(a, b):

@@ -47,10 +47,15 @@ class RoleMap:
         self.parameters = []
         self.implicit = []
         try:
-            with open(path, encoding="utf-8") as f:
-                text = f.read().splitlines()
+            with open(path, "rb") as f:
+                raw_bytes = f.read()
         except OSError as e:
             raise CellMLError(f"{path}: cannot be read: {e.strerror}")
+        try:
+            text = raw_bytes.decode("utf-8").splitlines()
+        except UnicodeDecodeError as e:
+            line = raw_bytes.count(b"\n", 0, e.start) + 1
+            raise CellMLError(f"{path}:{line}: not UTF-8 text (byte 0x{raw_bytes[e.start]:02x})")
         for lineno, raw in enumerate(text, 1):
             line = raw.split("#", 1)[0].strip()
             if not line:

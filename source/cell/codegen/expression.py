@@ -151,7 +151,7 @@ def _parse_cn(element, where):
             return float(parts[0].strip())
         if kind == "rational":
             return float(parts[0].strip()) / float(parts[1].strip())
-    except (ValueError, IndexError):
+    except (ValueError, IndexError, OverflowError, ZeroDivisionError):
         pass
     raise CellMLError(f"{where}: cannot read number <cn type='{kind}'>{''.join(parts).strip()}</cn>")
 
@@ -226,9 +226,13 @@ def div(a, b):
     if is_num(a, 0.0):
         return NUM_ZERO
     if is_num(a) and is_num(b) and b[1] != 0.0:
-        return num(a[1] / b[1])
+        folded = _folded(lambda: a[1] / b[1])
+        if folded is not None:
+            return folded
     if is_num(b) and b[1] != 0.0:
-        return mul(num(1.0 / b[1]), a)
+        inverse = _folded(lambda: 1.0 / b[1])
+        if inverse is not None:
+            return mul(inverse, a)
     return ("div", a, b)
 
 
@@ -238,14 +242,30 @@ def power(a, b):
     if is_num(b, 0.0):
         return NUM_ONE
     if is_num(a) and is_num(b):
-        return num(a[1] ** b[1])
+        folded = _folded(lambda: a[1] ** b[1])
+        if folded is not None:
+            return folded
     return ("pow", a, b)
 
 
 def call(f, a):
     if is_num(a) and f in ("exp", "log", "sqrt", "fabs", "log10"):
-        return num(getattr(math, f)(a[1]))
+        folded = _folded(lambda: getattr(math, f)(a[1]))
+        if folded is not None:
+            return folded
     return ("call", f, (a,))
+
+
+def _folded(compute):
+    """num() of a constant folded in Python, or None where Python's
+    arithmetic stops but C's goes on (overflow, a pole, a domain error, a
+    complex power): the expression is then left to the compiled code, which
+    gives inf or NaN as C does."""
+    try:
+        value = compute()
+    except (OverflowError, ZeroDivisionError, ValueError):
+        return None
+    return num(value) if isinstance(value, float) else None
 
 
 def piecewise(pieces, otherwise):
