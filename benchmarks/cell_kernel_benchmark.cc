@@ -6,6 +6,7 @@
 // Counters: ns_per_cell_step (per core; the benchmark is single-threaded) and
 // bytes_per_cell_step (the arrays that one step streams through memory, as
 // counted from the scheme: states, stage values and derivatives).
+#include <myocem/cell/batch_runner.h>
 #include <myocem/cell/cell_model.h>
 #include <myocem/cell/time_integrator.h>
 
@@ -120,6 +121,57 @@ namespace
     step_benchmark(state, TimeIntegrator::Scheme::semi_implicit, 10, "shorten_2007_fast_heidlauf2014");
   }
 
+  // The extended model's semi-implicit step through cell::BatchRunner, as
+  // the half-sarcomere study runs it: with its retry (every state of every
+  // cell checked after each step, the batch copied at each 0.1 ms window's
+  // start) against the same steps of the integrator alone
+  // (BM_ExtendedSemiImplicitStep): the price of the check.
+  void BM_BatchRunnerSemiImplicitStep(benchmark::State &state)
+  {
+    const CellModel   model("shorten_2007_fast_heidlauf2014");
+    const std::size_t n = state.range(0);
+    BatchRunner       run(model, TimeIntegrator::Scheme::semi_implicit, 1e-4, n);
+    for (std::size_t c = 0; c < n; ++c)
+      run.batch().input(model.input_index("sarcomere length"), c) = 2.4;
+    run.set_step_retry(3);
+    const Stimulus none = Stimulus::from_times(0, 0.5, {});
+    for (auto _ : state)
+      {
+        run.advance(run.time() + 0.1, none); // one window of 1000 steps
+        benchmark::ClobberMemory();
+      }
+    state.counters["ns_per_cell_step"] = benchmark::Counter(static_cast<double>(state.iterations()) * n * 1000 * 1e-9,
+                                                            benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  }
+
+  // What the runner did before it checked anything: the stimulus of the
+  // step's middle set in every cell, then the step.
+  void BM_UncheckedStepLoop(benchmark::State &state)
+  {
+    const CellModel   model("shorten_2007_fast_heidlauf2014");
+    const std::size_t n = state.range(0);
+    CellBatch         batch(n, model.n_states(), model.n_inputs());
+    batch.set_all(model.initial_state());
+    for (std::size_t c = 0; c < n; ++c)
+      batch.input(model.input_index("sarcomere length"), c) = 2.4;
+    TimeIntegrator integrator(model, TimeIntegrator::Scheme::semi_implicit, n);
+    const Stimulus none = Stimulus::from_times(0, 0.5, {});
+    double         t    = 0;
+    for (auto _ : state)
+      {
+        for (int i = 0; i < 1000; ++i, t += 1e-4)
+          {
+            const double I = none.current(t + 0.5e-4);
+            for (std::size_t c = 0; c < n; ++c)
+              batch.input(0, c) = I;
+            integrator.step(batch, t, 1e-4);
+          }
+        benchmark::ClobberMemory();
+      }
+    state.counters["ns_per_cell_step"] = benchmark::Counter(static_cast<double>(state.iterations()) * n * 1000 * 1e-9,
+                                                            benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  }
+
   // The same model integrated cell by cell: each cell's states contiguous
   // (array of structures) and the kernel called once per cell, as a plain
   // scalar loop would do.
@@ -162,7 +214,9 @@ BENCHMARK(BM_GeneratedHeunStep)->Arg(64)->Arg(1000)->Arg(10000)->Arg(100000);
 BENCHMARK(BM_GeneratedRushLarsenStep)->Arg(1000)->Arg(10000)->Arg(100000);
 BENCHMARK(BM_GeneratedSemiImplicitStep)->Arg(1000)->Arg(10000)->Arg(100000);
 BENCHMARK(BM_ExtendedHeunStep)->Arg(1000)->Arg(10000);
-BENCHMARK(BM_ExtendedSemiImplicitStep)->Arg(1000)->Arg(10000);
+BENCHMARK(BM_ExtendedSemiImplicitStep)->Arg(22)->Arg(1000)->Arg(10000);
+BENCHMARK(BM_BatchRunnerSemiImplicitStep)->Arg(22)->Arg(1000);
+BENCHMARK(BM_UncheckedStepLoop)->Arg(22)->Arg(1000);
 BENCHMARK(BM_CellByCellHeunStep)->Arg(1000)->Arg(10000);
 
 BENCHMARK_MAIN();

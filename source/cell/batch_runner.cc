@@ -1,6 +1,8 @@
 #include <myocem/cell/batch_runner.h>
 #include <myocem/cell/generated_model.h>
 
+#include <cstdint>
+#include <cstring>
 #include <ostream>
 #include <sstream>
 
@@ -35,7 +37,28 @@ namespace myocem::cell
     return y;
   }
 
-  bool BatchRunner::step(const double ts, const Stimulus &stimulus)
+  namespace
+  {
+    /// Whether the first @p n of each of @p rows rows of @p y (stride
+    /// @p ld) are finite: a double is NaN or infinite exactly when its
+    /// exponent bits are all set. An OR over integers, which the compiler
+    /// vectorizes without reassociating floating-point sums.
+    bool all_finite(const double *y, const unsigned rows, const std::size_t ld, const std::size_t n)
+    {
+      constexpr std::uint64_t exponent = 0x7ff0000000000000ull;
+      std::uint64_t           bad      = 0;
+      for (unsigned k = 0; k < rows; ++k)
+        for (std::size_t c = 0; c < n; ++c)
+          {
+            std::uint64_t bits;
+            std::memcpy(&bits, y + k * ld + c, sizeof bits);
+            bad |= static_cast<std::uint64_t>((bits & exponent) == exponent);
+          }
+      return bad == 0;
+    }
+  } // namespace
+
+  bool BatchRunner::step(const double ts, const Stimulus &stimulus, const bool check)
   {
     const std::size_t parts = std::size_t(1) << halvings;
     const double      h     = dt / parts;
@@ -47,25 +70,24 @@ namespace myocem::cell
         for (std::size_t c = 0; c < n; ++c)
           cells.input(0, c) = I;
         integrator.step(cells, tp, h);
-        // One pass over all states: x - x is 0 for finite x and NaN for
-        // NaN and +-Inf, so the sum is finite exactly when every state is.
-        double sum = 0;
-        for (unsigned k = 0; k < model.n_states(); ++k)
-          {
-            const double *y = cells.y() + k * cells.ld();
-            for (std::size_t c = 0; c < n; ++c)
-              sum += y[c] - y[c];
-          }
-        if (std::isfinite(sum))
-          continue;
-        for (unsigned k = 0; k < model.n_states(); ++k)
-          for (std::size_t c = 0; c < n; ++c)
-            if (!std::isfinite(cells.state(k, c)))
-              {
-                failure = {k, c, tp + h, t_start};
-                return false;
-              }
+        if (check && !record_failure(tp + h))
+          return false;
       }
+    return true;
+  }
+
+  bool BatchRunner::record_failure(const double time)
+  {
+    const std::size_t n = cells.n_cells();
+    if (all_finite(cells.y(), model.n_states(), cells.ld(), n))
+      return true;
+    for (unsigned k = 0; k < model.n_states(); ++k)
+      for (std::size_t c = 0; c < n; ++c)
+        if (!std::isfinite(cells.state(k, c)))
+          {
+            failure = {k, c, time, t_start};
+            return false;
+          }
     return true;
   }
 

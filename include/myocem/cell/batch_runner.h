@@ -48,8 +48,9 @@ namespace myocem::cell
    * held over each step at its value in the middle of the step.
    *
    * Retry with smaller steps: the steps go in windows (0.1 ms by default).
-   * When a state of any cell becomes NaN or infinite, the batch goes back to
-   * the window's start, together with its inputs and the observer (see
+   * When a state of any cell is NaN or infinite at a window's end, the
+   * window is done again with every substep checked to find where it arose,
+   * and the batch goes back to the window's start, together with its inputs and the observer (see
    * advance()), and goes on with each step of dt taken as two substeps,
    * up to max_step_halvings times in all. The smaller step is kept for the
    * rest of the run: an explicit scheme beyond its stability limit grows an
@@ -131,9 +132,13 @@ namespace myocem::cell
       void window_done() {}
     };
 
-    /// One step of dt from @p ts in 2^halvings substeps; false (and the
-    /// failure recorded) if a state stopped being finite.
-    bool step(double ts, const Stimulus &stimulus);
+    /// One step of dt from @p ts in 2^halvings substeps; with @p check,
+    /// false (and the failure recorded) as soon as a state stops being
+    /// finite.
+    bool step(double ts, const Stimulus &stimulus, bool check);
+    /// Whether all states are finite; if not, records the first one that
+    /// is not as the failure at @p time.
+    bool record_failure(double time);
     void save_window_start();
     void restore_window_start();
     /// Halves the step or, with the halvings spent, throws BatchFailure.
@@ -170,15 +175,25 @@ namespace myocem::cell
         const Observer observer_start = observer;
         for (;;)
           {
-            bool ok = true;
-            for (long i = w0; i < w1 && ok; ++i)
-              if ((ok = step(t0 + i * dt, stimulus)))
-                {
-                  t = t0 + (i + 1) * dt;
-                  observer.step(t);
-                }
-            if (ok)
+            // The states are checked at the window's end only: a state that
+            // is NaN or infinite stays so in every scheme (each updates y
+            // by adding to it), so none is missed, and the check costs one
+            // pass per window instead of one per step.
+            for (long i = w0; i < w1; ++i)
+              {
+                step(t0 + i * dt, stimulus, false);
+                t = t0 + (i + 1) * dt;
+                observer.step(t);
+              }
+            if (record_failure(t))
               break;
+            // Found: the window again, the same way (a copy of the observer
+            // sets the same inputs), checked at every substep to locate the
+            // failure, which is then retried or reported.
+            restore_window_start();
+            Observer probe = observer_start;
+            for (long i = w0; i < w1 && step(t0 + i * dt, stimulus, true); ++i)
+              probe.step(t0 + (i + 1) * dt);
             restore_window_start();
             observer = observer_start;
             halve_or_throw();
