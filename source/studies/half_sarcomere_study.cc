@@ -219,15 +219,7 @@ namespace myocem::studies
   void HalfSarcomereStudy::advance(cell::BatchRunner &run, const double t_end, const cell::Stimulus &stim,
                                    Observer &observer)
   {
-    try
-      {
-        run.advance(t_end, stim, observer);
-      }
-    catch (const cell::BatchFailure &)
-      {
-        step_halvings = run.step_halvings();
-        throw;
-      }
+    run.advance(t_end, stim, observer);
     step_halvings = run.step_halvings();
   }
 

@@ -57,7 +57,7 @@ namespace myocem::cell
    * oscillation that returns at the larger step. The observer still sees
    * the steps of dt, so its samples do not change with the halvings. When
    * the halvings are spent, the batch is left at the window's start (the
-   * last good state) and NumericalFailure names the time, state and cell.
+   * last good state) and BatchFailure names the time, state and cell.
    */
   class BatchRunner
   {
