@@ -27,6 +27,20 @@ namespace myocem
 
     extern "C" void on_termination(int signal) { termination_signal = signal; }
 
+    /// A test hook: with MYOCEM_TEST_KILL_IN_CHECKPOINT=N in the
+    /// environment, the process kills itself (SIGKILL) in the middle of
+    /// writing its N-th checkpoint, after every rank's file is written and
+    /// before the manifest names them, the moment at which a checkpoint is
+    /// most exposed; tests/checkpoint/fiber_restart_test.sh restarts from
+    /// what it leaves.
+    void maybe_die_while_writing()
+    {
+      static const char   *kill_at = std::getenv("MYOCEM_TEST_KILL_IN_CHECKPOINT");
+      static unsigned long written = 0;
+      if (kill_at && ++written == std::strtoul(kill_at, nullptr, 10))
+        std::raise(SIGKILL);
+    }
+
     unsigned long read_checkpoint_step(const fs::path &dir)
     {
       std::ifstream in(dir / "manifest.txt");
@@ -48,6 +62,7 @@ namespace myocem
     MPI_Barrier(comm);
     write_file_atomically(rank_file(dir, rank, checkpoint.step), checkpoint.rank_data);
     MPI_Barrier(comm); // every rank's file is complete before the manifest names it
+    maybe_die_while_writing();
     std::string previous;
     if (rank == 0)
       {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Checkpoints of the fiber study: a run killed with SIGKILL after a
-# checkpoint, or stopped with SIGTERM (exit status 4, a checkpoint where it
-# stopped), goes on with --restart and reproduces the uninterrupted run:
+# checkpoint or while writing one, or stopped with SIGTERM (exit status 4, a
+# checkpoint where it stopped), goes on with --restart and reproduces the
+# uninterrupted run:
 # summary.json to 1e-12 relative, timeseries.csv, fibers.pvd and the last
 # VTU byte for byte.
 #   fiber_restart_test.sh MYOCEM SOURCE_DIR WORK_DIR RANKS
@@ -35,6 +36,20 @@ echo "killed at checkpoint step $(sed -n 's/^step = //p' "$work/killed/checkpoin
 [ -f "$work/killed/summary.json" ] && { echo "the killed run had finished: kill it earlier"; exit 1; }
 restart "$work/killed"
 compare "$work/whole" "$work/killed"
+
+# Killed while writing its third checkpoint (6 ms), when the new rank files
+# are complete and the manifest still names the second (a test hook in
+# base/checkpoint.cc): the restart takes the second, at 4 ms.
+export MYOCEM_TEST_KILL_IN_CHECKPOINT=3
+run_myocem "$prm" "$work/killed_writing"; wait $pid 2> /dev/null
+unset MYOCEM_TEST_KILL_IN_CHECKPOINT
+step=$(sed -n 's/^step = //p' "$work/killed_writing/checkpoint/manifest.txt")
+[ "$step" = 2000 ] || { echo "killed while writing: the manifest names step '$step', expected 2000"; exit 1; }
+ls "$work/killed_writing/checkpoint/"*step-3000* > /dev/null ||
+  { echo "killed while writing: the files of step 3000 were not written"; exit 1; }
+restart "$work/killed_writing"
+grep -q "restarted from the checkpoint at t = 4 ms" "$work/killed_writing.log" || { cat "$work/killed_writing.log"; exit 1; }
+compare "$work/whole" "$work/killed_writing"
 
 # SIGTERM: a checkpoint at the end of the running output interval, exit 4.
 run_myocem "$prm" "$work/stopped"
