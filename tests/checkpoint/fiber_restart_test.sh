@@ -51,6 +51,25 @@ restart "$work/killed_writing"
 grep -q "restarted from the checkpoint at t = 4 ms" "$work/killed_writing.log" || { cat "$work/killed_writing.log"; exit 1; }
 compare "$work/whole" "$work/killed_writing"
 
+# A run whose step was halved (Heun beyond its limit, as in the regression
+# test fibers_heun_retry), killed while writing its checkpoint at 5 ms,
+# after the halving: the restart goes on at the halved steps.
+retry_prm=$work/heun_retry.prm
+sed 's/^\( *set Maximum step halvings.*\)$/\1\n  set Checkpoint interval = 0.5/' \
+  "$source_dir/tests/regression/fibers_heun_retry.prm" > "$retry_prm"
+run_myocem "$retry_prm" "$work/retry_whole"; wait $pid || { cat "$work/retry_whole.log"; exit 1; }
+export MYOCEM_TEST_KILL_IN_CHECKPOINT=10
+run_myocem "$retry_prm" "$work/retry_killed"; wait $pid 2> /dev/null
+unset MYOCEM_TEST_KILL_IN_CHECKPOINT
+grep -q "^halvings = 1" "$work/retry_killed/checkpoint/manifest.txt" ||
+  { echo "the checkpoint after the halving does not hold it"; cat "$work/retry_killed/checkpoint/manifest.txt"; exit 1; }
+run_myocem "$retry_prm" "$work/retry_killed" --restart; wait $pid || { cat "$work/retry_killed.log"; exit 1; }
+grep -q "restarted from the checkpoint at t = 4.5 ms" "$work/retry_killed.log" || { cat "$work/retry_killed.log"; exit 1; }
+numdiff -q -r 1e-12 -a 1e-14 "$work/retry_whole/summary.json" "$work/retry_killed/summary.json" ||
+  { echo "the restart after a halving differs"; diff "$work/retry_whole/summary.json" "$work/retry_killed/summary.json"; exit 1; }
+cmp -s "$work/retry_whole/timeseries.csv" "$work/retry_killed/timeseries.csv" || { echo "retry: timeseries.csv differs"; exit 1; }
+echo "$work/retry_killed: reproduces the uninterrupted run with its halving"
+
 # SIGTERM: a checkpoint at the end of the running output interval, exit 4.
 run_myocem "$prm" "$work/stopped"
 stop_and_expect_exit_4 "$work/stopped"
