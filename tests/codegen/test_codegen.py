@@ -136,7 +136,6 @@ class Errors(unittest.TestCase):
         with self.assertRaisesRegex(CellMLError, r"\.roles:3: unknown key 'membrane potentail'"):
             cellml_to_cpp.RoleMap(f.name)
 
-
     def test_unit_exponent_not_a_number(self):
         # Found by fuzz/cellml_fuzzer: was a ValueError from float().
         text = simple_model().replace('units="second" exponent="-1"', 'units="second" exponent="-:"')
