@@ -18,11 +18,19 @@ namespace
 {
   const char *model_name = "shorten_2007_fast";
 
+  /// ns_per_cell_step of a benchmark whose iterations each take
+  /// @p cell_steps_per_iteration cell-steps.
+  void set_ns_per_cell_step(benchmark::State &state, const double cell_steps_per_iteration)
+  {
+    state.counters["ns_per_cell_step"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * cell_steps_per_iteration * 1e-9,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  }
+
   void set_counters(benchmark::State &state, std::size_t n_cells, double arrays_per_step, unsigned n_states)
   {
     const double cell_steps = static_cast<double>(state.iterations()) * n_cells;
-    state.counters["ns_per_cell_step"] =
-      benchmark::Counter(cell_steps * 1e-9, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+    set_ns_per_cell_step(state, static_cast<double>(n_cells));
     state.counters["bytes_per_cell_step"] = arrays_per_step * n_states * sizeof(double);
     state.SetItemsProcessed(static_cast<int64_t>(cell_steps));
   }
@@ -140,8 +148,7 @@ namespace
         run.advance(run.time() + 0.1, none); // one window of 1000 steps
         benchmark::ClobberMemory();
       }
-    state.counters["ns_per_cell_step"] = benchmark::Counter(static_cast<double>(state.iterations()) * n * 1000 * 1e-9,
-                                                            benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+    set_ns_per_cell_step(state, 1000.0 * n);
   }
 
   // What the runner did before it checked anything: the stimulus of the
@@ -168,8 +175,7 @@ namespace
           }
         benchmark::ClobberMemory();
       }
-    state.counters["ns_per_cell_step"] = benchmark::Counter(static_cast<double>(state.iterations()) * n * 1000 * 1e-9,
-                                                            benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+    set_ns_per_cell_step(state, 1000.0 * n);
   }
 
   // The same model integrated cell by cell: each cell's states contiguous

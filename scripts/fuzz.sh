@@ -6,7 +6,9 @@
 #   tests/fuzz/parameter_file_seeds and every shipped prm/ study;
 # cellml: the libFuzzer target fuzz/cellml_fuzzer (the Python code generator
 #   in an embedded interpreter, its line coverage fed to libFuzzer), seeded
-#   with tests/fuzz/cellml_seeds and the dictionary tests/fuzz/cellml.dict.
+#   with tests/fuzz/cellml_seeds, the shipped Hodgkin & Huxley model
+#   (cellml_fuzz_target.py --write-seeds) and the dictionary
+#   tests/fuzz/cellml.dict.
 # A crash, hang, sanitizer report or unexpected exception fails the run and
 # keeps the input.
 set -euo pipefail
@@ -49,7 +51,9 @@ case $what in
     build_fuzzers cellml_fuzzer
     # The interpreter's own allocations at exit are not ours to chase.
     export ASAN_OPTIONS=detect_leaks=0
-    run_fuzzer cellml_fuzzer -dict="$source_dir/tests/fuzz/cellml.dict" "$source_dir/tests/fuzz/cellml_seeds"
+    python3 "$source_dir/tests/fuzz/cellml_fuzz_target.py" --write-seeds "$work/seeds"
+    run_fuzzer cellml_fuzzer -dict="$source_dir/tests/fuzz/cellml.dict" "$work/seeds" \
+      "$source_dir/tests/fuzz/cellml_seeds"
     ;;
   *) echo "fuzz.sh: parameters or cellml, not '$what'"; exit 2 ;;
 esac

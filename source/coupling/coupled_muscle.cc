@@ -374,8 +374,12 @@ namespace myocem::coupling
     State        state = snapshot(); // the layout: sizes and the body's parallel vector
     if (in.get<unsigned long>() != state.fibers.size())
       throw InputError("the checkpoint holds another set of fibers");
-    for (auto &f : state.fibers)
-      f = fibers::MonodomainSolver::read_state(in);
+    for (std::size_t g = 0; g < state.fibers.size(); ++g)
+      {
+        state.fibers[g] = fibers::MonodomainSolver::read_state(in);
+        if (!groups[g].solver->fits(state.fibers[g]))
+          throw InputError("the checkpoint holds another set of fibers");
+      }
     state.lambda.resize(in.get<unsigned long>());
     state.increment.resize(state.lambda.size());
     for (std::size_t i = 0; i < state.lambda.size(); ++i)

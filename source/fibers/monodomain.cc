@@ -156,18 +156,24 @@ namespace myocem::fibers
     return state;
   }
 
-  bool MonodomainSolver::same_layout(const State &a, const State &b)
+  bool MonodomainSolver::fits(const State &state) const
   {
-    const auto same = [](const std::vector<std::vector<double>> &x, const std::vector<std::vector<double>> &y) {
-      if (x.size() != y.size())
+    const auto same_sizes = [](const std::vector<std::vector<double>> &a,
+                               const std::vector<std::vector<double>> &b) {
+      if (a.size() != b.size())
         return false;
-      for (std::size_t i = 0; i < x.size(); ++i)
-        if (x[i].size() != y[i].size())
+      for (std::size_t i = 0; i < a.size(); ++i)
+        if (a[i].size() != b[i].size())
           return false;
       return true;
     };
-    return same(a.y, b.y) && same(a.inputs, b.inputs) && same(a.element_lengths, b.element_lengths) &&
-           same(a.activation, b.activation);
+    if (state.y.size() != batches.size() || state.inputs.size() != batches.size())
+      return false;
+    for (std::size_t f = 0; f < batches.size(); ++f)
+      if (state.y[f].size() != std::size_t(model.n_states()) * batches[f]->ld() ||
+          state.inputs[f].size() != std::size_t(model.n_inputs()) * batches[f]->ld())
+        return false;
+    return same_sizes(state.element_lengths, element_lengths) && same_sizes(state.activation, activation);
   }
 
   double MonodomainSolver::membrane_potential(const std::size_t f, const std::size_t node) const

@@ -279,7 +279,7 @@ namespace myocem::studies
         for (std::size_t i = 0; i < groups.size() && same; ++i)
           {
             states.push_back(fibers::MonodomainSolver::read_state(in));
-            same = fibers::MonodomainSolver::same_layout(states.back(), groups[i].solver->save_state());
+            same = groups[i].solver->fits(states.back());
           }
         // Decided together, so that no rank waits for one that threw.
         if (dealii::Utilities::MPI::min(int(same), comm) == 0)

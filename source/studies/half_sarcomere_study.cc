@@ -15,6 +15,7 @@
 #include <cmath>
 #include <ostream>
 #include <sstream>
+#include <utility>
 
 namespace myocem::studies
 {
@@ -263,11 +264,7 @@ namespace myocem::studies
     cell::BatchRunner run(m, scheme, dt_ms, 1);
     set_retry(run, context);
     run.batch().input(m.input_index("sarcomere length"), 0) = sarcomere_length_um;
-    struct Unobserved
-    {
-      void step(double) {}
-      void window_done() {}
-    } none;
+    cell::BatchRunner::NoObserver none;
     try
       {
         advance(run, isometric_ms, tetanus(0, isometric_ms), none);
@@ -385,32 +382,43 @@ namespace myocem::studies
 
   namespace
   {
+    /// Rows of a table held back until their window has succeeded: an
+    /// observer's copy taken at a window's start holds none, so a retried
+    /// window drops those of its failed try.
+    struct PendingRows
+    {
+      io::TimeseriesWriter            *csv;
+      std::vector<std::vector<double>> rows;
+
+      void add(std::vector<double> row) { rows.push_back(std::move(row)); }
+      void write()
+      {
+        for (const auto &row : rows)
+          csv->add_row(row);
+        rows.clear();
+      }
+    };
+
     /// The twitch's peak of gamma (every step) and its rows of
     /// timeseries.csv (every @p every steps, written per window).
     struct TwitchObserver
     {
-      cell::BatchRunner                *run;
-      io::TimeseriesWriter             *csv;
-      unsigned                          gamma, B, A2, Vm;
-      long                              every;
-      long                              steps = 0;
-      PeakTracker                       peak;
-      std::vector<std::vector<double>> rows;
+      cell::BatchRunner *run;
+      PendingRows        table;
+      unsigned           gamma, B, A2, Vm;
+      long               every;
+      long               steps = 0;
+      PeakTracker        peak  = {};
 
       void step(const double t)
       {
         run->evaluate_outputs();
         peak.add(t, run->output(gamma, 0));
         if (steps++ % every == 0)
-          rows.push_back({t, run->output(gamma, 0), run->output(B, 0), run->batch().state(A2, 0),
-                          run->batch().state(Vm, 0)});
+          table.add({t, run->output(gamma, 0), run->output(B, 0), run->batch().state(A2, 0),
+                     run->batch().state(Vm, 0)});
       }
-      void window_done()
-      {
-        for (const auto &row : rows)
-          csv->add_row(row);
-        rows.clear();
-      }
+      void window_done() { table.write(); }
     };
   } // namespace
 
@@ -424,15 +432,12 @@ namespace myocem::studies
     io::TimeseriesWriter csv(context.output->file("timeseries.csv"),
                              {"time_ms", "gamma", "B_uM_um", "A2_uM", "Vm_mV"});
     TwitchObserver       observer{&run,
-                            &csv,
+                            {&csv, {}},
                             m.output_index("gamma"),
                             m.output_index("B"),
                             m.state_index("A2"),
                             m.state_index("Vm"),
-                            std::max(1L, std::lround(0.1 / dt_ms)),
-                            0,
-                            PeakTracker(),
-                            {}};
+                            std::max(1L, std::lround(0.1 / dt_ms))};
     observer.step(0);
     observer.window_done();
     try
@@ -531,15 +536,14 @@ namespace myocem::studies
     /// isometric phase) and samples gamma and l_S every @p every steps.
     struct ShorteningObserver
     {
-      cell::BatchRunner                *run;
-      io::TimeseriesWriter             *csv;
-      unsigned                          length, velocity, gamma;
-      double                            isometric_ms, l0_um, dt_ms;
-      long                              every;
-      std::vector<double>               velocities; ///< per cell, um/ms
-      std::vector<double>               final_gamma;
-      long                              steps = 0;
-      std::vector<std::vector<double>> rows;
+      cell::BatchRunner  *run;
+      PendingRows         table;
+      unsigned            length, velocity, gamma;
+      double              isometric_ms, l0_um, dt_ms;
+      long                every;
+      std::vector<double> velocities; ///< per cell, um/ms
+      std::vector<double> final_gamma;
+      long                steps = 0;
 
       void step(const double t)
       {
@@ -560,14 +564,9 @@ namespace myocem::studies
           row.push_back(final_gamma[c] = run->output(gamma, c));
         for (std::size_t c = 1; c < velocities.size(); ++c)
           row.push_back(run->batch().input(length, c));
-        rows.push_back(row);
+        table.add(std::move(row));
       }
-      void window_done()
-      {
-        for (const auto &row : rows)
-          csv->add_row(row);
-        rows.clear();
-      }
+      void window_done() { table.write(); }
     };
   } // namespace
 
@@ -596,9 +595,9 @@ namespace myocem::studies
     std::vector<double> velocities{0.0};
     for (double f : shortening_fractions)
       velocities.push_back(-f * vmax);
-    ShorteningObserver observer{&run,   &csv, length, velocity, gamma, isometric_ms, sarcomere_length_um,
-                                dt_ms, std::max(1L, std::lround(0.5 / dt_ms)), velocities,
-                                std::vector<double>(n), 0, {}};
+    ShorteningObserver observer{&run,         {&csv, {}}, length, velocity, gamma, isometric_ms, sarcomere_length_um,
+                                dt_ms,        std::max(1L, std::lround(0.5 / dt_ms)), velocities,
+                                std::vector<double>(n)};
     try
       {
         advance(run, end, tetanus(0, end), observer);

@@ -88,28 +88,28 @@ class Inputs(unittest.TestCase):
 
 
 class Errors(unittest.TestCase):
+    def assert_model_refused(self, text, message):
+        with self.assertRaisesRegex(CellMLError, message):
+            Model(write(text))
+
     def test_not_xml(self):
-        with self.assertRaisesRegex(CellMLError, "not well-formed XML"):
-            Model(write("<model><component></model>"))
+        self.assert_model_refused("<model><component></model>", "not well-formed XML")
 
     def test_unsupported_operator_names_the_element(self):
         bad = ('<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar><ci>y</ci></apply>'
                '<apply><csymbol/><ci>k</ci></apply></apply>')
-        with self.assertRaisesRegex(CellMLError, "component 'c'.*<csymbol>"):
-            Model(write(simple_model(cell_math=bad)))
+        self.assert_model_refused(simple_model(cell_math=bad), "component 'c'.*<csymbol>")
 
     def test_undeclared_variable(self):
         bad = ('<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar><ci>y</ci></apply>'
                '<ci>nope</ci></apply>')
-        with self.assertRaisesRegex(CellMLError, "undeclared variable 'nope'"):
-            Model(write(simple_model(cell_math=bad)))
+        self.assert_model_refused(simple_model(cell_math=bad), "undeclared variable 'nope'")
 
     def test_derivative_by_an_undeclared_variable(self):
         # Found by the mutation fuzzer that fuzz/cellml_fuzzer replaced: was a KeyError.
         bad = ('<apply><eq/><apply><diff/><bvar><ci>tme</ci></bvar><ci>y</ci></apply>'
                '<apply><minus/><ci>k</ci></apply></apply>')
-        with self.assertRaisesRegex(CellMLError, "with respect to undeclared variable 'tme'"):
-            Model(write(simple_model(cell_math=bad)))
+        self.assert_model_refused(simple_model(cell_math=bad), "with respect to undeclared variable 'tme'")
 
     def test_nul_in_a_file_name(self):
         # Found by the mutation fuzzer that fuzz/cellml_fuzzer replaced: was a ValueError.
@@ -118,8 +118,7 @@ class Errors(unittest.TestCase):
 
     def test_undefined_units(self):
         text = simple_model().replace('units="per_ms" initial_value', 'units="furlongs" initial_value')
-        with self.assertRaisesRegex(CellMLError, "units 'furlongs' are not defined"):
-            Model(write(text))
+        self.assert_model_refused(text, "units 'furlongs' are not defined")
 
     def test_algebraic_loop(self):
         other = ('<component name="d"><variable name="a" units="V"/><variable name="b" units="V"/>'
@@ -129,37 +128,35 @@ class Errors(unittest.TestCase):
         with self.assertRaisesRegex(CellMLError, "algebraic loop"):
             System(m, [], [])
 
-    def test_role_map_unknown_key_names_the_line(self):
-        f = tempfile.NamedTemporaryFile("w", suffix=".roles", delete=False)
-        f.write("model = x.cellml\nname = t\nmembrane potentail = c/y\n")
+    def assert_role_map_refused(self, content, message):
+        f = tempfile.NamedTemporaryFile("wb", suffix=".roles", delete=False)
+        f.write(content)
         f.close()
-        with self.assertRaisesRegex(CellMLError, r"\.roles:3: unknown key 'membrane potentail'"):
+        with self.assertRaisesRegex(CellMLError, message):
             cellml_to_cpp.RoleMap(f.name)
+
+    def test_role_map_unknown_key_names_the_line(self):
+        self.assert_role_map_refused(b"model = x.cellml\nname = t\nmembrane potentail = c/y\n",
+                                     r"\.roles:3: unknown key 'membrane potentail'")
 
     def test_unit_exponent_not_a_number(self):
         # Found by fuzz/cellml_fuzzer: was a ValueError from float().
         text = simple_model().replace('units="second" exponent="-1"', 'units="second" exponent="-:"')
-        with self.assertRaisesRegex(CellMLError, "the exponent '-:' of a unit in units 'per_ms' is not a number"):
-            Model(write(text))
+        self.assert_model_refused(text, "the exponent '-:' of a unit in units 'per_ms' is not a number")
 
     def test_units_factor_out_of_range(self):
         text = simple_model().replace('units="second" exponent="-1"', 'units="second" exponent="-1e9"')
-        with self.assertRaisesRegex(CellMLError, "the factor of units 'per_ms' is not a finite"):
-            Model(write(text))
+        self.assert_model_refused(text, "the factor of units 'per_ms' is not a finite")
 
     def test_rational_number_with_zero_denominator(self):
         bad = ('<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar><ci>y</ci></apply>'
                '<cn type="rational" cellml:units="per_ms">1<sep/>0</cn></apply>')
-        with self.assertRaisesRegex(CellMLError, "cannot read number <cn type='rational'>"):
-            Model(write(simple_model(cell_math=bad)))
+        self.assert_model_refused(simple_model(cell_math=bad), "cannot read number <cn type='rational'>")
 
     def test_role_map_not_utf8_names_the_line(self):
         # Found by fuzz/cellml_fuzzer: was a UnicodeDecodeError.
-        f = tempfile.NamedTemporaryFile("wb", suffix=".roles", delete=False)
-        f.write(b"model = x.cellml\nname = t\ndescription = caf\xe9\n")
-        f.close()
-        with self.assertRaisesRegex(CellMLError, r"\.roles:3: not UTF-8 text \(byte 0xe9\)"):
-            cellml_to_cpp.RoleMap(f.name)
+        self.assert_role_map_refused(b"model = x.cellml\nname = t\ndescription = caf\xe9\n",
+                                     r"\.roles:3: not UTF-8 text \(byte 0xe9\)")
 
 
 class Expressions(unittest.TestCase):

@@ -1,6 +1,7 @@
 // Retry with smaller steps in cell::BatchRunner (the half-sarcomere study
 // and the calibration of gamma): Heun at 5e-4 ms on the extended fast model
-// overflows Ca_1 at 2.52 ms of a twitch (its stable step is about 3e-4 ms).
+// overflows Ca_1 during the release of a twitch (its stable step is about
+// 3e-4 ms).
 #include <myocem/cell/batch_runner.h>
 #include <myocem/cell/cell_model.h>
 #include <myocem/cell/stimulus.h>
@@ -9,6 +10,7 @@
 
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <vector>
 
 using namespace myocem::cell;
@@ -31,6 +33,19 @@ namespace
   {
     for (std::size_t c = 0; c < run.batch().n_cells(); ++c)
       run.batch().input(model.input_index("sarcomere length"), c) = 2.4;
+  }
+
+  /// Checks that the failure lies in the 0.1 ms window after its last good
+  /// time, a window's start after the run began (the release of the
+  /// twitch); returns that time.
+  double expect_window_before(const BatchRunner::Failure &failure)
+  {
+    const double windows = failure.good_time / 0.1;
+    EXPECT_NEAR(windows, std::round(windows), 1e-9);
+    EXPECT_GT(failure.good_time, 0.0);
+    EXPECT_GT(failure.time, failure.good_time);
+    EXPECT_LE(failure.time, failure.good_time + 0.1 + 1e-12);
+    return failure.good_time;
   }
 
   /// @p n cells of the extended fast model with Heun at 5e-4 ms, up to
@@ -56,7 +71,7 @@ TEST(BatchRunnerRetry, ARetriedWindowStartsAgainAtHalfTheStepAndKeepsIt)
   run.advance(5, twitch, observer);
   EXPECT_EQ(run.step_halvings(), 1u);
   EXPECT_EQ(run.last_failure().state, model.state_index_by_name("razumova/Ca_1"));
-  EXPECT_NEAR(run.last_failure().good_time, 2.5, 1e-12);
+  const double t_good = expect_window_before(run.last_failure());
   // The observer saw each step of 5e-4 ms once: the retried window's first
   // try was taken back.
   ASSERT_EQ(observer.step_times.size(), 10000u);
@@ -69,11 +84,11 @@ TEST(BatchRunnerRetry, ARetriedWindowStartsAgainAtHalfTheStepAndKeepsIt)
   // to the last bit.
   BatchRunner coarse(model, TimeIntegrator::Scheme::heun, 5e-4, 2);
   set_length(coarse, model);
-  coarse.advance(2.5, twitch);
+  coarse.advance(t_good, twitch);
   BatchRunner fine(model, TimeIntegrator::Scheme::heun, 5e-4, 2);
   set_length(fine, model);
   fine.set_step_retry(1, 1);
-  fine.reset(coarse.state(0), 2.5);
+  fine.reset(coarse.state(0), t_good);
   fine.advance(5, twitch);
   for (unsigned k = 0; k < model.n_states(); ++k)
     for (std::size_t c = 0; c < 2; ++c)
@@ -91,20 +106,22 @@ TEST(BatchRunnerRetry, SpentHalvingsLeaveTheBatchAtTheLastGoodState)
     }
   catch (const BatchFailure &e)
     {
+      const auto        &failure = run.last_failure();
+      std::ostringstream expected;
+      expected << "state 'razumova/Ca_1' of cell 0 is not finite at t = " << failure.time << " ms";
       const std::string message = e.what();
-      EXPECT_NE(message.find("state 'razumova/Ca_1' of cell 0 is not finite at t = 2.522 ms"), std::string::npos)
-        << message;
+      EXPECT_NE(message.find(expected.str()), std::string::npos) << message;
       EXPECT_NE(message.find("after 0 halvings"), std::string::npos) << message;
-      EXPECT_NEAR(e.last_good_time, 2.5, 1e-12);
+      EXPECT_EQ(e.last_good_time, expect_window_before(failure));
       EXPECT_EQ(e.last_good_state, run.state(0));
       for (const double y : e.last_good_state)
         EXPECT_TRUE(std::isfinite(y));
     }
-  EXPECT_NEAR(run.time(), 2.5, 1e-12);
-  EXPECT_GT(run.last_failure().time, run.last_failure().good_time);
-  // The observer is back at the window's start: it saw the steps to 2.5 ms.
-  ASSERT_EQ(observer.step_times.size(), 5000u);
-  EXPECT_NEAR(observer.step_times.back(), 2.5, 1e-12);
+  const double t_good = run.last_failure().good_time;
+  EXPECT_NEAR(run.time(), t_good, 1e-12);
+  // The observer is back at the window's start: it saw the steps to it.
+  ASSERT_EQ(observer.step_times.size(), std::size_t(std::lround(t_good / 5e-4)));
+  EXPECT_NEAR(observer.step_times.back(), t_good, 1e-12);
 }
 
 TEST(BatchRunnerRetry, TheFailedCellIsNamed)

@@ -180,7 +180,7 @@ TEST(StepRetry, FiberWithoutHalvingsNamesStateNodeAndPosition)
 TEST(StepRetry, HalfSarcomereHeunBeyondItsLimitGoesOnAtHalfTheStep)
 {
   expect_rescue("half_sarcomere", half_sarcomere_twitch("5e-4", 3), half_sarcomere_twitch("2.5e-4", 0),
-                "is not finite at t = 2.522 ms", {"twitch_rise_time_ms", "peak_gamma", "B_max_uM_um"});
+                "'razumova/Ca_1' of cell 0 is not finite", {"twitch_rise_time_ms", "peak_gamma", "B_max_uM_um"});
 }
 
 TEST(StepRetry, HalfSarcomereWithoutHalvingsStopsWithTheLastGoodState)

@@ -62,6 +62,13 @@ namespace myocem::cell
   class BatchRunner
   {
   public:
+    /// An observer of advance() that observes nothing.
+    struct NoObserver
+    {
+      void step(double) {}
+      void window_done() {}
+    };
+
     BatchRunner(const CellModel &model, TimeIntegrator::Scheme scheme, double dt_ms, std::size_t n_cells);
 
     /// Up to @p max_halvings halvings of the step in all, the first
@@ -126,12 +133,6 @@ namespace myocem::cell
     const Failure &last_failure() const { return failure; }
 
   private:
-    struct NoObserver
-    {
-      void step(double) {}
-      void window_done() {}
-    };
-
     /// One step of dt from @p ts in 2^halvings substeps; with @p check,
     /// false (and the failure recorded) as soon as a state stops being
     /// finite.

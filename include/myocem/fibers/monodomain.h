@@ -92,8 +92,9 @@ namespace myocem::fibers
     /// A State into a checkpoint's binary data, and back.
     static void  write_state(BinaryWriter &out, const State &state);
     static State read_state(BinaryReader &in);
-    /// Whether two States have the same fibers, nodes and states.
-    static bool same_layout(const State &a, const State &b);
+    /// Whether @p state has this solver's fibers, nodes and states (a State
+    /// read from a checkpoint, before restore_state() copies it in).
+    bool fits(const State &state) const;
 
     /// Advances every fiber by one splitting step from time @p t; with
     /// @p refinement r > 0 as 2^r splitting steps with all three time steps
