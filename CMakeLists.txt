@@ -66,7 +66,11 @@ file(GLOB_RECURSE MYOCEM_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_SOURCE_DIR}/source/mechanics/*.cc
   ${CMAKE_SOURCE_DIR}/source/coupling/*.cc
   ${CMAKE_SOURCE_DIR}/source/studies/*.cc
-  ${CMAKE_SOURCE_DIR}/source/io/*.cc)
+  ${CMAKE_SOURCE_DIR}/source/io/*.cc
+  ${CMAKE_SOURCE_DIR}/source/app/*.cc)
+# main.cc is the executable's alone; the rest of app/ (the command line and
+# the run of a study) is in the library for the tests and the fuzzers.
+list(FILTER MYOCEM_SOURCES EXCLUDE REGEX "/source/app/main\\.cc$")
 add_library(myocem SHARED ${MYOCEM_SOURCES} ${MYOCEM_GENERATED_SOURCES})
 target_include_directories(myocem PUBLIC ${CMAKE_SOURCE_DIR}/include)
 deal_ii_setup_target(myocem)

@@ -4,7 +4,7 @@
 // checks). Every input must end in success or a clear InputError; a crash,
 // a hang or a sanitizer report is a bug. ParameterFile is compiled into the
 // target so that libFuzzer sees its coverage.
-#include <myocem/base/application.h>
+#include <myocem/app/application.h>
 #include <myocem/base/input_error.h>
 
 #include <deal.II/base/mpi.h>

@@ -3,7 +3,8 @@
 #   scripts/fuzz.sh parameters|cellml [SECONDS] [BUILD_DIR]
 # parameters: the libFuzzer target fuzz/parameter_file_fuzzer (clang,
 #   AddressSanitizer), built against BUILD_DIR (default build/), seeded with
-#   tests/fuzz/parameter_file_seeds and every shipped prm/ study;
+#   tests/fuzz/parameter_file_seeds, every shipped prm/ study and inputs
+#   with lines of 10^5-10^6 characters and deep nesting (-max_len 1 MiB);
 # cellml: the libFuzzer target fuzz/cellml_fuzzer (the Python code generator
 #   in an embedded interpreter, its line coverage fed to libFuzzer), seeded
 #   with tests/fuzz/cellml_seeds, the shipped Hodgkin & Huxley model
@@ -44,8 +45,20 @@ case $what in
     build_fuzzers parameter_file_fuzzer
     # OpenMPI's own allocations at exit are not ours to chase.
     export ASAN_OPTIONS=detect_leaks=0
-    run_fuzzer parameter_file_fuzzer "$source_dir/tests/fuzz/parameter_file_seeds" "$source_dir/prm/cell" \
-      "$source_dir/prm/fibers" "$source_dir/prm/mechanics" "$source_dir/prm/paper"
+    # Seeds with long lines and deep nesting, written here (too large to
+    # keep): libFuzzer mutates them within -max_len, so that the lengths at
+    # which a recursive parser or a regular expression would overflow the
+    # stack are reached in every run.
+    mkdir -p "$work/long_seeds"
+    long=$(head -c 300000 /dev/zero | tr '\0' x)
+    printf 'set %s = 1\n' "$long" > "$work/long_seeds/long_name.prm"
+    printf 'set Study type = single cell\nsubsection Time stepping\n  set End time = %s\nend\n' "$long" \
+      > "$work/long_seeds/long_value.prm"
+    printf 'set Study type = muscle\nsubsection Muscle\n  set Stretches = %s1.2\nend\n' \
+      "$(head -c 200000 /dev/zero | sed 's/\x0/1.1, /g')" > "$work/long_seeds/long_list.prm"
+    { for _ in $(seq 20000); do echo "subsection Cell model"; done; } > "$work/long_seeds/deep_nesting.prm"
+    run_fuzzer parameter_file_fuzzer -max_len=1048576 "$work/long_seeds" "$source_dir/tests/fuzz/parameter_file_seeds" \
+      "$source_dir/prm/cell" "$source_dir/prm/fibers" "$source_dir/prm/mechanics" "$source_dir/prm/paper"
     ;;
   cellml)
     build_fuzzers cellml_fuzzer

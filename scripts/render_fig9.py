@@ -1,9 +1,16 @@
 """Renders a Fig. 9-like view of a myocem muscle run: the transmembrane
 potential Vm on the fibers, over the deformed body coloured by the active
-stress gamma, at one output time. Headless, with ParaView's pvbatch:
+stress gamma, at one output time, with the outline of the body before the
+stimulus (after the prestretch) for the deformation. Headless, with
+ParaView's pvbatch:
 
     pvbatch scripts/render_fig9.py RUN_DIR [--time MS] [--output PNG]
                                            [--size WIDTH HEIGHT]
+
+gamma is coloured from 0 to its largest value over the whole series (a
+twitch reaches about 0.1, a tetanus about 1), so that the same colour means
+the same gamma in every image of a run. The deformation is drawn at true
+scale, as the fibers are (their points are the deformed positions).
 
 RUN_DIR is the output directory of a `muscle` study written with
 `Output/Output interval` > 0 (it holds body.pvd and fibers.pvd). Without
@@ -45,6 +52,16 @@ def show_scalar_bar(lut, view, display, title, x):
     display.SetScalarBarVisibility(view, True)
 
 
+def series_range(source, times, array):
+    """The range of a cell array over every time of a series."""
+    low, high = float("inf"), float("-inf")
+    for t in times:
+        source.UpdatePipeline(t)
+        a, b = source.CellData[array].GetRange()
+        low, high = min(low, a), max(high, b)
+    return low, high
+
+
 def main(argv):
     args = parse_arguments(argv)
     body_file = os.path.join(args.run_dir, "body.pvd")
@@ -72,8 +89,8 @@ def main(argv):
     except AttributeError:
         pass
 
-    # The body: the reference mesh warped by its displacement u (cm),
-    # half transparent so that the fibers inside show.
+    # The body: the reference mesh warped by its displacement u (cm), half
+    # transparent so that the fibers inside show.
     warped = pv.WarpByVector(Input=body, Vectors=["POINTS", "u"], ScaleFactor=1.0)
     # The cells come with points of their own: merge them, so that only the
     # outer surface is drawn (the inner element faces would veil the fibers).
@@ -83,12 +100,29 @@ def main(argv):
     gamma_lut = pv.GetColorTransferFunction("gamma")
     gamma_lut.ApplyPreset("Grayscale", True)
     gamma_lut.InvertTransferFunction()
-    gamma_lut.RescaleTransferFunction(0.0, 1.0)
+    low, high = series_range(body, times, "gamma")
+    top = high if high > 0 else 1.0
+    gamma_lut.RescaleTransferFunction(min(0.0, low), top)
+    gamma_lut.AutomaticRescaleRangeMode = "Never"
     body_display.Opacity = 0.3
-    show_scalar_bar(gamma_lut, view, body_display, "gamma (active stress / Pmax)", 0.12)
+    show_scalar_bar(gamma_lut, view, body_display, "gamma (series max %.3g)" % top, 0.12)
+    print("render_fig9.py: gamma coloured from %.6g to %.6g (its range over the series)" % (min(0.0, low), top))
     outline = pv.Show(pv.FeatureEdges(Input=surface), view)
     outline.DiffuseColor = outline.AmbientColor = [0.2, 0.2, 0.2]
     outline.ColorArrayName = [None, ""]
+    # The body before the stimulus, thin and grey: the contraction is the
+    # difference between the two outlines.
+    # The series held at its first output time (ForceTime): the prestretched
+    # body before the stimulus.
+    start = pv.ForceTime(Input=body)
+    start.ForcedTime = times[0]
+    start.IgnorePipelineTime = 1
+    before = pv.WarpByVector(Input=start, Vectors=["POINTS", "u"], ScaleFactor=1.0)
+    reference = pv.Show(pv.FeatureEdges(Input=pv.ExtractSurface(Input=pv.CleantoGrid(Input=before))), view)
+    reference.DiffuseColor = reference.AmbientColor = [0.6, 0.6, 0.6]
+    reference.ColorArrayName = [None, ""]
+    reference.LineWidth = 1.0
+    outline.LineWidth = 2.0
 
     # The fibers (their points are already on the deformed geometry; the tube
     # filter takes polygonal data, hence the surface), Vm in mV
@@ -102,7 +136,7 @@ def main(argv):
     vm_lut.AutomaticRescaleRangeMode = "Never"
     show_scalar_bar(vm_lut, view, fiber_display, "Vm (mV)", 0.56)
 
-    text = pv.Text(Text="t = %g ms" % time)
+    text = pv.Text(Text="t = %g ms\ngrey: the body at t = %g ms" % (time, times[0]))
     text_display = pv.Show(text, view)
     text_display.Color = [0, 0, 0]
     text_display.WindowLocation = "Upper Left Corner"

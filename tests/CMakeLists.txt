@@ -44,6 +44,26 @@ foreach(prm ${regression_prms})
 endforeach()
 
 file(GLOB error_prms ${CMAKE_CURRENT_SOURCE_DIR}/input_errors/*.prm)
+# Refused inputs too large to keep in the repository, written here: a line
+# of a million characters in an entry name and in a value (deal.II's message
+# then holds the whole line), and subsections nested 100 000 deep.
+string(REPEAT "x" 1000000 long_name)
+set(generated_errors ${CMAKE_CURRENT_BINARY_DIR}/generated_input_errors)
+file(WRITE ${generated_errors}/long_entry_name.prm
+  "# expect: long_entry_name.prm:2: no entry 'xxxxxxxxxx\nset ${long_name} = 1\n")
+file(WRITE ${generated_errors}/long_value.prm
+  "# expect: long_value.prm:4: The entry value xxxxxxxxxx\nset Study type = single cell\n"
+  "subsection Time stepping\n  set End time = ${long_name}\nend\n")
+string(REPEAT "subsection Time stepping\n" 100000 deep)
+string(REPEAT "end\n" 100000 ends)
+file(WRITE ${generated_errors}/deep_nesting.prm
+  "# expect: deep_nesting.prm:4: no subsection 'Time stepping' in subsection 'Time stepping'\n"
+  "set Study type = single cell\n${deep}${ends}")
+file(WRITE ${generated_errors}/deep_unclosed.prm
+  "# expect: deep_unclosed.prm:100002: subsection 'Time stepping' opened on line 100002 is never closed\n"
+  "set Study type = single cell\n${deep}")
+list(APPEND error_prms ${generated_errors}/long_entry_name.prm ${generated_errors}/long_value.prm
+  ${generated_errors}/deep_nesting.prm ${generated_errors}/deep_unclosed.prm)
 foreach(prm ${error_prms})
   get_filename_component(name ${prm} NAME_WE)
   add_test(NAME input_error/${name}
@@ -136,3 +156,8 @@ if(CLANGXX)
 else()
   message(WARNING "clang++ not found: the fuzz tests are left out (scripts/install-dependencies.sh installs it)")
 endif()
+
+# The layers include only the layers below them (doc/architecture.md).
+add_test(NAME layering/includes
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layers.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(layering/includes PROPERTIES LABELS layering)

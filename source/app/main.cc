@@ -1,5 +1,5 @@
 // The myocem executable: `myocem FILE.prm`, also under `mpirun -np N`.
-#include <myocem/base/application.h>
+#include <myocem/app/application.h>
 #include <myocem/base/input_error.h>
 
 #include <deal.II/base/mpi.h>

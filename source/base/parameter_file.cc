@@ -3,22 +3,30 @@
 
 #include <deal.II/base/parameter_handler.h>
 
+#include <algorithm>
+#include <cctype>
 #include <filesystem>
 #include <fstream>
-#include <regex>
+#include <set>
 #include <sstream>
 
 namespace myocem
 {
   namespace
   {
+    bool is_blank(const char c)
+    {
+      return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f' || c == '\n';
+    }
+
     std::string trim(const std::string &s)
     {
-      const auto b = s.find_first_not_of(" \t\r");
-      if (b == std::string::npos)
-        return "";
-      const auto e = s.find_last_not_of(" \t\r");
-      return s.substr(b, e - b + 1);
+      std::size_t b = 0, e = s.size();
+      while (b < e && is_blank(s[b]))
+        ++b;
+      while (e > b && is_blank(s[e - 1]))
+        --e;
+      return s.substr(b, e - b);
     }
 
     // Collapses runs of blanks, as ParameterHandler does with names.
@@ -28,7 +36,7 @@ namespace myocem
       bool        blank = false;
       for (char c : trim(s))
         {
-          if (c == ' ' || c == '\t')
+          if (is_blank(c))
             {
               blank = true;
               continue;
@@ -40,6 +48,135 @@ namespace myocem
         }
       return out;
     }
+
+    // The keywords as ParameterHandler accepts them: lower or upper case.
+    bool starts_with_keyword(const std::string &text, const char *lower, const char *upper)
+    {
+      return text.rfind(lower, 0) == 0 || text.rfind(upper, 0) == 0;
+    }
+
+    // Edit distance, ignoring case; names longer than any declared one are
+    // not compared (no suggestion is near them, and the cost stays small).
+    std::size_t edit_distance(const std::string &a, const std::string &b)
+    {
+      std::vector<std::size_t> row(b.size() + 1);
+      for (std::size_t j = 0; j <= b.size(); ++j)
+        row[j] = j;
+      for (std::size_t i = 1; i <= a.size(); ++i)
+        {
+          std::size_t diagonal = row[0];
+          row[0]               = i;
+          for (std::size_t j = 1; j <= b.size(); ++j)
+            {
+              const std::size_t above = row[j];
+              const bool        same  = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
+                                  std::tolower(static_cast<unsigned char>(b[j - 1]));
+              row[j]   = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (same ? 0 : 1)});
+              diagonal = above;
+            }
+        }
+      return row[b.size()];
+    }
+
+    // The declared name nearest to @p name, if it is near enough to be a
+    // likely misspelling: at most a third of the letters of the longer of
+    // the two (at least 2) off.
+    std::string closest_name(const std::string &name, const std::set<std::string> &candidates)
+    {
+      std::string best;
+      std::size_t best_distance = std::string::npos;
+      if (name.size() > 200)
+        return best;
+      for (const auto &c : candidates)
+        {
+          const std::size_t d = edit_distance(name, c);
+          if (d <= std::max<std::size_t>(2, std::max(name.size(), c.size()) / 3) && d < best_distance)
+            {
+              best          = c;
+              best_distance = d;
+            }
+        }
+      return best;
+    }
+
+    std::string quoted_list(const std::set<std::string> &names, const std::size_t at_most)
+    {
+      std::string out;
+      std::size_t n = 0;
+      for (const auto &name : names)
+        {
+          if (n == at_most)
+            {
+              out += ", and " + std::to_string(names.size() - at_most) + " more";
+              break;
+            }
+          out += (n++ ? ", '" : "'") + name + "'";
+        }
+      return out;
+    }
+
+    // The declared structure of a ParameterHandler: for each subsection
+    // path ("" at the top, "A/B" inside), its subsections and entries.
+    struct Declared
+    {
+      std::set<std::string> subsections, entries;
+    };
+
+    std::map<std::string, Declared> declared_structure(const dealii::ParameterHandler &prm)
+    {
+      std::stringstream printed;
+      prm.print_parameters(printed, dealii::ParameterHandler::ShortPRM);
+      std::map<std::string, Declared> tree;
+      std::vector<std::string>        path;
+      tree[""];
+      for (const auto &s : ParameterFile::scan(printed))
+        {
+          const std::string here = entry_path(path, "");
+          if (s.kind == ParameterFile::Statement::subsection)
+            {
+              tree[here].subsections.insert(s.name);
+              path.push_back(s.name);
+              tree[entry_path(path, "")];
+            }
+          else if (s.kind == ParameterFile::Statement::end && !path.empty())
+            path.pop_back();
+          else if (s.kind == ParameterFile::Statement::set)
+            tree[here].entries.insert(s.name);
+        }
+      return tree;
+    }
+
+    std::string describe(const std::vector<std::string> &path)
+    {
+      if (path.empty())
+        return "the top level";
+      std::string p = entry_path(path, "");
+      p.pop_back(); // the trailing '/'
+      return "subsection '" + p + "'";
+    }
+
+    // deal.II writes "Line <5> of file <a.prm>: ..." (one message lacks the
+    // '>'); say it the usual way, "a.prm:5: ...". Plain string operations:
+    // a message may hold a whole line of the input, of any length.
+    std::string located_message(const std::string &message, const std::string &file)
+    {
+      const std::string head = "Line <", middle = "> of file <";
+      std::size_t       digits = head.size();
+      if (message.compare(0, head.size(), head) != 0)
+        return file + ": " + message;
+      while (digits < message.size() && std::isdigit(static_cast<unsigned char>(message[digits])))
+        ++digits;
+      if (digits == head.size() || message.compare(digits, middle.size(), middle) != 0)
+        return file + ": " + message;
+      const std::string line = message.substr(head.size(), digits - head.size());
+      const std::size_t name = digits + middle.size();
+      const std::size_t closed = message.find(">:", name), colon = message.find(':', name);
+      if (closed != std::string::npos && (colon == std::string::npos || closed < colon))
+        return message.substr(name, closed - name) + ":" + line + ": " + trim(message.substr(closed + 2));
+      if (colon != std::string::npos)
+        return message.substr(name, colon - name) + ":" + line + ": " + trim(message.substr(colon + 1));
+      return file + ": " + message;
+    }
   } // namespace
 
   std::string entry_path(const std::vector<std::string> &subsections, const std::string &entry)
@@ -50,15 +187,11 @@ namespace myocem
     return path + entry;
   }
 
-  ParameterFile::ParameterFile(const std::string &filename)
-    : file(filename)
+  std::vector<ParameterFile::Statement> ParameterFile::scan(std::istream &in)
   {
-    std::ifstream in(filename);
-    if (!in)
-      throw InputError(filename + ": the parameter file cannot be opened");
-    std::vector<std::string> subsections;
-    std::string              line, logical;
-    unsigned int             number = 0, start = 0;
+    std::vector<Statement> out;
+    std::string            line, logical;
+    unsigned int           number = 0, start = 0;
     while (std::getline(in, line))
       {
         ++number;
@@ -70,26 +203,75 @@ namespace myocem
         line = trim(line);
         if (!line.empty() && line.back() == '\\')
           {
-            logical += line.substr(0, line.size() - 1) + " ";
+            line.pop_back();
+            logical += line + " ";
             continue;
           }
         logical += line;
         const std::string text = normalize(logical);
         logical.clear();
-        if (text.rfind("subsection ", 0) == 0)
-          subsections.push_back(normalize(text.substr(11)));
-        else if (text == "end" && !subsections.empty())
-          subsections.pop_back();
-        else if (text.rfind("set ", 0) == 0)
+        if (text.empty())
+          continue;
+        Statement s;
+        s.line = start;
+        if (starts_with_keyword(text, "subsection ", "SUBSECTION "))
+          {
+            s.kind = Statement::subsection;
+            s.name = normalize(text.substr(11));
+          }
+        else if (text == "end" || text == "END")
+          s.kind = Statement::end;
+        else if (starts_with_keyword(text, "set ", "SET ") && text.find('=') != std::string::npos)
           {
             const auto eq = text.find('=');
-            if (eq == std::string::npos)
-              continue; // ParameterHandler reports the malformed line
-            const std::string path = entry_path(subsections, normalize(text.substr(4, eq - 4)));
-            lines[path]            = start;
-            values[path]           = trim(text.substr(eq + 1));
+            s.kind        = Statement::set;
+            s.name        = normalize(text.substr(4, eq - 4));
+            s.value       = trim(text.substr(eq + 1));
           }
+        out.push_back(std::move(s));
       }
+    return out;
+  }
+
+  ParameterFile::ParameterFile(const std::string &filename)
+    : file(filename)
+  {
+    std::ifstream in(filename, std::ios::binary);
+    if (!in)
+      throw InputError(filename + ": the parameter file cannot be opened");
+    statements = scan(in);
+    // The nesting is checked here, before anything reads the values: an
+    // unbalanced file is refused with the line that opened what is left open.
+    std::vector<std::pair<std::string, unsigned int>> open; // name, line
+    std::vector<std::string>                          subsections;
+    for (const auto &s : statements)
+      switch (s.kind)
+        {
+          case Statement::subsection:
+            open.emplace_back(s.name, s.line);
+            subsections.push_back(s.name);
+            break;
+          case Statement::end:
+            if (open.empty())
+              throw InputError(file + ":" + std::to_string(s.line) +
+                               ": 'end' without a subsection to close");
+            open.pop_back();
+            subsections.pop_back();
+            break;
+          case Statement::set:
+            {
+              const std::string path = entry_path(subsections, s.name);
+              lines[path]            = s.line;
+              values[path]           = s.value;
+              break;
+            }
+          case Statement::other:
+            break;
+        }
+    if (!open.empty())
+      throw InputError(file + ":" + std::to_string(open.back().second) + ": subsection '" + open.back().first +
+                       "' opened on line " + std::to_string(open.back().second) +
+                       " is never closed (no 'end' for it before the end of the file)");
   }
 
   std::string ParameterFile::directory() const
@@ -117,8 +299,59 @@ namespace myocem
     return it == values.end() ? fallback : it->second;
   }
 
+  void ParameterFile::check_declared(const dealii::ParameterHandler &prm) const
+  {
+    const auto               tree = declared_structure(prm);
+    std::vector<std::string> path;
+    // An `include` brings another file's statements into the current
+    // subsection: deal.II checks those.
+    for (const auto &s : statements)
+      {
+        if (s.kind == Statement::end)
+          {
+            path.pop_back(); // balanced: the constructor checked it
+            continue;
+          }
+        if (s.kind == Statement::other)
+          continue;
+        const auto here = tree.find(entry_path(path, ""));
+        if (here == tree.end())
+          continue;
+        const Declared &d      = here->second;
+        const auto      prefix = file + ":" + std::to_string(s.line) + ": ";
+        if (s.kind == Statement::subsection)
+          {
+            if (d.subsections.count(s.name) == 0)
+              {
+                const auto  guess = closest_name(s.name, d.subsections);
+                std::string message =
+                  prefix + "no subsection '" + s.name + "' in " + describe(path) + "; ";
+                if (!guess.empty())
+                  message += "did you mean '" + guess + "'? ";
+                message += d.subsections.empty() ? std::string("there are no subsections here")
+                                                 : "the subsections here are: " + quoted_list(d.subsections, 100);
+                throw InputError(message);
+              }
+            path.push_back(s.name);
+          }
+        else if (d.entries.count(s.name) == 0)
+          {
+            const auto  guess   = closest_name(s.name, d.entries);
+            std::string message = prefix + "no entry '" + s.name + "' in " + describe(path) + "; ";
+            if (!guess.empty())
+              message += "did you mean '" + guess + "'? ";
+            message += d.entries.empty() ? std::string("there are no entries here")
+                                         : "the entries here are: " + quoted_list(d.entries, 12);
+            message += " (`myocem --print-parameters " + top_level_value("Study type", "single cell") +
+                       "` documents them)";
+            throw InputError(message);
+          }
+      }
+  }
+
   void ParameterFile::parse_into(dealii::ParameterHandler &prm) const
   {
+    check_declared(prm);
     try
       {
         prm.parse_input(file, "", /*skip_undefined=*/false, /*assert_mandatory_entries_are_found=*/true);
@@ -128,18 +361,8 @@ namespace myocem
         std::ostringstream info;
         e.print_info(info);
         std::string message = info.str();
-        for (auto &c : message)
-          if (c == '\n')
-            c = ' ';
-        message = normalize(message);
-        // deal.II writes "Line <5> of file <a.prm>: ..."; say it the usual way.
-        static const std::regex located(R"(^Line <([0-9]+)> of file <[^>]*>?:\s*(.*)$)");
-        std::smatch             match;
-        if (std::regex_match(message, match, located))
-          message = file + ":" + match[1].str() + ": " + match[2].str();
-        else
-          message = file + ": " + message;
-        throw InputError(message);
+        std::replace(message.begin(), message.end(), '\n', ' ');
+        throw InputError(located_message(normalize(message), file));
       }
   }
 

@@ -3,7 +3,9 @@ size, a body that is not background, and the colours of the Vm map on
 the fibers (both the resting blue and the depolarized red of action
 potentials), outside the scalar bars. Standard library only.
 
-    python3 check_png.py IMAGE.png WIDTH HEIGHT
+    python3 check_png.py IMAGE.png WIDTH HEIGHT [--no-vm]
+
+--no-vm: a time at which no action potential is on its way (no red).
 """
 import struct
 import sys
@@ -50,7 +52,7 @@ def read_png(path):
     return width, height, rows
 
 
-def main(path, width, height):
+def main(path, width, height, with_vm=True):
     w, h, rows = read_png(path)
     if (w, h) != (width, height):
         sys.exit("check_png: %s is %dx%d, expected %dx%d" % (path, w, h, width, height))
@@ -63,9 +65,9 @@ def main(path, width, height):
     print("check_png: %.1f %% drawn, %d blue (resting) and %d red (depolarized) pixels" % (100 * drawn, blue, red))
     if drawn < 0.03:
         sys.exit("check_png: the image is nearly empty")
-    if blue < 100 or red < 20:
+    if blue < 100 or (with_vm and red < 20):
         sys.exit("check_png: the fibers' Vm colours are missing")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]))
+    main(sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), "--no-vm" not in sys.argv[4:])

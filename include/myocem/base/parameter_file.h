@@ -1,6 +1,7 @@
 #ifndef MYOCEM_BASE_PARAMETER_FILE_H
 #define MYOCEM_BASE_PARAMETER_FILE_H
 
+#include <iosfwd>
 #include <map>
 #include <string>
 #include <vector>
@@ -40,7 +41,10 @@ namespace myocem
     /// Value of a top-level entry as written in the file, or @p fallback.
     std::string top_level_value(const std::string &entry, const std::string &fallback) const;
 
-    /// Parses the file into @p prm, turning deal.II's exceptions into an
+    /// Parses the file into @p prm. Subsections and entries that @p prm
+    /// does not declare are refused first, by name and line, with the
+    /// closest declared name suggested; deal.II's own exceptions (a value
+    /// that does not match its pattern, a line it cannot read) become an
     /// InputError naming file, line and entry.
     void parse_into(dealii::ParameterHandler &prm) const;
 
@@ -56,8 +60,33 @@ namespace myocem
     /// and can be read; throws an InputError naming the entry otherwise.
     void require_readable(const std::string &path, const std::string &resolved) const;
 
+    /// One statement of a .prm file, as ParameterHandler reads it.
+    struct Statement
+    {
+      enum Kind
+      {
+        subsection, ///< `subsection NAME`
+        end,        ///< `end`
+        set,        ///< `set NAME = VALUE`
+        other       ///< anything else (`include`, or what deal.II refuses)
+      };
+      Kind         kind = other;
+      unsigned int line = 0;  ///< where the statement starts (continued lines joined)
+      std::string  name;      ///< subsection or entry name, blanks collapsed
+      std::string  value;     ///< of `set`
+    };
+
+    /// The statements of a .prm text; comments, blank lines and
+    /// continuations (`\` at a line's end) resolved. Linear in the
+    /// length of the text, whatever its lines are like.
+    static std::vector<Statement> scan(std::istream &in);
+
   private:
+    /// Refuses what @p prm does not declare, statement by statement.
+    void check_declared(const dealii::ParameterHandler &prm) const;
+
     std::string                         file;
+    std::vector<Statement>              statements;
     std::map<std::string, unsigned int> lines;
     std::map<std::string, std::string>  values;
   };

@@ -1,4 +1,4 @@
-#include <myocem/base/application.h>
+#include <myocem/app/application.h>
 #include <myocem/base/collective.h>
 #include <myocem/base/input_error.h>
 #include <myocem/base/output_directory.h>

@@ -1,5 +1,8 @@
-#ifndef MYOCEM_BASE_APPLICATION_H
-#define MYOCEM_BASE_APPLICATION_H
+// The program layer: the command line, and the run of the study that a
+// .prm file selects. It is the one layer that knows the studies (base/ is
+// below every other layer and includes none of them).
+#ifndef MYOCEM_APP_APPLICATION_H
+#define MYOCEM_APP_APPLICATION_H
 
 #include <mpi.h>
 
