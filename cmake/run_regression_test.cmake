@@ -1,6 +1,8 @@
 # Runs myocem on PRM (on RANKS MPI ranks) into OUTPUT and compares
 # OUTPUT/summary.json with REFERENCE.summary.json using numdiff, with the
 # options in REFERENCE.numdiff if that file exists (default: -r 1e-6 -a 1e-10).
+# The exit status must be 0, or the number in REFERENCE.status if that file
+# exists (3: a run that reports a figure as null on purpose).
 file(REMOVE_RECURSE ${OUTPUT})
 if(RANKS GREATER 1)
   separate_arguments(flags UNIX_COMMAND "${MPI_FLAGS}")
@@ -9,8 +11,13 @@ else()
   set(command ${MYOCEM} ${PRM} -o ${OUTPUT})
 endif()
 execute_process(COMMAND ${command} RESULT_VARIABLE status)
-if(NOT status EQUAL 0)
-  message(FATAL_ERROR "myocem exited with status ${status}")
+set(expected_status 0)
+if(EXISTS ${REFERENCE}.status)
+  file(READ ${REFERENCE}.status expected_status)
+  string(STRIP "${expected_status}" expected_status)
+endif()
+if(NOT status EQUAL expected_status)
+  message(FATAL_ERROR "myocem exited with status ${status}, expected ${expected_status}")
 endif()
 set(options -r 1e-6 -a 1e-10)
 if(EXISTS ${REFERENCE}.numdiff)

@@ -48,14 +48,17 @@ case $what in
     # Seeds with long lines and deep nesting, written here (too large to
     # keep): libFuzzer mutates them within -max_len, so that the lengths at
     # which a recursive parser or a regular expression would overflow the
-    # stack are reached in every run.
+    # stack are reached in every run. Values longer than 65536 characters
+    # are refused by length; those below reach deal.II and its messages.
     mkdir -p "$work/long_seeds"
     long=$(head -c 300000 /dev/zero | tr '\0' x)
     printf 'set %s = 1\n' "$long" > "$work/long_seeds/long_name.prm"
     printf 'set Study type = single cell\nsubsection Time stepping\n  set End time = %s\nend\n' "$long" \
       > "$work/long_seeds/long_value.prm"
+    printf 'set Study type = single cell\nsubsection Time stepping\n  set End time = %s\nend\n' \
+      "${long:0:60000}" > "$work/long_seeds/long_value_below_limit.prm"
     printf 'set Study type = muscle\nsubsection Muscle\n  set Stretches = %s1.2\nend\n' \
-      "$(head -c 200000 /dev/zero | sed 's/\x0/1.1, /g')" > "$work/long_seeds/long_list.prm"
+      "$(head -c 12000 /dev/zero | sed 's/\x0/1.1, /g')" > "$work/long_seeds/long_list.prm"
     { for _ in $(seq 20000); do echo "subsection Cell model"; done; } > "$work/long_seeds/deep_nesting.prm"
     run_fuzzer parameter_file_fuzzer -max_len=1048576 "$work/long_seeds" "$source_dir/tests/fuzz/parameter_file_seeds" \
       "$source_dir/prm/cell" "$source_dir/prm/fibers" "$source_dir/prm/mechanics" "$source_dir/prm/paper"

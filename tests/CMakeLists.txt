@@ -45,14 +45,15 @@ endforeach()
 
 file(GLOB error_prms ${CMAKE_CURRENT_SOURCE_DIR}/input_errors/*.prm)
 # Refused inputs too large to keep in the repository, written here: a line
-# of a million characters in an entry name and in a value (deal.II's message
-# then holds the whole line), and subsections nested 100 000 deep.
+# of a million characters in an entry name and in a value (refused by its
+# length), and subsections nested 100 000 deep.
 string(REPEAT "x" 1000000 long_name)
 set(generated_errors ${CMAKE_CURRENT_BINARY_DIR}/generated_input_errors)
 file(WRITE ${generated_errors}/long_entry_name.prm
   "# expect: long_entry_name.prm:2: no entry 'xxxxxxxxxx\nset ${long_name} = 1\n")
 file(WRITE ${generated_errors}/long_value.prm
-  "# expect: long_value.prm:4: The entry value xxxxxxxxxx\nset Study type = single cell\n"
+  "# expect: long_value.prm:4: the value of entry 'Time stepping/End time' has 1000000 characters\n"
+  "set Study type = single cell\n"
   "subsection Time stepping\n  set End time = ${long_name}\nend\n")
 string(REPEAT "subsection Time stepping\n" 100000 deep)
 string(REPEAT "end\n" 100000 ends)
@@ -161,3 +162,11 @@ endif()
 add_test(NAME layering/includes
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layers.py ${CMAKE_SOURCE_DIR})
 set_tests_properties(layering/includes PROPERTIES LABELS layering)
+
+# The quickstart of the README (prm/quickstart.prm, the coupled twitch on 2
+# ranks): it finishes, writes what scripts/quickstart.sh lists, and ParaView
+# opens its series.
+add_test(NAME quickstart/coupled_twitch
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/quickstart/quickstart_test.sh $<TARGET_FILE:myocem-bin>
+    ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/quickstart ${MPIEXEC_EXECUTABLE})
+set_tests_properties(quickstart/coupled_twitch PROPERTIES LABELS quickstart PROCESSORS 2 TIMEOUT 600)

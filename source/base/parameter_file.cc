@@ -261,6 +261,13 @@ namespace myocem
           case Statement::set:
             {
               const std::string path = entry_path(subsections, s.name);
+              // deal.II's list patterns split a value in time quadratic in its
+              // length (10^6 characters: minutes): no entry needs that much.
+              if (s.value.size() > max_value_length)
+                throw InputError(file + ":" + std::to_string(s.line) + ": the value of entry '" +
+                                 path.substr(0, 200) + (path.size() > 200 ? "..." : "") + "' has " +
+                                 std::to_string(s.value.size()) + " characters; at most " +
+                                 std::to_string(max_value_length) + " are read");
               lines[path]            = s.line;
               values[path]           = s.value;
               break;

@@ -188,6 +188,8 @@ namespace myocem::coupling
               cells.state(x2, i) -= 0.5 * dl;
               cells.input(length, i) -= dl;
               node_slope[lf.global_first + i] = (scratch[gamma * ld + i] - node_gamma[lf.global_first + i]) / perturbation;
+              if (parameters.clip_negative_gamma && node_gamma[lf.global_first + i] < 0)
+                node_gamma[lf.global_first + i] = node_slope[lf.global_first + i] = 0;
             }
         }
       check_finite(t_end);
@@ -199,7 +201,7 @@ namespace myocem::coupling
       homogenization->apply(node_increment, q_increment);
       for (std::size_t q = 0; q < q_increment.size(); ++q)
         q_increment[q] += q_lambda[q]; // the predicted lambda_f at the end of the step
-      solver.set_active_stress_at_points(q_gamma, q_slope, q_increment);
+      solver.set_active_stress_at_points(q_gamma, q_slope, q_increment, parameters.clip_negative_gamma);
     }
     const unsigned iterations = solver.solve_end_displacement(end_displacement, nullptr);
     transfer_kinematics(dt);

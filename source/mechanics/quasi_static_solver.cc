@@ -1,7 +1,14 @@
+// mechanics::QuasiStaticSolver: its parameters, the mesh, the finite
+// elements and dofs, the boundary conditions, the state and the queries of
+// the solution (reaction force, end displacement, volume change); the
+// assembly, the solvers and the output are in the quasi_static_*.cc beside it.
 #include <myocem/base/input_error.h>
 #include <myocem/base/parameter_file.h>
 #include <myocem/mechanics/gmsh_element_data.h>
 #include <myocem/mechanics/quasi_static_solver.h>
+
+#include "block_preconditioner.h"
+#include "quasi_static_common.h"
 
 #include <deal.II/base/function_parser.h>
 #include <deal.II/base/function.h>
@@ -29,28 +36,13 @@
 #include <map>
 #include <ostream>
 #include <sstream>
-
 namespace myocem::mechanics
 {
   using namespace dealii;
+  using namespace internal;
 
   namespace
   {
-    const FEValuesExtractors::Vector displacement(0);
-    const FEValuesExtractors::Scalar pressure(3);
-    const QGauss<3>                  cell_quadrature(3);
-    const QGauss<2>                  face_quadrature(3);
-
-    ComponentMask component(const unsigned c)
-    {
-      std::vector<bool> mask(4, false);
-      mask[c] = true;
-      return ComponentMask(mask);
-    }
-
-    /// The scalar value of a (possibly differentiated) number.
-    double value_of(const ADNumber &x) { return Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(x); }
-
     /// Q1 (Taylor-Hood) or discontinuous P1 (Q2-P1, per-cell incompressibility).
     std::unique_ptr<FiniteElement<3>> pressure_element(const bool discontinuous)
     {
@@ -58,65 +50,7 @@ namespace myocem::mechanics
         return std::make_unique<FE_DGP<3>>(1);
       return std::make_unique<FE_Q<3>>(1);
     }
-
-    std::unique_ptr<TimerOutput::Scope> scope(TimerOutput *timer, const char *section)
-    {
-      return timer ? std::make_unique<TimerOutput::Scope>(*timer, section) : nullptr;
-    }
   } // namespace
-
-  /**
-   * Block-diagonal preconditioner of the saddle-point tangent
-   * [[K, B^T], [B, 0]]: one AMG V-cycle on the displacement block K (with the
-   * translations as its near null space) and the inverse of the lumped
-   * pressure mass matrix times μ for the Schur complement.
-   */
-  class BlockPreconditioner
-  {
-  public:
-    BlockPreconditioner(const TrilinosWrappers::SparseMatrix &K, const std::vector<std::vector<bool>> &modes,
-                        const IndexSet &owned_u, const IndexSet &owned_p, types::global_dof_index n_u,
-                        const std::vector<double> &scaled_mass, MPI_Comm comm)
-      : owned_u(owned_u)
-      , owned_p(owned_p)
-      , n_u(n_u)
-      , scaled_mass(scaled_mass)
-      , src_u(owned_u, comm)
-      , dst_u(owned_u, comm)
-    {
-      TrilinosWrappers::PreconditionAMG::AdditionalData data;
-      data.elliptic              = true;
-      data.higher_order_elements = true;
-      data.smoother_sweeps       = 2;
-      data.aggregation_threshold = 0.02;
-      data.constant_modes        = modes;
-      amg.initialize(K, data);
-    }
-
-    void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
-    {
-      for (const auto i : owned_u)
-        src_u(i) = src(i);
-      src_u.compress(VectorOperation::insert);
-      amg.vmult(dst_u, src_u);
-      for (const auto i : owned_u)
-        dst(i) = dst_u(i);
-      std::size_t k = 0;
-      for (const auto i : owned_p)
-        {
-          dst(n_u + i) = src(n_u + i) / scaled_mass[k];
-          ++k;
-        }
-      dst.compress(VectorOperation::insert);
-    }
-
-  private:
-    const IndexSet                        &owned_u, &owned_p;
-    const types::global_dof_index          n_u;
-    const std::vector<double>             &scaled_mass;
-    TrilinosWrappers::PreconditionAMG      amg;
-    mutable TrilinosWrappers::MPI::Vector  src_u, dst_u;
-  };
 
   void QuasiStaticSolver::declare_parameters(ParameterHandler &prm)
   {
@@ -437,35 +371,6 @@ namespace myocem::mechanics
     update_ghosts();
   }
 
-  void QuasiStaticSolver::assemble_pressure_mass()
-  {
-    // Row sums of the Q1 pressure mass matrix (the diagonal of the P1 one,
-    // whose Legendre basis is orthogonal) over 1/μ: the Schur complement
-    // approximation of the block preconditioner.
-    TrilinosWrappers::MPI::Vector        lumped(owned, comm);
-    FEValues<3>                          fe_values(fe, cell_quadrature, update_values | update_JxW_values);
-    std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell());
-    Vector<double>                       cell_mass(fe.n_dofs_per_cell());
-    for (const auto &cell : dof_handler.active_cell_iterators())
-      if (cell->is_locally_owned())
-        {
-          fe_values.reinit(cell);
-          cell->get_dof_indices(indices);
-          cell_mass = 0;
-          for (unsigned i = 0; i < indices.size(); ++i)
-            if (fe.system_to_component_index(i).first == 3)
-              for (unsigned q = 0; q < cell_quadrature.size(); ++q)
-                cell_mass[i] += fe_values.shape_value_component(i, q, 3) *
-                                (parameters.discontinuous_pressure ? fe_values.shape_value_component(i, q, 3) : 1.0) *
-                                fe_values.JxW(q);
-          lumped.add(indices, cell_mass);
-        }
-    lumped.compress(VectorOperation::add);
-    lumped_pressure_mass.clear();
-    for (const auto i : owned_p)
-      lumped_pressure_mass.push_back(lumped(n_u + i) / material.shear_modulus());
-  }
-
   void QuasiStaticSolver::make_constraints(const double end_displacement, const bool free_end)
   {
     // The solution takes the prescribed values; the Newton updates are
@@ -505,336 +410,6 @@ namespace myocem::mechanics
   void QuasiStaticSolver::update_ghosts()
   {
     ghosted = solution;
-  }
-
-  void QuasiStaticSolver::assemble(const bool with_matrix)
-  {
-    const auto  timing = scope(timer, with_matrix ? "assemble tangent" : "assemble residual");
-    FEValues<3> fe_values(fe, cell_quadrature, update_values | update_gradients | update_JxW_values);
-    FEFaceValues<3>    face_values(fe, face_quadrature, update_values | update_JxW_values);
-    const unsigned     n_dofs = fe.n_dofs_per_cell(), n_q = cell_quadrature.size();
-    const bool         with_uu = with_matrix && parameters.linear_solver == LinearSolver::iterative;
-    FullMatrix<double> cell_matrix(n_dofs, n_dofs), cell_uu;
-    Vector<double>     cell_residual(n_dofs);
-    std::vector<types::global_dof_index> dof_indices(n_dofs), u_indices;
-    std::vector<unsigned>                u_local;
-    if (with_matrix)
-      tangent = 0;
-    if (with_uu)
-      tangent_uu = 0;
-    residual               = 0;
-    unconstrained_residual = 0;
-    // Shape data by dof: its component, and the gradient (u) or value (p).
-    std::vector<unsigned>     comp(n_dofs);
-    std::vector<Tensor<1, 3>> grad(n_dofs);
-    std::vector<double>       value(n_dofs);
-    std::vector<Tensor<2, 3>> grad_u(n_q), B(n_dofs);
-    std::vector<double>       p(n_q);
-    for (unsigned i = 0; i < n_dofs; ++i)
-      {
-        comp[i] = fe.system_to_component_index(i).first;
-        if (comp[i] < 3)
-          u_local.push_back(i);
-      }
-    if (with_uu)
-      cell_uu.reinit(u_local.size(), u_local.size());
-    std::size_t point = 0; // index into the quadrature-point data
-    for (const auto &cell : dof_handler.active_cell_iterators())
-      {
-        if (!cell->is_locally_owned())
-          continue;
-        fe_values.reinit(cell);
-        cell->get_dof_indices(dof_indices);
-        fe_values[displacement].get_function_gradients(ghosted, grad_u);
-        fe_values[pressure].get_function_values(ghosted, p);
-        cell_residual = 0;
-        cell_matrix   = 0;
-        for (unsigned q = 0; q < n_q; ++q, ++point)
-          {
-            // P(F) = F (S(C) - p J C^-1) at the point, with dP/dF by automatic
-            // differentiation over the nine components of F; the tangent is
-            // contracted with the shape gradients below instead of being
-            // differentiated through all dofs of the cell.
-            Tensor<2, 3, ADNumber> F;
-            for (unsigned a = 0; a < 3; ++a)
-              for (unsigned b = 0; b < 3; ++b)
-                {
-                  const double v = (a == b ? 1.0 : 0.0) + grad_u[q][a][b];
-                  F[a][b]        = with_matrix ? ADNumber(9, 3 * a + b, v) : ADNumber(v);
-                }
-            const Tensor<2, 3, ADNumber> C    = transpose(F) * F;
-            const ADNumber               J    = determinant(F);
-            const ADNumber               pJ   = p[q] * J;
-            const ADNumber               gamma = active_stress(C, point);
-            const Tensor<2, 3, ADNumber> S     = material.stress(C, q_fiber_direction[point], gamma) -
-                                             pJ * invert(C);
-            const Tensor<2, 3, ADNumber> P_ad = F * S;
-            Tensor<2, 3>                 P, F_value;
-            Tensor<4, 3>                 A; // dP_ab / dF_cd
-            for (unsigned a = 0; a < 3; ++a)
-              for (unsigned b = 0; b < 3; ++b)
-                {
-                  P[a][b]       = P_ad[a][b].val();
-                  F_value[a][b] = F[a][b].val();
-                  if (with_matrix)
-                    for (unsigned c = 0; c < 3; ++c)
-                      for (unsigned d = 0; d < 3; ++d)
-                        A[a][b][c][d] = P_ad[a][b].dx(3 * c + d);
-                }
-            const double       j      = J.val();
-            const Tensor<2, 3> JFinvT = j * transpose(invert(F_value)); // dJ/dF
-            const double       dx     = fe_values.JxW(q);
-            for (unsigned i = 0; i < n_dofs; ++i)
-              if (comp[i] < 3)
-                grad[i] = fe_values.shape_grad_component(i, q, comp[i]);
-              else
-                value[i] = fe_values.shape_value_component(i, q, 3);
-            for (unsigned i = 0; i < n_dofs; ++i)
-              cell_residual[i] += (comp[i] < 3 ? grad[i] * P[comp[i]] : -(j - 1.0) * value[i]) * dx;
-            if (!with_matrix)
-              continue;
-            // B_j = A : grad(phi_j), for each displacement dof j.
-            for (unsigned jd = 0; jd < n_dofs; ++jd)
-              if (comp[jd] < 3)
-                for (unsigned a = 0; a < 3; ++a)
-                  for (unsigned b = 0; b < 3; ++b)
-                    {
-                      double sum = 0;
-                      for (unsigned d = 0; d < 3; ++d)
-                        sum += A[a][b][comp[jd]][d] * grad[jd][d];
-                      B[jd][a][b] = sum;
-                    }
-            for (unsigned i = 0; i < n_dofs; ++i)
-              for (unsigned jd = 0; jd < n_dofs; ++jd)
-                {
-                  double k = 0;
-                  if (comp[i] < 3 && comp[jd] < 3)
-                    k = grad[i] * B[jd][comp[i]];
-                  else if (comp[i] < 3) // d R_u / d p = -J F^-T : grad(phi)
-                    k = -(grad[i] * JFinvT[comp[i]]) * value[jd];
-                  else if (comp[jd] < 3) // d R_p / d u = -(J F^-T : grad(phi)) phi_p
-                    k = -(grad[jd] * JFinvT[comp[jd]]) * value[i];
-                  cell_matrix(i, jd) += k * dx;
-                }
-          }
-        // A dead load on a released end face: - ∫ t0 δu_x dA.
-        if (end_free && traction != 0)
-          for (const auto f : cell->face_indices())
-            if (cell->face(f)->at_boundary() && cell->face(f)->boundary_id() == parameters.end_face)
-              {
-                face_values.reinit(cell, f);
-                for (unsigned q = 0; q < face_quadrature.size(); ++q)
-                  for (unsigned i = 0; i < n_dofs; ++i)
-                    if (comp[i] == 0)
-                      cell_residual[i] -= traction * face_values.shape_value_component(i, q, 0) * face_values.JxW(q);
-              }
-        unconstrained_residual.add(dof_indices, cell_residual);
-        if (with_matrix)
-          constraints.distribute_local_to_global(cell_matrix, cell_residual, dof_indices, tangent, residual);
-        else
-          constraints.distribute_local_to_global(cell_residual, dof_indices, residual);
-        if (with_uu)
-          {
-            u_indices.clear();
-            for (unsigned a = 0; a < u_local.size(); ++a)
-              {
-                u_indices.push_back(dof_indices[u_local[a]]);
-                for (unsigned b = 0; b < u_local.size(); ++b)
-                  cell_uu(a, b) = cell_matrix(u_local[a], u_local[b]);
-              }
-            constraints.distribute_local_to_global(cell_uu, u_indices, tangent_uu);
-          }
-      }
-    if (with_matrix)
-      tangent.compress(VectorOperation::add);
-    if (with_uu)
-      tangent_uu.compress(VectorOperation::add);
-    residual.compress(VectorOperation::add);
-    unconstrained_residual.compress(VectorOperation::add);
-  }
-
-  void QuasiStaticSolver::factorize()
-  {
-    const auto timing = scope(timer, "factorize");
-    if (parameters.linear_solver == LinearSolver::direct)
-      {
-        direct_control = std::make_unique<SolverControl>(1, 0);
-        direct         = std::make_unique<TrilinosWrappers::SolverDirect>(
-          *direct_control, TrilinosWrappers::SolverDirect::AdditionalData(false, parameters.direct_solver));
-        direct->initialize(tangent);
-      }
-    else
-      {
-        std::vector<std::vector<bool>> modes;
-        std::vector<bool>              mask{true, true, true, false};
-        DoFTools::extract_constant_modes(dof_handler, ComponentMask(mask), modes);
-        for (auto &mode : modes) // the owned u dofs come first among the owned dofs
-          mode.resize(owned_u.n_elements());
-        preconditioner = std::make_unique<BlockPreconditioner>(tangent_uu, modes, owned_u, owned_p, n_u,
-                                                               lumped_pressure_mass, comm);
-      }
-    factorized = true;
-    ++factorizations;
-  }
-
-  void QuasiStaticSolver::solve_linear(TrilinosWrappers::MPI::Vector &x, const TrilinosWrappers::MPI::Vector &b)
-  {
-    const auto timing = scope(timer, "solve");
-    if (parameters.linear_solver == LinearSolver::direct)
-      {
-        direct->solve(x, b);
-        return;
-      }
-    SolverControl control(2000, parameters.linear_tolerance * b.l2_norm());
-    SolverGMRES<TrilinosWrappers::MPI::Vector> gmres(
-      control, SolverGMRES<TrilinosWrappers::MPI::Vector>::AdditionalData(200, true));
-    x = 0;
-    try
-      {
-        gmres.solve(tangent, x, b, *preconditioner);
-      }
-    catch (const SolverControl::NoConvergence &e)
-      {
-        // An inexact step: the line search and the Newton test judge it.
-      }
-    linear_iterations += control.last_step();
-  }
-
-  unsigned QuasiStaticSolver::solve_stretch(const double lambda, std::ostream *log)
-  {
-    return solve_end_displacement((lambda - 1.0) * specimen_length(), log);
-  }
-
-  unsigned QuasiStaticSolver::solve_stretch_with_retry(const double lambda, const unsigned max_halvings,
-                                                       std::ostream *log, unsigned *halvings)
-  {
-    const double from  = 1.0 + (end_free ? end_displacement() : end_u) / specimen_length();
-    const State  start = save_state();
-    try
-      {
-        return solve_stretch(lambda, log);
-      }
-    catch (const NumericalFailure &e)
-      {
-        restore_state(start);
-        if (max_halvings == 0)
-          throw;
-        if (halvings)
-          ++*halvings;
-        if (log)
-          *log << "  the load step from lambda = " << from << " to " << lambda << " failed (" << e.what()
-               << "): two steps of half the increment" << std::endl;
-        const double middle = 0.5 * (from + lambda);
-        const unsigned first = solve_stretch_with_retry(middle, max_halvings - 1, log, halvings);
-        return first + solve_stretch_with_retry(lambda, max_halvings - 1, log, halvings);
-      }
-  }
-
-  unsigned QuasiStaticSolver::solve_end_displacement(const double u_end, std::ostream *log)
-  {
-    // Predictor: the change of the end displacement spread linearly along
-    // x, as in a homogeneous stretch; Newton corrects the rest.
-    const double change = u_end - (end_free ? end_displacement() : end_u);
-    for (const auto &[i, x] : axial_dofs)
-      solution(i) += change * (x - x_min) / specimen_length();
-    solution.compress(VectorOperation::insert);
-    make_constraints(u_end, false);
-    std::ostringstream what;
-    what << "u_end = " << u_end << " cm";
-    return newton(what.str(), log);
-  }
-
-  unsigned QuasiStaticSolver::solve_end_force(const double force, std::ostream *log)
-  {
-    traction = force / end_area;
-    make_constraints(0, true);
-    std::ostringstream what;
-    what << "end force = " << force << " kPa cm^2";
-    return newton(what.str(), log);
-  }
-
-  unsigned QuasiStaticSolver::newton(const std::string &what, std::ostream *log)
-  {
-    // Modified Newton first; if it fails, full Newton from the same start.
-    const TrilinosWrappers::MPI::Vector start(solution);
-    try
-      {
-        return newton_iterations(what, log, parameters.reuse_factorization);
-      }
-    catch (const NumericalFailure &)
-      {
-        if (!parameters.reuse_factorization)
-          throw;
-        if (log)
-          *log << "\n    modified Newton failed; full Newton from the start of the load step" << std::endl;
-        solution = start;
-        return newton_iterations(what, log, false);
-      }
-  }
-
-  unsigned QuasiStaticSolver::newton_iterations(const std::string &what, std::ostream *log, const bool reuse)
-  {
-    update_ghosts();
-    assemble(false);
-    const double r0 = residual_norm();
-    double       r  = r0;
-    if (log)
-      *log << "    " << what << ": |R| = " << r;
-    // A kept factorization (modified Newton) costs a solve per iteration;
-    // it is renewed when it no longer reduces the residual tenfold.
-    double                        reduction = 0;
-    TrilinosWrappers::MPI::Vector update(owned, comm), rhs(owned, comm), start(owned, comm);
-    for (unsigned it = 0; it < parameters.max_newton_iterations; ++it)
-      {
-        if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
-          {
-            if (log)
-              *log << "  (" << it << " Newton iterations)" << std::endl;
-            return it;
-          }
-        if (!factorized || !reuse || reduction > parameters.refactorization_threshold)
-          {
-            assemble(true);
-            factorize();
-          }
-        rhs = residual;
-        rhs *= -1.0;
-        solve_linear(update, rhs);
-        constraints.set_zero(update);
-        if (log && parameters.linear_solver == LinearSolver::iterative)
-          *log << " [" << linear_iterations << "]";
-        // Backtracking on |R|: full Newton steps near the solution.
-        start        = solution;
-        double step  = 1.0, trial = 0;
-        for (unsigned k = 0; k < 10; ++k, step *= 0.5)
-          {
-            solution = start;
-            solution.add(step, update);
-            update_ghosts();
-            assemble(false);
-            trial = residual_norm();
-            if (std::isfinite(trial) && trial < (1 - 1e-4 * step) * r)
-              break;
-          }
-        reduction = trial / r;
-        r         = trial;
-        if (log)
-          *log << " " << r;
-        if (!std::isfinite(r))
-          break;
-      }
-    // Converged in the last iteration allowed.
-    if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
-      {
-        if (log)
-          *log << "  (" << parameters.max_newton_iterations << " Newton iterations)" << std::endl;
-        return parameters.max_newton_iterations;
-      }
-    std::ostringstream message;
-    message << "Newton did not converge at " << what << " (|R| = " << r << " after "
-            << parameters.max_newton_iterations << " iterations)";
-    factorized = false;
-    throw NumericalFailure(message.str());
   }
 
   double QuasiStaticSolver::face_reaction(const unsigned boundary_id) const
@@ -878,19 +453,6 @@ namespace myocem::mechanics
     return Utilities::MPI::sum(integral, comm) / end_area;
   }
 
-  ADNumber QuasiStaticSolver::active_stress(const Tensor<2, 3, ADNumber> &C, const std::size_t point) const
-  {
-    if (q_gamma_slope.empty())
-      return ADNumber(q_gamma[point]);
-    const auto &a0 = q_fiber_direction[point];
-    ADNumber    I4 = 0;
-    for (unsigned i = 0; i < 3; ++i)
-      for (unsigned j = 0; j < 3; ++j)
-        I4 += a0[i] * C[i][j] * a0[j];
-    const ADNumber lambda = std::sqrt(I4);
-    return q_gamma[point] + q_gamma_slope[point] * (lambda - q_lambda_ref[point]);
-  }
-
   void QuasiStaticSolver::restore_state(const State &state)
   {
     solution = state.solution;
@@ -922,7 +484,8 @@ namespace myocem::mechanics
 
   void QuasiStaticSolver::set_active_stress_at_points(const std::vector<double> &gamma,
                                                       const std::vector<double> &slope,
-                                                      const std::vector<double> &lambda_ref)
+                                                      const std::vector<double> &lambda_ref,
+                                                      const bool                 non_negative)
   {
     AssertDimension(gamma.size(), q_points.size());
     AssertDimension(slope.size(), q_points.size());
@@ -930,6 +493,7 @@ namespace myocem::mechanics
     q_gamma       = gamma;
     q_gamma_slope = slope;
     q_lambda_ref  = lambda_ref;
+    q_gamma_non_negative = non_negative;
   }
 
   std::vector<double> QuasiStaticSolver::fiber_stretch_at_points() const
@@ -947,106 +511,6 @@ namespace myocem::mechanics
             lambda.push_back(((unit_symmetric_tensor<3>() + g) * q_fiber_direction[point++]).norm());
         }
     return lambda;
-  }
-
-  io::PolylineData QuasiStaticSolver::body_output() const
-  {
-    // Each cell as 2 x 2 x 2 hexahedra through its Q2 nodes, at their
-    // reference positions (ParaView: Warp By Vector on u), with u and p at
-    // the points and per cell the averages over its quadrature points of J,
-    // the fiber stretch, gamma and the Cauchy stress. Written by hand, not
-    // by DataOut: DataOut's ghosted copy of the solution (a new partitioner)
-    // hangs with deal.II 9.4 and OpenMPI on two ranks from some 10^4 dofs on.
-    std::vector<Point<3>> nodes;
-    for (unsigned k = 0; k <= 2; ++k)
-      for (unsigned j = 0; j <= 2; ++j)
-        for (unsigned i = 0; i <= 2; ++i)
-          nodes.emplace_back(0.5 * i, 0.5 * j, 0.5 * k);
-    const Quadrature<3>       node_quadrature(nodes);
-    FEValues<3>               at_nodes(fe, node_quadrature, update_values | update_quadrature_points);
-    FEValues<3>               fe_values(fe, cell_quadrature, update_gradients | update_values);
-    const unsigned            n_q = cell_quadrature.size();
-    std::vector<Tensor<2, 3>> grad_u(n_q);
-    std::vector<double>       p(n_q), p_nodes(nodes.size());
-    std::vector<Tensor<1, 3>> u_nodes(nodes.size());
-    const unsigned            pairs[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
-    const char *const         labels[6]   = {"cauchy_xx_kPa", "cauchy_yy_kPa", "cauchy_zz_kPa",
-                                             "cauchy_xy_kPa", "cauchy_xz_kPa", "cauchy_yz_kPa"};
-    io::PolylineData          data;
-    data.vtk_cell_type = 12; // VTK_HEXAHEDRON
-    std::vector<double> u_values, p_values, J, stretch, gamma, rank;
-    std::vector<std::vector<double>> cauchy(6);
-    std::size_t                      point = 0;
-    const double                     subdomain = Utilities::MPI::this_mpi_process(comm);
-    for (const auto &cell : dof_handler.active_cell_iterators())
-      {
-        if (!cell->is_locally_owned())
-          continue;
-        at_nodes.reinit(cell);
-        at_nodes[displacement].get_function_values(ghosted, u_nodes);
-        at_nodes[pressure].get_function_values(ghosted, p_nodes);
-        fe_values.reinit(cell);
-        fe_values[displacement].get_function_gradients(ghosted, grad_u);
-        fe_values[pressure].get_function_values(ghosted, p);
-        double cell_J = 0, cell_stretch = 0, cell_gamma = 0, cell_sigma[6] = {0, 0, 0, 0, 0, 0};
-        for (unsigned q = 0; q < n_q; ++q, ++point)
-          {
-            const Tensor<2, 3>     F = unit_symmetric_tensor<3>() + grad_u[q];
-            const double           j = determinant(F);
-            const Tensor<2, 3>     C = transpose(F) * F;
-            Tensor<2, 3, ADNumber> C_ad;
-            for (unsigned a = 0; a < 3; ++a)
-              for (unsigned b = 0; b < 3; ++b)
-                C_ad[a][b] = C[a][b];
-            const ADNumber gamma_ad = active_stress(C_ad, point);
-            const auto     S_ad     = material.stress(C_ad, q_fiber_direction[point], gamma_ad);
-            Tensor<2, 3>   S;
-            for (unsigned a = 0; a < 3; ++a)
-              for (unsigned b = 0; b < 3; ++b)
-                S[a][b] = value_of(S_ad[a][b]);
-            S -= p[q] * j * invert(C);
-            const Tensor<2, 3> sigma = F * S * transpose(F) / j;
-            const auto        &a0    = q_fiber_direction[point];
-            cell_J += j / n_q;
-            cell_stretch += std::sqrt(a0 * (C * a0)) / n_q;
-            cell_gamma += value_of(gamma_ad) / n_q;
-            for (unsigned k = 0; k < 6; ++k)
-              cell_sigma[k] += sigma[pairs[k][0]][pairs[k][1]] / n_q;
-          }
-        const auto &x = at_nodes.get_quadrature_points();
-        for (unsigned k = 0; k < 2; ++k)
-          for (unsigned j = 0; j < 2; ++j)
-            for (unsigned i = 0; i < 2; ++i)
-              {
-                // VTK's vertex order of a hexahedron.
-                const unsigned corner[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
-                                               {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
-                for (const auto &c : corner)
-                  {
-                    const unsigned n = (i + c[0]) + 3 * ((j + c[1]) + 3 * (k + c[2]));
-                    data.points.push_back({{x[n][0], x[n][1], x[n][2]}});
-                    for (unsigned d = 0; d < 3; ++d)
-                      u_values.push_back(u_nodes[n][d]);
-                    p_values.push_back(p_nodes[n]);
-                  }
-                data.line_sizes.push_back(8);
-                J.push_back(cell_J);
-                stretch.push_back(cell_stretch);
-                gamma.push_back(cell_gamma);
-                rank.push_back(subdomain);
-                for (unsigned s = 0; s < 6; ++s)
-                  cauchy[s].push_back(cell_sigma[s]);
-              }
-      }
-    data.vector_fields.emplace_back("u", u_values);
-    data.fields.emplace_back("p_kPa", p_values);
-    data.cell_fields.emplace_back("J", J);
-    data.cell_fields.emplace_back("fiber_stretch", stretch);
-    data.cell_fields.emplace_back("gamma", gamma);
-    data.cell_fields.emplace_back("rank", rank);
-    for (unsigned s = 0; s < 6; ++s)
-      data.cell_fields.emplace_back(labels[s], cauchy[s]);
-    return data;
   }
 
   double QuasiStaticSolver::max_volume_change() const

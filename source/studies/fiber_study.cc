@@ -174,6 +174,137 @@ namespace myocem::studies
     return output_interval_ms > 0 ? std::lround(output_interval_ms / dt) : std::max(1L, std::lround(1.0 / dt));
   }
 
+  io::PolylineData FiberStudy::fiber_output(const std::vector<fibers::FiberGroup> &groups, const double t) const
+  {
+    io::PolylineData    data;
+    std::vector<double> vm_values, gamma_values, length_values, fiber_ids, output_values;
+    for (const auto &g : groups)
+      {
+        const bool has_gamma = [&] {
+          for (unsigned k = 0; k < g.model->n_outputs(); ++k)
+            if (std::string(g.model->kernels().output_names[k]) == "gamma")
+              return true;
+          return false;
+        }();
+        for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
+          {
+            const auto &fiber = g.solver->fiber(f);
+            data.line_sizes.push_back(fiber.nodes.size());
+            if (has_gamma)
+              g.solver->outputs(f, t, output_values);
+            for (std::size_t i = 0; i < fiber.nodes.size(); ++i)
+              {
+                // Drawn stretched along x (the fiber direction of the box).
+                data.points.push_back({{fiber.nodes[i][0] * stretch, fiber.nodes[i][1], fiber.nodes[i][2]}});
+                vm_values.push_back(g.solver->membrane_potential(f, i));
+                gamma_values.push_back(
+                  has_gamma ? output_values[g.model->output_index("gamma") * g.solver->cells(f).ld() + i] : 0.0);
+                length_values.push_back(stretch * fiber_parameters.resting_sarcomere_length_um);
+                fiber_ids.push_back(g.global[f]);
+              }
+          }
+      }
+    data.fields.emplace_back("Vm_mV", vm_values);
+    data.fields.emplace_back("gamma", gamma_values);
+    data.fields.emplace_back("sarcomere_length_um", length_values);
+    data.fields.emplace_back("fiber", fiber_ids);
+    return data;
+  }
+
+  void FiberStudy::write_fiber_checkpoint(Outputs &out, const long steps_done, const unsigned halvings,
+                                          const RunContext &context) const
+  {
+    Checkpoint c;
+    c.step = steps_done;
+    BinaryWriter data;
+    data.put<unsigned long>(out.groups.size());
+    for (const auto &g : out.groups)
+      fibers::MonodomainSolver::write_state(data, g.solver->save_state());
+    c.rank_data              = data.data;
+    c.manifest["halvings"]   = std::to_string(halvings);
+    c.manifest["csv_bytes"]  = std::to_string(out.csv.is_open() ? out.csv.flush() : 0);
+    c.manifest["fibers_vtu"] = series_entries(out.vtu.entries());
+    write_checkpoint(context.output->path(), c, context.comm);
+  }
+
+  long FiberStudy::restore_fiber_checkpoint(Outputs &out, unsigned &halvings, const RunContext &context) const
+  {
+    const Checkpoint c = read_checkpoint(context.output->path(), context.comm);
+    BinaryReader     in(c.rank_data);
+    bool             same = in.get<unsigned long>() == out.groups.size();
+    std::vector<fibers::MonodomainSolver::State> states;
+    for (std::size_t i = 0; i < out.groups.size() && same; ++i)
+      {
+        states.push_back(fibers::MonodomainSolver::read_state(in));
+        same = out.groups[i].solver->fits(states.back());
+      }
+    // Decided together, so that no rank waits for one that threw.
+    if (dealii::Utilities::MPI::min(int(same), context.comm) == 0)
+      throw InputError("the checkpoint in " + context.output->path() + " holds other fibers");
+    for (std::size_t i = 0; i < out.groups.size(); ++i)
+      out.groups[i].solver->restore_state(states[i]);
+    halvings = std::stoul(c.manifest.at("halvings"));
+    out.vtu.restore_entries(parse_series_entries(c.manifest.at("fibers_vtu")));
+    on_root_collectively(context.comm, [&]() {
+      out.csv.reopen(context.output->file("timeseries.csv"), out.csv_columns, std::stoul(c.manifest.at("csv_bytes")));
+    });
+    if (context.log)
+      *context.log << "  restarted from the checkpoint at t = " << c.step * fiber_parameters.monodomain.dt_splitting
+                   << " ms" << std::endl;
+    return c.step;
+  }
+
+  void FiberStudy::advance_with_retry(Outputs &out, const long k0, const long k1, unsigned &halvings,
+                                      std::vector<fibers::MonodomainSolver::State> &backup,
+                                      const RunContext &context) const
+  {
+    // A window in which a state stops being finite on any rank is done
+    // again from its start with all time steps halved, and the run goes on
+    // with them (an instability grows over many steps before it overflows:
+    // back at the larger steps it would grow again), up to
+    // max_step_halvings times in all. Every rank does the same, so that the
+    // result does not depend on the rank count.
+    auto        &groups = out.groups;
+    const double dt     = fiber_parameters.monodomain.dt_splitting;
+    if (max_step_halvings > 0)
+      for (std::size_t i = 0; i < groups.size(); ++i)
+        backup[i] = groups[i].solver->save_state();
+    for (;; ++halvings) // the halvings so far give the steps: dt / 2^halvings
+      {
+        const unsigned refinement = halvings;
+        const auto     failure    = advance_window(groups, k0 * dt, k1 - k0, dt, refinement, context.comm);
+        if (!failure)
+          return;
+        std::ostringstream what;
+        what << failure->field << " is not finite at t = " << failure->t << " ms at node " << failure->node
+             << " of fiber " << failure->fiber << " (reference position " << failure->position[0] << ", "
+             << failure->position[1] << ", " << failure->position[2] << " cm; splitting step "
+             << dt / std::ldexp(1.0, int(refinement)) << " ms)";
+        if (refinement >= max_step_halvings)
+          {
+            // The last good state is the window's start: its outputs, then stop.
+            for (std::size_t i = 0; i < groups.size() && max_step_halvings > 0; ++i)
+              groups[i].solver->restore_state(backup[i]);
+            if (context.is_root())
+              out.csv.close();
+            if (output_interval_ms == 0 && max_step_halvings > 0)
+              out.vtu.write(k0 * dt, fiber_output(groups, k0 * dt));
+            std::ostringstream message;
+            message << what.str() << " after " << refinement << " halvings of the time steps; timeseries.csv";
+            if (max_step_halvings > 0)
+              message << " and fibers.pvd up to the last good state at t = " << k0 * dt << " ms are written";
+            else
+              message << " up to t = " << k0 * dt << " ms is written";
+            throw NumericalFailure(message.str() + "; try smaller time steps");
+          }
+        for (std::size_t i = 0; i < groups.size(); ++i)
+          groups[i].solver->restore_state(backup[i]);
+        if (context.log)
+          *context.log << "  " << what.str() << ": on from t = " << k0 * dt << " ms with the splitting step "
+                       << dt / std::ldexp(1.0, int(refinement + 1)) << " ms" << std::endl;
+      }
+  }
+
   void FiberStudy::run(const RunContext &context)
   {
     const MPI_Comm comm  = context.comm;
@@ -182,169 +313,53 @@ namespace myocem::studies
 
     // Whole fibers per rank, in contiguous blocks of the global numbering;
     // on each rank one solver per fiber type (each with its cell model).
-    const auto all    = fiber_parameters.make_fibers();
-    auto       groups = fibers::make_fiber_groups(all, model, model_type_1, fiber_parameters, stimulus, rank, ranks);
-    for (auto &g : groups)
+    const auto all = fiber_parameters.make_fibers();
+    Outputs    out{fibers::make_fiber_groups(all, model, model_type_1, fiber_parameters, stimulus, rank, ranks),
+                   {},
+                   {"time_ms", "Vm_probe_1_mV", "Vm_probe_2_mV"},
+                   io::PolylineSeries(context.output->path(), "fibers", comm)};
+    for (auto &g : out.groups)
       g.solver->set_stretch(diffusion_on_deformed ? stretch : 1.0);
-    const double resting_sarcomere_length_um = fiber_parameters.resting_sarcomere_length_um;
-
-    io::TimeseriesWriter           csv;
-    const std::vector<std::string> csv_columns{"time_ms", "Vm_probe_1_mV", "Vm_probe_2_mV"};
     if (context.is_root() && !context.restart)
-      csv.open(context.output->file("timeseries.csv"), csv_columns);
-    io::PolylineSeries  vtu(context.output->path(), "fibers", comm);
-    std::vector<double> output_values;
-    const auto          write_vtu = [&](const double t) {
-      io::PolylineData    data;
-      std::vector<double> vm_values, gamma_values, length_values, fiber_ids;
-      for (const auto &g : groups)
-        {
-          const bool has_gamma = [&] {
-            for (unsigned k = 0; k < g.model->n_outputs(); ++k)
-              if (std::string(g.model->kernels().output_names[k]) == "gamma")
-                return true;
-            return false;
-          }();
-          for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
-            {
-              const auto &fiber = g.solver->fiber(f);
-              data.line_sizes.push_back(fiber.nodes.size());
-              if (has_gamma)
-                g.solver->outputs(f, t, output_values);
-              for (std::size_t i = 0; i < fiber.nodes.size(); ++i)
-                {
-                  // Drawn stretched along x (the fiber direction of the box).
-                  data.points.push_back({{fiber.nodes[i][0] * stretch, fiber.nodes[i][1], fiber.nodes[i][2]}});
-                  vm_values.push_back(g.solver->membrane_potential(f, i));
-                  gamma_values.push_back(
-                    has_gamma ? output_values[g.model->output_index("gamma") * g.solver->cells(f).ld() + i] : 0.0);
-                  length_values.push_back(stretch * resting_sarcomere_length_um);
-                  fiber_ids.push_back(g.global[f]);
-                }
-            }
-        }
-      data.fields.emplace_back("Vm_mV", vm_values);
-      data.fields.emplace_back("gamma", gamma_values);
-      data.fields.emplace_back("sarcomere_length_um", length_values);
-      data.fields.emplace_back("fiber", fiber_ids);
-      vtu.write(t, data);
-    };
+      out.csv.open(context.output->file("timeseries.csv"), out.csv_columns);
 
-    const double     dt      = fiber_parameters.monodomain.dt_splitting;
-    const long       n_steps = std::lround(end_time_ms / dt);
-    const long       every   = output_interval_ms > 0 ? std::lround(output_interval_ms / dt) : 0;
-    ProgressReporter progress(context.log, end_time_ms);
+    const double dt      = fiber_parameters.monodomain.dt_splitting;
+    const long   n_steps = std::lround(end_time_ms / dt);
+    const long   every   = output_interval_ms > 0 ? std::lround(output_interval_ms / dt) : 0;
     // timeseries.csv follows global fiber 0, which lives on rank 0.
     const fibers::MonodomainSolver *first = nullptr;
     std::size_t                     p1 = 0, p2 = 0;
-    for (const auto &g : groups)
+    for (const auto &g : out.groups)
       if (!g.global.empty() && g.global.front() == 0)
         {
-          first = g.solver.get();
+          first            = g.solver.get();
           std::tie(p1, p2) = fiber_parameters.probe_nodes(first->fiber(0));
         }
     const auto sample = [&](const double t) {
       if (context.is_root() && first)
-        csv.add_row({t, first->membrane_potential(0, p1), first->membrane_potential(0, p2)});
+        out.csv.add_row({t, first->membrane_potential(0, p1), first->membrane_potential(0, p2)});
       if (output_interval_ms > 0)
-        write_vtu(t);
+        out.vtu.write(t, fiber_output(out.groups, t));
     };
     // Checkpoints between windows: the fibers' states, the halvings so far,
     // how far timeseries.csv and fibers.pvd had got.
-    const long    window           = window_steps();
-    const long    checkpoint_every = std::lround(checkpoint_interval_ms / dt);
-    unsigned      halvings         = 0;
-    long          k_start          = 0;
-    const auto    checkpoint       = [&](const long steps_done) {
-      Checkpoint       c;
-      c.step = steps_done;
-      BinaryWriter out;
-      out.put<unsigned long>(groups.size());
-      for (const auto &g : groups)
-        fibers::MonodomainSolver::write_state(out, g.solver->save_state());
-      c.rank_data              = out.data;
-      c.manifest["halvings"]   = std::to_string(halvings);
-      c.manifest["csv_bytes"]  = std::to_string(csv.is_open() ? csv.flush() : 0);
-      c.manifest["fibers_vtu"] = series_entries(vtu.entries());
-      write_checkpoint(context.output->path(), c, comm);
-    };
+    const long checkpoint_every = std::lround(checkpoint_interval_ms / dt);
+    unsigned   halvings         = 0;
+    long       k_start          = 0;
     if (checkpoint_every > 0)
       install_termination_handler();
     if (context.restart)
-      {
-        const Checkpoint c = read_checkpoint(context.output->path(), comm);
-        BinaryReader     in(c.rank_data);
-        bool             same = in.get<unsigned long>() == groups.size();
-        std::vector<fibers::MonodomainSolver::State> states;
-        for (std::size_t i = 0; i < groups.size() && same; ++i)
-          {
-            states.push_back(fibers::MonodomainSolver::read_state(in));
-            same = groups[i].solver->fits(states.back());
-          }
-        // Decided together, so that no rank waits for one that threw.
-        if (dealii::Utilities::MPI::min(int(same), comm) == 0)
-          throw InputError("the checkpoint in " + context.output->path() + " holds other fibers");
-        for (std::size_t i = 0; i < groups.size(); ++i)
-          groups[i].solver->restore_state(states[i]);
-        k_start  = c.step;
-        halvings = std::stoul(c.manifest.at("halvings"));
-        vtu.restore_entries(parse_series_entries(c.manifest.at("fibers_vtu")));
-        on_root_collectively(comm, [&]() {
-          csv.reopen(context.output->file("timeseries.csv"), csv_columns, std::stoul(c.manifest.at("csv_bytes")));
-        });
-        if (context.log)
-          *context.log << "  restarted from the checkpoint at t = " << k_start * dt << " ms" << std::endl;
-      }
+      k_start = restore_fiber_checkpoint(out, halvings, context);
     else
       sample(0);
-    // The steps go in windows (an output interval, or 1 ms without
-    // output); a window in which a state stops being finite on any rank is
-    // done again from its start with all time steps halved, and the run
-    // goes on with them (an instability grows over many steps before it
-    // overflows: back at the larger steps it would grow again), up to
-    // max_step_halvings times in all. Every rank does the same, so that the
-    // result does not depend on the rank count.
-    std::vector<fibers::MonodomainSolver::State> backup(groups.size());
-    for (long k0 = k_start; k0 < n_steps; k0 += window)
+    // The steps go in windows (an output interval, or 1 ms without output),
+    // each retried at smaller steps if it fails.
+    ProgressReporter                             progress(context.log, end_time_ms);
+    std::vector<fibers::MonodomainSolver::State> backup(out.groups.size());
+    for (long k0 = k_start; k0 < n_steps; k0 += window_steps())
       {
-        const long k1 = std::min(n_steps, k0 + window);
-        if (max_step_halvings > 0)
-          for (std::size_t i = 0; i < groups.size(); ++i)
-            backup[i] = groups[i].solver->save_state();
-        for (;; ++halvings) // the halvings so far give the steps: dt / 2^halvings
-          {
-            const unsigned refinement = halvings;
-            const auto     failure    = advance_window(groups, k0 * dt, k1 - k0, dt, refinement, comm);
-            if (!failure)
-              break;
-            std::ostringstream what;
-            what << failure->field << " is not finite at t = " << failure->t << " ms at node " << failure->node
-                 << " of fiber " << failure->fiber << " (reference position " << failure->position[0] << ", "
-                 << failure->position[1] << ", " << failure->position[2] << " cm; splitting step "
-                 << dt / std::ldexp(1.0, int(refinement)) << " ms)";
-            if (refinement >= max_step_halvings)
-              {
-                // The last good state is the window's start: its outputs, then stop.
-                for (std::size_t i = 0; i < groups.size() && max_step_halvings > 0; ++i)
-                  groups[i].solver->restore_state(backup[i]);
-                if (context.is_root())
-                  csv.close();
-                if (output_interval_ms == 0 && max_step_halvings > 0)
-                  write_vtu(k0 * dt);
-                std::ostringstream message;
-                message << what.str() << " after " << refinement << " halvings of the time steps; timeseries.csv";
-                if (max_step_halvings > 0)
-                  message << " and fibers.pvd up to the last good state at t = " << k0 * dt << " ms are written";
-                else
-                  message << " up to t = " << k0 * dt << " ms is written";
-                throw NumericalFailure(message.str() + "; try smaller time steps");
-              }
-            for (std::size_t i = 0; i < groups.size(); ++i)
-              groups[i].solver->restore_state(backup[i]);
-            if (context.log)
-              *context.log << "  " << what.str() << ": on from t = " << k0 * dt << " ms with the splitting step "
-                           << dt / std::ldexp(1.0, int(refinement + 1)) << " ms" << std::endl;
-          }
+        const long k1 = std::min(n_steps, k0 + window_steps());
+        advance_with_retry(out, k0, k1, halvings, backup, context);
         const double t = k1 * dt;
         if (every > 0 && k1 % every == 0)
           sample(t);
@@ -355,7 +370,7 @@ namespace myocem::studies
             // muscle's, the fibers' state is the whole state of the run.
             const bool stop = termination_requested(comm);
             if (stop || k1 % checkpoint_every == 0)
-              checkpoint(k1);
+              write_fiber_checkpoint(out, k1, halvings, context);
             if (stop && k1 < n_steps)
               {
                 std::ostringstream message;
@@ -367,16 +382,21 @@ namespace myocem::studies
     progress.finish(end_time_ms);
     if (context.is_root())
       {
-        csv.close();
+        out.csv.close();
         io::write_plot(context.output->file("timeseries.csv"), "timeseries",
                        "action potential at the two probes of fiber 0", "time (ms)",
                        {{"Vm (mV)", {"Vm_probe_1_mV", "Vm_probe_2_mV"}}}, context.log);
       }
+    write_summary(out.groups, all, halvings, context);
+  }
 
+  void FiberStudy::write_summary(const std::vector<fibers::FiberGroup> &groups, const std::vector<fibers::Fiber> &all,
+                                 const unsigned halvings, const RunContext &context) const
+  {
     // Figures per fiber, gathered on rank 0 in global order: the conduction
     // velocity between the probes, the activation time of the fiber's ends
     // and the fraction of its nodes that were activated.
-    std::vector<double> local; // triples (global number, velocity, end time, fraction)
+    std::vector<double> local; // quadruples (global number, velocity, end time, fraction)
     for (const auto &g : groups)
       for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
         {
@@ -389,9 +409,8 @@ namespace myocem::studies
           local.insert(local.end(), {double(g.global[f]), std::fabs(s[b] - s[a]) / std::fabs(ta[b] - ta[a]) * 10.0,
                                      std::max(ta.front(), ta.back()), fraction}); // cm/ms -> m/s
         }
-    const unsigned      total_halvings = halvings;
     std::vector<double> gathered;
-    for (const auto &part : dealii::Utilities::MPI::gather(comm, local, 0))
+    for (const auto &part : dealii::Utilities::MPI::gather(context.comm, local, 0))
       gathered.insert(gathered.end(), part.begin(), part.end());
     if (!context.is_root())
       return;
@@ -426,7 +445,7 @@ namespace myocem::studies
     context.summary->add("stretch", stretch);
     context.summary->add("n_fibers", static_cast<double>(n));
     context.summary->add("nodes_per_fiber", static_cast<double>(all.front().nodes.size()));
-    context.summary->add("step_halvings", static_cast<double>(total_halvings));
+    context.summary->add("step_halvings", static_cast<double>(halvings));
   }
 
   MYOCEM_REGISTER_STUDY(FiberStudy, "fibers",

@@ -76,6 +76,13 @@ namespace myocem::studies
                       "false: `Geometry/Fiber direction`.");
     prm.declare_entry("Nearest fibers", "4", dealii::Patterns::Integer(1),
                       "Fibers whose gamma is interpolated (inverse squared distance) to each 3D point.");
+    prm.declare_entry("Negative active stress", "keep", dealii::Patterns::Selection("keep|zero"),
+                      "keep: the tissue gets gamma of eq. 6 as computed, negative where B falls below "
+                      "B(0,0) (fast shortening; near the end of filament overlap, where Phi'(l_S) (B - "
+                      "B_rest) < 0 is a negative active stiffness along the fibers: at lambda = 0.75 it "
+                      "grows beyond the shear stiffness of the tissue during a tetanus and the "
+                      "quasi-static equilibrium loses its stability, doc/paper_comparison.md); zero: the "
+                      "tissue gets max(gamma, 0), with no stretch sensitivity where gamma < 0.");
     prm.declare_entry("Maximum step halvings", "3", dealii::Patterns::Integer(0, 10),
                       "A mechanics step that fails (Newton does not converge, gamma or Vm not finite) is "
                       "retried as two steps of half the size, nested up to this many times (down to "
@@ -147,6 +154,7 @@ namespace myocem::studies
     stop_at_zero_overlap  = prm.get_bool("Stop at zero overlap");
     n_nearest             = prm.get_integer("Nearest fibers");
     max_step_halvings     = prm.get_integer("Maximum step halvings");
+    clip_negative_gamma   = prm.get("Negative active stress") == "zero";
     checkpoint_interval   = prm.get_double("Checkpoint interval");
     direction_from_fibers = prm.get_bool("Fiber direction from fibers");
     calibration_frequency = prm.get_double("Calibration frequency");
@@ -219,6 +227,7 @@ namespace myocem::studies
     cp.dt_3d_ms         = dt_3d;
     cp.n_nearest_fibers = n_nearest;
     cp.max_step_halvings = max_step_halvings;
+    cp.clip_negative_gamma = clip_negative_gamma;
     p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2,
                                                          *p.type_1, fiber_parameters, stimulus, cp, context.comm);
     p.muscle->set_timer(timer);
@@ -242,13 +251,19 @@ namespace myocem::studies
         install_termination_handler();
         if (context.restart && has_checkpoint(context.output->path()))
           {
-            const auto done = read_checkpoint(context.output->path(), context.comm).manifest.at("stretch_results");
-            for (const auto &[passive, peak] : parse_exact_pairs(done))
+            const auto manifest = read_checkpoint(context.output->path(), context.comm).manifest;
+            for (const auto &[passive, peak] : parse_exact_pairs(manifest.at("stretch_results")))
               {
                 Result r;
                 r.passive = passive;
                 r.peak    = peak;
                 results.push_back(r);
+              }
+            if (manifest.count("stretch_end_times"))
+              {
+                const auto ends = parse_exact_numbers(manifest.at("stretch_end_times"));
+                for (std::size_t i = 0; i < results.size() && i < ends.size(); ++i)
+                  results[i].end_time = ends[i];
               }
             if (context.log)
               *context.log << "  restarted with " << results.size() << " of " << stretches.size()
@@ -259,17 +274,19 @@ namespace myocem::studies
       {
         if (context.log && stretches.size() > 1)
           *context.log << "  stretch " << stretches[s] << std::endl;
+        Result r;
         if (stretches.size() == 1)
           {
-            results.push_back(run_one(stretches[s], true, context));
+            run_one(stretches[s], true, context, r);
+            results.push_back(r);
             continue;
           }
-        // A force-length relation keeps the stretches that did work: one
-        // that fails (e.g. Newton at strong compression) is reported and
-        // written as null.
+        // A force-length relation keeps what each stretch measured: one
+        // whose time course fails keeps its passive stress (the prestretch
+        // was done) and reports the peak as null, with the time it reached.
         try
           {
-            results.push_back(run_one(stretches[s], s + 1 == stretches.size(), context));
+            run_one(stretches[s], s + 1 == stretches.size(), context, r);
           }
         catch (const Interrupted &)
           {
@@ -279,18 +296,22 @@ namespace myocem::studies
           {
             if (context.log)
               *context.log << "  stretch " << stretches[s] << " failed: " << e.what() << std::endl;
-            Result failed;
-            failed.passive = failed.peak = std::nan("");
-            results.push_back(failed);
+            r.peak = std::nan("");
           }
+        results.push_back(r);
         if (sequence_checkpoints())
           {
             Checkpoint                             c;
             std::vector<std::pair<double, double>> done;
+            std::vector<double>                    ends;
             for (const auto &r : results)
-              done.emplace_back(r.passive, r.peak);
-            c.step                        = results.size();
-            c.manifest["stretch_results"] = exact_pairs(done);
+              {
+                done.emplace_back(r.passive, r.peak);
+                ends.push_back(r.end_time);
+              }
+            c.step                          = results.size();
+            c.manifest["stretch_results"]   = exact_pairs(done);
+            c.manifest["stretch_end_times"] = exact_numbers(ends);
             write_checkpoint(context.output->path(), c, context.comm);
             if (termination_requested(context.comm))
               throw Interrupted("stopped by a signal after " + std::to_string(results.size()) + " of " +
@@ -327,7 +348,7 @@ namespace myocem::studies
         out.add("step_halvings", double(r.step_halvings));
         return;
       }
-    std::vector<double> passive, total, active;
+    std::vector<double> passive, total, active, reached;
     io::TimeseriesWriter csv(context.output->file("force_length.csv"),
                              {"stretch", "passive_nominal_stress_N_per_cm2", "total_nominal_stress_N_per_cm2",
                               "active_nominal_stress_N_per_cm2"});
@@ -336,6 +357,7 @@ namespace myocem::studies
         passive.push_back(results[s].passive);
         total.push_back(results[s].peak);
         active.push_back(results[s].peak - results[s].passive);
+        reached.push_back(results[s].end_time);
       }
     std::vector<std::size_t> order(stretches.size());
     for (std::size_t i = 0; i < order.size(); ++i)
@@ -354,6 +376,10 @@ namespace myocem::studies
     out.add("passive_nominal_stress_N_per_cm2", passive);
     out.add("total_nominal_stress_N_per_cm2", total);
     out.add("active_nominal_stress_N_per_cm2", active);
+    // The simulated time each stretch reached (End time, or that of the
+    // last good state of a time course that failed; null: the prestretch
+    // failed, and the passive stress is null too).
+    out.add("end_time_ms", reached);
   }
 
   MYOCEM_REGISTER_STUDY(MuscleStudy, "muscle",

@@ -20,11 +20,13 @@
 
 namespace myocem::studies
 {
-  MuscleStudy::Result MuscleStudy::run_one(const double stretch, const bool write_output,
-                                           const RunContext &context) const
+  void MuscleStudy::run_one(const double stretch, const bool write_output, const RunContext &context,
+                            Result &result) const
   {
     const MPI_Comm comm = context.comm;
-    Result         result;
+    result               = Result();
+    result.passive       = std::nan(""); // until the prestretch is done
+    result.end_time      = std::nan("");
     dealii::TimerOutput timer(comm, context.log ? *context.log : std::cout,
                               context.log && write_output ? dealii::TimerOutput::summary : dealii::TimerOutput::never,
                               dealii::TimerOutput::wall_times);
@@ -33,6 +35,7 @@ namespace myocem::studies
     auto       &muscle   = *prepared.muscle;
     const double L0      = prepared.L0;
     result.passive       = prepared.passive;
+    result.end_time      = 0;
 
     const std::vector<std::string> columns{"time_ms", "nominal_stress_N_per_cm2", "end_displacement_cm",
                                            "min_sarcomere_length_um", "max_sarcomere_length_um",
@@ -150,6 +153,7 @@ namespace myocem::studies
         if (every > 0 && (k + 1) % every == 0)
           output(t_next);
         progress.update(t_next);
+        result.end_time = t_next; // the last good state, if a later step fails
         if (stop_at_zero_overlap && muscle.min_overlap(t_next) <= 0)
           {
             if (context.log)
@@ -204,6 +208,5 @@ namespace myocem::studies
     if (context.log && write_output)
       *context.log << "  fibers (0D + 1D): " << cells_s << " s in the cell models, " << diffusion_s
                    << " s in the 1D diffusion solves (wall, slowest rank)" << std::endl;
-    return result;
   }
 } // namespace myocem::studies

@@ -16,10 +16,11 @@ using namespace myocem;
 
 namespace
 {
-  coupling::CoupledMuscle::Parameters parameters(const unsigned max_step_halvings)
+  coupling::CoupledMuscle::Parameters parameters(const unsigned max_step_halvings, const bool clip = false)
   {
     coupling::CoupledMuscle::Parameters p;
-    p.max_step_halvings = max_step_halvings;
+    p.max_step_halvings   = max_step_halvings;
+    p.clip_negative_gamma = clip;
     return p;
   }
 
@@ -30,7 +31,8 @@ namespace
     std::unique_ptr<mechanics::QuasiStaticSolver> solver;
     std::unique_ptr<coupling::CoupledMuscle>      muscle;
 
-    explicit SmallMuscle(const unsigned max_newton_iterations = 30, const unsigned max_step_halvings = 3)
+    explicit SmallMuscle(const unsigned max_newton_iterations = 30, const unsigned max_step_halvings = 3,
+                         const bool clip_negative_gamma = false)
     {
       mechanics::QuasiStaticSolver::Parameters g;
       g.max_newton_iterations = max_newton_iterations;
@@ -52,7 +54,8 @@ namespace
         cell::apply_calibration(*m, cell::calibrate_active_stress(*m, fp.monodomain.scheme, 2.5e-3, 100, 100, 150, 0.5));
       muscle = std::make_unique<coupling::CoupledMuscle>(*solver, fibers::make_box_fibers(fp.box), fast, slow, fp,
                                                          cell::Stimulus::from_times(150, 0.5, {0.0}),
-                                                         parameters(max_step_halvings), MPI_COMM_WORLD);
+                                                         parameters(max_step_halvings, clip_negative_gamma),
+                                                         MPI_COMM_WORLD);
       muscle->initialize();
     }
   };
@@ -89,6 +92,36 @@ TEST(CoupledMuscle, TwitchPullsOnTheFixedEnds)
     }
   EXPECT_GT(m.solver->nominal_stress(), passive + 1.0); // kPa
   EXPECT_LT(m.muscle->min_sarcomere_length(), 2.4 - 1e-3);
+}
+
+namespace
+{
+  // The smallest gamma of the tissue (cell averages of the body output)
+  // after a twitch of 6 ms and 4 ms of fast shortening, in which B falls
+  // below B(0,0) and eq. 6 turns negative.
+  double smallest_tissue_gamma_in_fast_shortening(const bool clip)
+  {
+    SmallMuscle m(30, 3, clip);
+    double      u = 0.8, smallest = 1;
+    for (int k = 0; k < 10; ++k)
+      {
+        if (k >= 6)
+          u -= 0.02; // cm per ms: 5 specimen lengths per second
+        m.muscle->step(k, u, nullptr);
+        const auto body = m.solver->body_output();
+        for (const auto &[name, values] : body.cell_fields)
+          if (name == "gamma")
+            for (const double g : values)
+              smallest = std::min(smallest, g);
+      }
+    return smallest;
+  }
+} // namespace
+
+TEST(CoupledMuscle, NegativeActiveStressIsClippedOnlyWhenAsked)
+{
+  EXPECT_LT(smallest_tissue_gamma_in_fast_shortening(false), -1e-4);
+  EXPECT_GE(smallest_tissue_gamma_in_fast_shortening(true), 0.0);
 }
 
 TEST(CoupledMuscle, AFailedStepIsRetriedAsTwoHalfSteps)

@@ -140,11 +140,25 @@ TEST(ParameterFile, UpperCaseKeywordsAreReadAsDealIIReadsThem)
 
 TEST(ParameterFile, AMegabyteLineIsRefusedByNameAndLine)
 {
-  // deal.II's message about a value holds the whole value; it is rewritten
-  // as FILE:LINE without a regular expression (one overflowed the stack).
-  const std::string long_value(1000000, '7');
-  const std::string value = refusal("l.prm", "subsection Time stepping\n  set End time = x" + long_value + "\nend\n");
-  EXPECT_EQ(value.rfind(testing::TempDir() + "l.prm:2: The entry value x777", 0), 0u) << value.substr(0, 200);
+  // A value of a million characters is refused by its length before deal.II
+  // sees it (its list patterns take time quadratic in the length); a long
+  // name is not declared.
+  const std::string value = refusal("l.prm", "subsection Time stepping\n  set End time = " +
+                                                std::string(1000000, '7') + "\nend\n");
+  EXPECT_EQ(value, testing::TempDir() + "l.prm:2: the value of entry 'Time stepping/End time' has 1000000 "
+                                        "characters; at most 65536 are read");
   const std::string name = refusal("m.prm", "set " + std::string(1000000, 'x') + " = 1\n");
   EXPECT_EQ(name.rfind(testing::TempDir() + "m.prm:1: no entry 'xxx", 0), 0u) << name.substr(0, 200);
+}
+
+TEST(ParameterFile, DealIIsMessageAboutALongValueIsRelocatedWithoutARegularExpression)
+{
+  // deal.II's message quotes the whole value; it becomes FILE:LINE: ... by
+  // plain string operations (a regular expression overflowed its stack on
+  // such messages).
+  const std::string long_value(60000, '7');
+  const std::string message =
+    refusal("n.prm", "subsection Time stepping\n  set End time = x" + long_value + "\nend\n");
+  EXPECT_EQ(message.rfind(testing::TempDir() + "n.prm:2: The entry value x777", 0), 0u) << message.substr(0, 200);
+  EXPECT_NE(message.find("End time"), std::string::npos);
 }

@@ -1,6 +1,7 @@
 #ifndef MYOCEM_BASE_PARAMETER_FILE_H
 #define MYOCEM_BASE_PARAMETER_FILE_H
 
+#include <cstddef>
 #include <iosfwd>
 #include <map>
 #include <string>
@@ -24,7 +25,14 @@ namespace myocem
   class ParameterFile
   {
   public:
-    /// Reads and scans @p filename; throws InputError if it cannot be read.
+    /// The longest value an entry may have, in characters (a list of about
+    /// 10^4 numbers; no entry needs more, and deal.II's patterns take time
+    /// quadratic in the length).
+    static constexpr std::size_t max_value_length = 65536;
+
+    /// Reads and scans @p filename; throws InputError if it cannot be read,
+    /// if its subsections are unbalanced or a value is longer than
+    /// max_value_length.
     explicit ParameterFile(const std::string &filename);
 
     const std::string &filename() const { return file; }

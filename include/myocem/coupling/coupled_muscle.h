@@ -64,6 +64,12 @@ namespace myocem::coupling
       /// size, at most this many times nested (dt_3D / 2^n), provided the
       /// halves are whole multiples of the splitting steps.
       unsigned max_step_halvings = 3;
+      /// Eq. 6 lets gamma fall below 0 where B drops below B(0,0) (fast
+      /// shortening, or near the end of filament overlap, where Phi' (B -
+      /// B_rest) then gives the fibers a negative active stiffness). true:
+      /// the tissue gets max(gamma, 0), with no stretch sensitivity where
+      /// gamma < 0; the fibers' own gamma stays as computed.
+      bool clip_negative_gamma = false;
     };
 
     CoupledMuscle(mechanics::QuasiStaticSolver &solver, const std::vector<fibers::Fiber> &all_fibers,

@@ -183,9 +183,11 @@ namespace myocem::mechanics
     const std::vector<dealii::Point<3>> &quadrature_points() const { return q_points; }
     void set_active_stress_at_points(const std::vector<double> &gamma);
     /// gamma that depends on the fiber stretch lambda_f at each point within
-    /// the load step, linearized: gamma + slope (lambda_f - lambda_ref).
+    /// the load step, linearized: gamma + slope (lambda_f - lambda_ref);
+    /// with @p non_negative, max(0, that), whose stretch sensitivity is 0
+    /// where it is clipped.
     void set_active_stress_at_points(const std::vector<double> &gamma, const std::vector<double> &slope,
-                                     const std::vector<double> &lambda_ref);
+                                     const std::vector<double> &lambda_ref, bool non_negative = false);
     /// The fiber stretch lambda_f = |F a0| at the quadrature points (order of quadrature_points()).
     std::vector<double> fiber_stretch_at_points() const;
 
@@ -237,6 +239,7 @@ namespace myocem::mechanics
     std::vector<dealii::Point<3>>                   q_points;
     std::vector<dealii::Tensor<1, 3>>               q_fiber_direction;
     std::vector<double>                             q_gamma, q_gamma_slope, q_lambda_ref;
+    bool                                            q_gamma_non_negative = false;
     std::vector<dealii::types::global_dof_index>    end_face_axial_dofs; ///< owned, for the end displacement
     double                                          end_area = 0, x_min = 0, x_max = 0;
     double                                          traction = 0; ///< on the end face, kPa

@@ -6,6 +6,8 @@
 #include <myocem/fibers/fiber_parameters.h>
 #include <myocem/fibers/fiber_set.h>
 #include <myocem/fibers/monodomain.h>
+#include <myocem/io/timeseries_writer.h>
+#include <myocem/io/vtu_writer.h>
 #include <myocem/studies/study.h>
 
 #include <map>
@@ -36,6 +38,29 @@ namespace myocem::studies
     /// Splitting steps of a window: an output interval, or 1 ms without
     /// output; a failed window is retried, and checkpoints lie between them.
     long window_steps() const;
+
+    /// What a run writes into as it goes, with the fibers of this rank.
+    struct Outputs
+    {
+      std::vector<fibers::FiberGroup> groups;
+      io::TimeseriesWriter            csv; ///< open on rank 0
+      std::vector<std::string>        csv_columns;
+      io::PolylineSeries              vtu;
+    };
+    /// The fibers of this rank at t as polylines (Vm, gamma, l_S, fiber number).
+    io::PolylineData fiber_output(const std::vector<fibers::FiberGroup> &groups, double t) const;
+    /// The splitting steps k0 to k1 of every fiber, the window retried at
+    /// halved steps while a state is not finite (NumericalFailure when the
+    /// halvings are spent, after the outputs of the last good state).
+    void advance_with_retry(Outputs &out, long k0, long k1, unsigned &halvings,
+                            std::vector<fibers::MonodomainSolver::State> &backup, const RunContext &context) const;
+    void write_fiber_checkpoint(Outputs &out, long steps_done, unsigned halvings,
+                                const RunContext &context) const;
+    /// Restores the checkpoint of the run in the output directory; returns its step.
+    long restore_fiber_checkpoint(Outputs &out, unsigned &halvings, const RunContext &context) const;
+    /// Conduction velocities, activation times and activated fractions per fiber.
+    void write_summary(const std::vector<fibers::FiberGroup> &groups, const std::vector<fibers::Fiber> &all,
+                       unsigned halvings, const RunContext &context) const;
 
     cell::CellModel                        model;        ///< of type II fibers
     cell::CellModel                        model_type_1; ///< of type I fibers

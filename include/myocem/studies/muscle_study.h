@@ -50,7 +50,10 @@ namespace myocem::studies
       double max_residual = 0, max_volume_change = 0, end_time = 0;
       unsigned steps = 0, newton_iterations = 0, step_halvings = 0;
     };
-    Result run_one(double stretch, bool write_output, const RunContext &context) const;
+    /// The time course of one stretch into @p result, which holds what was
+    /// measured also when the run stops with an exception: the passive
+    /// stress once the prestretch is done, end_time the last good state.
+    void run_one(double stretch, bool write_output, const RunContext &context, Result &result) const;
 
     /// The prestretched body and the coupled muscle on it, ready to start.
     struct Prepared
@@ -72,6 +75,7 @@ namespace myocem::studies
     std::vector<double>                      stretches;
     double   max_increment = 0.05, dt_3d = 1, end_time = 200, velocity = 0, velocity_start = 0;
     double   output_interval = 0, calibration_frequency = 100, calibration_time = 400;
+    bool     clip_negative_gamma = false;
     bool     stop_at_zero_overlap = false, force_velocity = false, direction_from_fibers = true;
     double   activation_time = 300, velocity_window = 10, vmax_guess = 2;
     std::vector<double> velocity_fractions;

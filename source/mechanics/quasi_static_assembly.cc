@@ -1,0 +1,234 @@
+// mechanics::QuasiStaticSolver: the assembly of the residual and the
+// tangent of the mixed u-p problem (automatic differentiation of the
+// material's stress), of the pressure mass matrix, and the active stress at
+// the quadrature points with its stretch sensitivity.
+#include <myocem/base/input_error.h>
+#include <myocem/base/parameter_file.h>
+#include <myocem/mechanics/gmsh_element_data.h>
+#include <myocem/mechanics/quasi_static_solver.h>
+
+#include "block_preconditioner.h"
+#include "quasi_static_common.h"
+
+#include <deal.II/base/function_parser.h>
+#include <deal.II/base/function.h>
+#include <deal.II/base/mpi.h>
+#include <deal.II/base/parameter_handler.h>
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/dofs/dof_renumbering.h>
+#include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_dgp.h>
+#include <deal.II/fe/fe_q.h>
+#include <deal.II/fe/fe_values.h>
+#include <deal.II/fe/mapping_q1.h>
+#include <deal.II/grid/grid_generator.h>
+#include <deal.II/grid/grid_in.h>
+#include <deal.II/lac/solver_control.h>
+#include <deal.II/lac/solver_gmres.h>
+#include <deal.II/lac/trilinos_precondition.h>
+#include <deal.II/lac/trilinos_solver.h>
+#include <deal.II/lac/trilinos_sparsity_pattern.h>
+#include <deal.II/numerics/vector_tools.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <ostream>
+#include <sstream>
+namespace myocem::mechanics
+{
+  using namespace dealii;
+  using namespace internal;
+
+  void QuasiStaticSolver::assemble_pressure_mass()
+  {
+    // Row sums of the Q1 pressure mass matrix (the diagonal of the P1 one,
+    // whose Legendre basis is orthogonal) over 1/μ: the Schur complement
+    // approximation of the block preconditioner.
+    TrilinosWrappers::MPI::Vector        lumped(owned, comm);
+    FEValues<3>                          fe_values(fe, cell_quadrature, update_values | update_JxW_values);
+    std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell());
+    Vector<double>                       cell_mass(fe.n_dofs_per_cell());
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      if (cell->is_locally_owned())
+        {
+          fe_values.reinit(cell);
+          cell->get_dof_indices(indices);
+          cell_mass = 0;
+          for (unsigned i = 0; i < indices.size(); ++i)
+            if (fe.system_to_component_index(i).first == 3)
+              for (unsigned q = 0; q < cell_quadrature.size(); ++q)
+                cell_mass[i] += fe_values.shape_value_component(i, q, 3) *
+                                (parameters.discontinuous_pressure ? fe_values.shape_value_component(i, q, 3) : 1.0) *
+                                fe_values.JxW(q);
+          lumped.add(indices, cell_mass);
+        }
+    lumped.compress(VectorOperation::add);
+    lumped_pressure_mass.clear();
+    for (const auto i : owned_p)
+      lumped_pressure_mass.push_back(lumped(n_u + i) / material.shear_modulus());
+  }
+
+  void QuasiStaticSolver::assemble(const bool with_matrix)
+  {
+    const auto  timing = scope(timer, with_matrix ? "assemble tangent" : "assemble residual");
+    FEValues<3> fe_values(fe, cell_quadrature, update_values | update_gradients | update_JxW_values);
+    FEFaceValues<3>    face_values(fe, face_quadrature, update_values | update_JxW_values);
+    const unsigned     n_dofs = fe.n_dofs_per_cell(), n_q = cell_quadrature.size();
+    const bool         with_uu = with_matrix && parameters.linear_solver == LinearSolver::iterative;
+    FullMatrix<double> cell_matrix(n_dofs, n_dofs), cell_uu;
+    Vector<double>     cell_residual(n_dofs);
+    std::vector<types::global_dof_index> dof_indices(n_dofs), u_indices;
+    std::vector<unsigned>                u_local;
+    if (with_matrix)
+      tangent = 0;
+    if (with_uu)
+      tangent_uu = 0;
+    residual               = 0;
+    unconstrained_residual = 0;
+    // Shape data by dof: its component, and the gradient (u) or value (p).
+    std::vector<unsigned>     comp(n_dofs);
+    std::vector<Tensor<1, 3>> grad(n_dofs);
+    std::vector<double>       value(n_dofs);
+    std::vector<Tensor<2, 3>> grad_u(n_q), B(n_dofs);
+    std::vector<double>       p(n_q);
+    for (unsigned i = 0; i < n_dofs; ++i)
+      {
+        comp[i] = fe.system_to_component_index(i).first;
+        if (comp[i] < 3)
+          u_local.push_back(i);
+      }
+    if (with_uu)
+      cell_uu.reinit(u_local.size(), u_local.size());
+    std::size_t point = 0; // index into the quadrature-point data
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      {
+        if (!cell->is_locally_owned())
+          continue;
+        fe_values.reinit(cell);
+        cell->get_dof_indices(dof_indices);
+        fe_values[displacement].get_function_gradients(ghosted, grad_u);
+        fe_values[pressure].get_function_values(ghosted, p);
+        cell_residual = 0;
+        cell_matrix   = 0;
+        for (unsigned q = 0; q < n_q; ++q, ++point)
+          {
+            // P(F) = F (S(C) - p J C^-1) at the point, with dP/dF by automatic
+            // differentiation over the nine components of F; the tangent is
+            // contracted with the shape gradients below instead of being
+            // differentiated through all dofs of the cell.
+            Tensor<2, 3, ADNumber> F;
+            for (unsigned a = 0; a < 3; ++a)
+              for (unsigned b = 0; b < 3; ++b)
+                {
+                  const double v = (a == b ? 1.0 : 0.0) + grad_u[q][a][b];
+                  F[a][b]        = with_matrix ? ADNumber(9, 3 * a + b, v) : ADNumber(v);
+                }
+            const Tensor<2, 3, ADNumber> C    = transpose(F) * F;
+            const ADNumber               J    = determinant(F);
+            const ADNumber               pJ   = p[q] * J;
+            const ADNumber               gamma = active_stress(C, point);
+            const Tensor<2, 3, ADNumber> S     = material.stress(C, q_fiber_direction[point], gamma) -
+                                             pJ * invert(C);
+            const Tensor<2, 3, ADNumber> P_ad = F * S;
+            Tensor<2, 3>                 P, F_value;
+            Tensor<4, 3>                 A; // dP_ab / dF_cd
+            for (unsigned a = 0; a < 3; ++a)
+              for (unsigned b = 0; b < 3; ++b)
+                {
+                  P[a][b]       = P_ad[a][b].val();
+                  F_value[a][b] = F[a][b].val();
+                  if (with_matrix)
+                    for (unsigned c = 0; c < 3; ++c)
+                      for (unsigned d = 0; d < 3; ++d)
+                        A[a][b][c][d] = P_ad[a][b].dx(3 * c + d);
+                }
+            const double       j      = J.val();
+            const Tensor<2, 3> JFinvT = j * transpose(invert(F_value)); // dJ/dF
+            const double       dx     = fe_values.JxW(q);
+            for (unsigned i = 0; i < n_dofs; ++i)
+              if (comp[i] < 3)
+                grad[i] = fe_values.shape_grad_component(i, q, comp[i]);
+              else
+                value[i] = fe_values.shape_value_component(i, q, 3);
+            for (unsigned i = 0; i < n_dofs; ++i)
+              cell_residual[i] += (comp[i] < 3 ? grad[i] * P[comp[i]] : -(j - 1.0) * value[i]) * dx;
+            if (!with_matrix)
+              continue;
+            // B_j = A : grad(phi_j), for each displacement dof j.
+            for (unsigned jd = 0; jd < n_dofs; ++jd)
+              if (comp[jd] < 3)
+                for (unsigned a = 0; a < 3; ++a)
+                  for (unsigned b = 0; b < 3; ++b)
+                    {
+                      double sum = 0;
+                      for (unsigned d = 0; d < 3; ++d)
+                        sum += A[a][b][comp[jd]][d] * grad[jd][d];
+                      B[jd][a][b] = sum;
+                    }
+            for (unsigned i = 0; i < n_dofs; ++i)
+              for (unsigned jd = 0; jd < n_dofs; ++jd)
+                {
+                  double k = 0;
+                  if (comp[i] < 3 && comp[jd] < 3)
+                    k = grad[i] * B[jd][comp[i]];
+                  else if (comp[i] < 3) // d R_u / d p = -J F^-T : grad(phi)
+                    k = -(grad[i] * JFinvT[comp[i]]) * value[jd];
+                  else if (comp[jd] < 3) // d R_p / d u = -(J F^-T : grad(phi)) phi_p
+                    k = -(grad[jd] * JFinvT[comp[jd]]) * value[i];
+                  cell_matrix(i, jd) += k * dx;
+                }
+          }
+        // A dead load on a released end face: - ∫ t0 δu_x dA.
+        if (end_free && traction != 0)
+          for (const auto f : cell->face_indices())
+            if (cell->face(f)->at_boundary() && cell->face(f)->boundary_id() == parameters.end_face)
+              {
+                face_values.reinit(cell, f);
+                for (unsigned q = 0; q < face_quadrature.size(); ++q)
+                  for (unsigned i = 0; i < n_dofs; ++i)
+                    if (comp[i] == 0)
+                      cell_residual[i] -= traction * face_values.shape_value_component(i, q, 0) * face_values.JxW(q);
+              }
+        unconstrained_residual.add(dof_indices, cell_residual);
+        if (with_matrix)
+          constraints.distribute_local_to_global(cell_matrix, cell_residual, dof_indices, tangent, residual);
+        else
+          constraints.distribute_local_to_global(cell_residual, dof_indices, residual);
+        if (with_uu)
+          {
+            u_indices.clear();
+            for (unsigned a = 0; a < u_local.size(); ++a)
+              {
+                u_indices.push_back(dof_indices[u_local[a]]);
+                for (unsigned b = 0; b < u_local.size(); ++b)
+                  cell_uu(a, b) = cell_matrix(u_local[a], u_local[b]);
+              }
+            constraints.distribute_local_to_global(cell_uu, u_indices, tangent_uu);
+          }
+      }
+    if (with_matrix)
+      tangent.compress(VectorOperation::add);
+    if (with_uu)
+      tangent_uu.compress(VectorOperation::add);
+    residual.compress(VectorOperation::add);
+    unconstrained_residual.compress(VectorOperation::add);
+  }
+
+  ADNumber QuasiStaticSolver::active_stress(const Tensor<2, 3, ADNumber> &C, const std::size_t point) const
+  {
+    if (q_gamma_slope.empty())
+      return ADNumber(q_gamma[point]);
+    const auto &a0 = q_fiber_direction[point];
+    ADNumber    I4 = 0;
+    for (unsigned i = 0; i < 3; ++i)
+      for (unsigned j = 0; j < 3; ++j)
+        I4 += a0[i] * C[i][j] * a0[j];
+    const ADNumber lambda = std::sqrt(I4);
+    const ADNumber gamma = q_gamma[point] + q_gamma_slope[point] * (lambda - q_lambda_ref[point]);
+    if (q_gamma_non_negative && value_of(gamma) < 0)
+      return ADNumber(0.0);
+    return gamma;
+  }
+} // namespace myocem::mechanics

@@ -1,0 +1,225 @@
+// mechanics::QuasiStaticSolver: the linear solvers (MUMPS/KLU, or GMRES
+// with the block preconditioner) and Newton's method for the load steps.
+#include <myocem/base/input_error.h>
+#include <myocem/base/parameter_file.h>
+#include <myocem/mechanics/gmsh_element_data.h>
+#include <myocem/mechanics/quasi_static_solver.h>
+
+#include "block_preconditioner.h"
+#include "quasi_static_common.h"
+
+#include <deal.II/base/function_parser.h>
+#include <deal.II/base/function.h>
+#include <deal.II/base/mpi.h>
+#include <deal.II/base/parameter_handler.h>
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/dofs/dof_renumbering.h>
+#include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_dgp.h>
+#include <deal.II/fe/fe_q.h>
+#include <deal.II/fe/fe_values.h>
+#include <deal.II/fe/mapping_q1.h>
+#include <deal.II/grid/grid_generator.h>
+#include <deal.II/grid/grid_in.h>
+#include <deal.II/lac/solver_control.h>
+#include <deal.II/lac/solver_gmres.h>
+#include <deal.II/lac/trilinos_precondition.h>
+#include <deal.II/lac/trilinos_solver.h>
+#include <deal.II/lac/trilinos_sparsity_pattern.h>
+#include <deal.II/numerics/vector_tools.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <ostream>
+#include <sstream>
+namespace myocem::mechanics
+{
+  using namespace dealii;
+  using namespace internal;
+
+  void QuasiStaticSolver::factorize()
+  {
+    const auto timing = scope(timer, "factorize");
+    if (parameters.linear_solver == LinearSolver::direct)
+      {
+        direct_control = std::make_unique<SolverControl>(1, 0);
+        direct         = std::make_unique<TrilinosWrappers::SolverDirect>(
+          *direct_control, TrilinosWrappers::SolverDirect::AdditionalData(false, parameters.direct_solver));
+        direct->initialize(tangent);
+      }
+    else
+      {
+        std::vector<std::vector<bool>> modes;
+        std::vector<bool>              mask{true, true, true, false};
+        DoFTools::extract_constant_modes(dof_handler, ComponentMask(mask), modes);
+        for (auto &mode : modes) // the owned u dofs come first among the owned dofs
+          mode.resize(owned_u.n_elements());
+        preconditioner = std::make_unique<BlockPreconditioner>(tangent_uu, modes, owned_u, owned_p, n_u,
+                                                               lumped_pressure_mass, comm);
+      }
+    factorized = true;
+    ++factorizations;
+  }
+
+  void QuasiStaticSolver::solve_linear(TrilinosWrappers::MPI::Vector &x, const TrilinosWrappers::MPI::Vector &b)
+  {
+    const auto timing = scope(timer, "solve");
+    if (parameters.linear_solver == LinearSolver::direct)
+      {
+        direct->solve(x, b);
+        return;
+      }
+    SolverControl control(2000, parameters.linear_tolerance * b.l2_norm());
+    SolverGMRES<TrilinosWrappers::MPI::Vector> gmres(
+      control, SolverGMRES<TrilinosWrappers::MPI::Vector>::AdditionalData(200, true));
+    x = 0;
+    try
+      {
+        gmres.solve(tangent, x, b, *preconditioner);
+      }
+    catch (const SolverControl::NoConvergence &e)
+      {
+        // An inexact step: the line search and the Newton test judge it.
+      }
+    linear_iterations += control.last_step();
+  }
+
+  unsigned QuasiStaticSolver::solve_stretch(const double lambda, std::ostream *log)
+  {
+    return solve_end_displacement((lambda - 1.0) * specimen_length(), log);
+  }
+
+  unsigned QuasiStaticSolver::solve_stretch_with_retry(const double lambda, const unsigned max_halvings,
+                                                       std::ostream *log, unsigned *halvings)
+  {
+    const double from  = 1.0 + (end_free ? end_displacement() : end_u) / specimen_length();
+    const State  start = save_state();
+    try
+      {
+        return solve_stretch(lambda, log);
+      }
+    catch (const NumericalFailure &e)
+      {
+        restore_state(start);
+        if (max_halvings == 0)
+          throw;
+        if (halvings)
+          ++*halvings;
+        if (log)
+          *log << "  the load step from lambda = " << from << " to " << lambda << " failed (" << e.what()
+               << "): two steps of half the increment" << std::endl;
+        const double middle = 0.5 * (from + lambda);
+        const unsigned first = solve_stretch_with_retry(middle, max_halvings - 1, log, halvings);
+        return first + solve_stretch_with_retry(lambda, max_halvings - 1, log, halvings);
+      }
+  }
+
+  unsigned QuasiStaticSolver::solve_end_displacement(const double u_end, std::ostream *log)
+  {
+    // Predictor: the change of the end displacement spread linearly along
+    // x, as in a homogeneous stretch; Newton corrects the rest.
+    const double change = u_end - (end_free ? end_displacement() : end_u);
+    for (const auto &[i, x] : axial_dofs)
+      solution(i) += change * (x - x_min) / specimen_length();
+    solution.compress(VectorOperation::insert);
+    make_constraints(u_end, false);
+    std::ostringstream what;
+    what << "u_end = " << u_end << " cm";
+    return newton(what.str(), log);
+  }
+
+  unsigned QuasiStaticSolver::solve_end_force(const double force, std::ostream *log)
+  {
+    traction = force / end_area;
+    make_constraints(0, true);
+    std::ostringstream what;
+    what << "end force = " << force << " kPa cm^2";
+    return newton(what.str(), log);
+  }
+
+  unsigned QuasiStaticSolver::newton(const std::string &what, std::ostream *log)
+  {
+    // Modified Newton first; if it fails, full Newton from the same start.
+    const TrilinosWrappers::MPI::Vector start(solution);
+    try
+      {
+        return newton_iterations(what, log, parameters.reuse_factorization);
+      }
+    catch (const NumericalFailure &)
+      {
+        if (!parameters.reuse_factorization)
+          throw;
+        if (log)
+          *log << "\n    modified Newton failed; full Newton from the start of the load step" << std::endl;
+        solution = start;
+        return newton_iterations(what, log, false);
+      }
+  }
+
+  unsigned QuasiStaticSolver::newton_iterations(const std::string &what, std::ostream *log, const bool reuse)
+  {
+    update_ghosts();
+    assemble(false);
+    const double r0 = residual_norm();
+    double       r  = r0;
+    if (log)
+      *log << "    " << what << ": |R| = " << r;
+    // A kept factorization (modified Newton) costs a solve per iteration;
+    // it is renewed when it no longer reduces the residual tenfold.
+    double                        reduction = 0;
+    TrilinosWrappers::MPI::Vector update(owned, comm), rhs(owned, comm), start(owned, comm);
+    for (unsigned it = 0; it < parameters.max_newton_iterations; ++it)
+      {
+        if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
+          {
+            if (log)
+              *log << "  (" << it << " Newton iterations)" << std::endl;
+            return it;
+          }
+        if (!factorized || !reuse || reduction > parameters.refactorization_threshold)
+          {
+            assemble(true);
+            factorize();
+          }
+        rhs = residual;
+        rhs *= -1.0;
+        solve_linear(update, rhs);
+        constraints.set_zero(update);
+        if (log && parameters.linear_solver == LinearSolver::iterative)
+          *log << " [" << linear_iterations << "]";
+        // Backtracking on |R|: full Newton steps near the solution.
+        start        = solution;
+        double step  = 1.0, trial = 0;
+        for (unsigned k = 0; k < 10; ++k, step *= 0.5)
+          {
+            solution = start;
+            solution.add(step, update);
+            update_ghosts();
+            assemble(false);
+            trial = residual_norm();
+            if (std::isfinite(trial) && trial < (1 - 1e-4 * step) * r)
+              break;
+          }
+        reduction = trial / r;
+        r         = trial;
+        if (log)
+          *log << " " << r;
+        if (!std::isfinite(r))
+          break;
+      }
+    // Converged in the last iteration allowed.
+    if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
+      {
+        if (log)
+          *log << "  (" << parameters.max_newton_iterations << " Newton iterations)" << std::endl;
+        return parameters.max_newton_iterations;
+      }
+    std::ostringstream message;
+    message << "Newton did not converge at " << what << " (|R| = " << r << " after "
+            << parameters.max_newton_iterations << " iterations)";
+    factorized = false;
+    throw NumericalFailure(message.str());
+  }
+} // namespace myocem::mechanics
