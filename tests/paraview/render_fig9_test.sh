@@ -12,25 +12,15 @@ rm -rf "$work" && mkdir -p "$work"
   # 3: the twitch has no peak within 12 ms (null in the summary); the output is complete.
   [ $status = 3 ] || { cat "$work/run.log"; exit 1; }
 }
-# Debian's ParaView renders through X: a private display for this test,
-# waited for until its socket exists (xvfb-run races on a loaded machine),
-# and kept from resetting when a client leaves (-noreset: connections made
-# during a reset fail with "bad X server connection").
-display=$(( 100 + $$ % 400 ))
-Xvfb ":$display" -screen 0 1920x1200x24 -nolisten tcp -noreset > "$work/xvfb.log" 2>&1 &
-xvfb_pid=$!
-trap 'kill $xvfb_pid 2> /dev/null || true' EXIT
-for _ in $(seq 100); do
-  [ -S "/tmp/.X11-unix/X$display" ] && break
-  sleep 0.1
-done
-DISPLAY=":$display" pvbatch "$source_dir/scripts/render_fig9.py" "$work/run" --size 1200 600 \
+source "$source_dir/tests/paraview/private_display.sh"
+start_private_display "$work/xvfb.log"
+pvbatch "$source_dir/scripts/render_fig9.py" "$work/run" --size 1200 600 \
   --time 4 --output "$work/fig9.png" > "$work/pvbatch.log" 2>&1 || { cat "$work/pvbatch.log"; exit 1; }
 grep "wrote" "$work/pvbatch.log"
 python3 "$source_dir/tests/paraview/check_png.py" "$work/fig9.png" 1200 600
 # At the end of the run (12 ms, the action potentials have left the
 # fibers): gamma coloured on the range of the whole series.
-DISPLAY=":$display" pvbatch "$source_dir/scripts/render_fig9.py" "$work/run" --size 1200 600 \
+pvbatch "$source_dir/scripts/render_fig9.py" "$work/run" --size 1200 600 \
   --output "$work/fig9_end.png" > "$work/pvbatch_end.log" 2>&1 || { cat "$work/pvbatch_end.log"; exit 1; }
 python3 "$source_dir/tests/paraview/check_png.py" "$work/fig9_end.png" 1200 600 --no-vm
 python3 "$source_dir/tests/paraview/check_gamma_scale.py" "$work/run" "$work/pvbatch_end.log"

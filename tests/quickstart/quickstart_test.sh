@@ -19,15 +19,9 @@ fi
 [ "$(grep -c '<DataSet' "$work/run/body.pvd")" = 101 ] || { echo "quickstart_test: body.pvd is incomplete"; exit 1; }
 [ "$(grep -c '<DataSet' "$work/run/fibers.pvd")" = 101 ] || { echo "quickstart_test: fibers.pvd is incomplete"; exit 1; }
 if command -v pvbatch > /dev/null && command -v Xvfb > /dev/null; then
-  display=$(( 500 + $$ % 400 ))
-  Xvfb ":$display" -screen 0 1920x1200x24 -nolisten tcp -noreset > "$work/xvfb.log" 2>&1 &
-  xvfb_pid=$!
-  trap 'kill $xvfb_pid 2> /dev/null || true' EXIT
-  for _ in $(seq 100); do
-    [ -S "/tmp/.X11-unix/X$display" ] && break
-    sleep 0.1
-  done
-  DISPLAY=":$display" pvbatch "$source_dir/scripts/render_fig9.py" "$work/run" --time 10 --size 1200 600 \
+  source "$source_dir/tests/paraview/private_display.sh"
+  start_private_display "$work/xvfb.log"
+  pvbatch "$source_dir/scripts/render_fig9.py" "$work/run" --time 10 --size 1200 600 \
     --output "$work/fig9_10ms.png" > "$work/pvbatch.log" 2>&1 || { cat "$work/pvbatch.log"; exit 1; }
   python3 "$source_dir/tests/paraview/check_png.py" "$work/fig9_10ms.png" 1200 600
   python3 "$source_dir/tests/paraview/check_gamma_scale.py" "$work/run" "$work/pvbatch.log"
