@@ -79,6 +79,7 @@ namespace myocem::coupling
     last_residual            = 0;
     current_end_displacement = solver.end_displacement();
     dt_last                  = 0;
+    previous_body.clear();
   }
 
   void CoupledMuscle::transfer_kinematics(const double dt)
@@ -203,7 +204,14 @@ namespace myocem::coupling
         q_increment[q] += q_lambda[q]; // the predicted lambda_f at the end of the step
       solver.set_active_stress_at_points(q_gamma, q_slope, q_increment, parameters.clip_negative_gamma);
     }
-    const unsigned iterations = solver.solve_end_displacement(end_displacement, nullptr);
+    // The body at t, the previous solution of the next step's extrapolation.
+    dealii::TrilinosWrappers::MPI::Vector body_at_t(solver.owned_solution());
+    const bool extrapolated = parameters.extrapolate_body && previous_body.size() > 0 && dt_last > 0;
+    if (extrapolated)
+      solver.extrapolate(previous_body, dt / dt_last);
+    const unsigned iterations = solver.solve_end_displacement(end_displacement, nullptr, !extrapolated);
+    if (parameters.extrapolate_body)
+      previous_body.swap(body_at_t);
     transfer_kinematics(dt);
     q_lambda                 = solver.fiber_stretch_at_points();
     dt_last                  = dt;
@@ -332,6 +340,11 @@ namespace myocem::coupling
     state.body             = solver.save_state();
     state.end_displacement = current_end_displacement;
     state.dt_last          = dt_last;
+    if (previous_body.size() > 0)
+      {
+        state.previous_body.reinit(previous_body);
+        state.previous_body = previous_body;
+      }
     return state;
   }
 
@@ -367,6 +380,11 @@ namespace myocem::coupling
     out.put(state.end_displacement);
     out.put(state.dt_last);
     out.put(halvings);
+    // The previous solution of the extrapolation, if there is one.
+    out.put<int>(state.previous_body.size() > 0);
+    if (state.previous_body.size() > 0)
+      for (const auto i : state.previous_body.locally_owned_elements())
+        out.put<double>(state.previous_body[i]);
     return out.data;
   }
 
@@ -403,6 +421,14 @@ namespace myocem::coupling
     state.end_displacement = in.get<double>();
     state.dt_last          = in.get<double>();
     halvings               = in.get<unsigned>();
+    state.previous_body.clear();
+    if (in.get<int>() != 0)
+      {
+        state.previous_body.reinit(u);
+        for (const auto i : u.locally_owned_elements())
+          state.previous_body[i] = in.get<double>();
+        state.previous_body.compress(dealii::VectorOperation::insert);
+      }
     if (!in.at_end())
       throw InputError("the checkpoint holds more data than this run's state");
     restore_state(state);
@@ -421,6 +447,12 @@ namespace myocem::coupling
     q_lambda                 = state.q_lambda;
     current_end_displacement = state.end_displacement;
     dt_last                  = state.dt_last;
+    previous_body.clear();
+    if (state.previous_body.size() > 0)
+      {
+        previous_body.reinit(state.previous_body);
+        previous_body = state.previous_body;
+      }
     solver.restore_state(state.body);
     // The deformed positions follow from the restored body.
     const auto kinematics = points->evaluate();

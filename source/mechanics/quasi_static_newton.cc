@@ -116,14 +116,23 @@ namespace myocem::mechanics
       }
   }
 
-  unsigned QuasiStaticSolver::solve_end_displacement(const double u_end, std::ostream *log)
+  void QuasiStaticSolver::extrapolate(const TrilinosWrappers::MPI::Vector &previous, const double factor)
+  {
+    solution.sadd(1.0 + factor, -factor, previous);
+  }
+
+  unsigned QuasiStaticSolver::solve_end_displacement(const double u_end, std::ostream *log,
+                                                      const bool spread_end_change)
   {
     // Predictor: the change of the end displacement spread linearly along
     // x, as in a homogeneous stretch; Newton corrects the rest.
-    const double change = u_end - (end_free ? end_displacement() : end_u);
-    for (const auto &[i, x] : axial_dofs)
-      solution(i) += change * (x - x_min) / specimen_length();
-    solution.compress(VectorOperation::insert);
+    if (spread_end_change)
+      {
+        const double change = u_end - (end_free ? end_displacement() : end_u);
+        for (const auto &[i, x] : axial_dofs)
+          solution(i) += change * (x - x_min) / specimen_length();
+        solution.compress(VectorOperation::insert);
+      }
     make_constraints(u_end, false);
     std::ostringstream what;
     what << "u_end = " << u_end << " cm";

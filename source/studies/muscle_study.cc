@@ -83,6 +83,12 @@ namespace myocem::studies
                       "grows beyond the shear stiffness of the tissue during a tetanus and the "
                       "quasi-static equilibrium loses its stability, doc/paper_comparison.md); zero: the "
                       "tissue gets max(gamma, 0), with no stretch sensitivity where gamma < 0.");
+    prm.declare_entry("Mechanics predictor", "end displacement",
+                      dealii::Patterns::Selection("end displacement|extrapolation"),
+                      "Where Newton starts each mechanics step: end displacement, the last solution with "
+                      "the change of the end face spread linearly along the fibers; extrapolation, the "
+                      "last two solutions (u and p) extrapolated linearly in time, closer while gamma "
+                      "changes smoothly (fewer Newton iterations, doc/performance.md).");
     prm.declare_entry("Maximum step halvings", "3", dealii::Patterns::Integer(0, 10),
                       "A mechanics step that fails (Newton does not converge, gamma or Vm not finite) is "
                       "retried as two steps of half the size, nested up to this many times (down to "
@@ -155,6 +161,7 @@ namespace myocem::studies
     n_nearest             = prm.get_integer("Nearest fibers");
     max_step_halvings     = prm.get_integer("Maximum step halvings");
     clip_negative_gamma   = prm.get("Negative active stress") == "zero";
+    extrapolate_body      = prm.get("Mechanics predictor") == "extrapolation";
     checkpoint_interval   = prm.get_double("Checkpoint interval");
     direction_from_fibers = prm.get_bool("Fiber direction from fibers");
     calibration_frequency = prm.get_double("Calibration frequency");
@@ -228,6 +235,7 @@ namespace myocem::studies
     cp.n_nearest_fibers = n_nearest;
     cp.max_step_halvings = max_step_halvings;
     cp.clip_negative_gamma = clip_negative_gamma;
+    cp.extrapolate_body    = extrapolate_body;
     p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2,
                                                          *p.type_1, fiber_parameters, stimulus, cp, context.comm);
     p.muscle->set_timer(timer);

@@ -16,11 +16,13 @@ using namespace myocem;
 
 namespace
 {
-  coupling::CoupledMuscle::Parameters parameters(const unsigned max_step_halvings, const bool clip = false)
+  coupling::CoupledMuscle::Parameters parameters(const unsigned max_step_halvings, const bool clip = false,
+                                                 const bool extrapolate = false)
   {
     coupling::CoupledMuscle::Parameters p;
     p.max_step_halvings   = max_step_halvings;
     p.clip_negative_gamma = clip;
+    p.extrapolate_body    = extrapolate;
     return p;
   }
 
@@ -32,7 +34,7 @@ namespace
     std::unique_ptr<coupling::CoupledMuscle>      muscle;
 
     explicit SmallMuscle(const unsigned max_newton_iterations = 30, const unsigned max_step_halvings = 3,
-                         const bool clip_negative_gamma = false)
+                         const bool clip_negative_gamma = false, const bool extrapolate_body = false)
     {
       mechanics::QuasiStaticSolver::Parameters g;
       g.max_newton_iterations = max_newton_iterations;
@@ -54,7 +56,8 @@ namespace
         cell::apply_calibration(*m, cell::calibrate_active_stress(*m, fp.monodomain.scheme, 2.5e-3, 100, 100, 150, 0.5));
       muscle = std::make_unique<coupling::CoupledMuscle>(*solver, fibers::make_box_fibers(fp.box), fast, slow, fp,
                                                          cell::Stimulus::from_times(150, 0.5, {0.0}),
-                                                         parameters(max_step_halvings, clip_negative_gamma),
+                                                         parameters(max_step_halvings, clip_negative_gamma,
+                                                                    extrapolate_body),
                                                          MPI_COMM_WORLD);
       muscle->initialize();
     }
@@ -122,6 +125,23 @@ TEST(CoupledMuscle, NegativeActiveStressIsClippedOnlyWhenAsked)
 {
   EXPECT_LT(smallest_tissue_gamma_in_fast_shortening(false), -1e-4);
   EXPECT_GE(smallest_tissue_gamma_in_fast_shortening(true), 0.0);
+}
+
+TEST(CoupledMuscle, ExtrapolatedBodyNeedsFewerNewtonIterationsForTheSameTwitch)
+{
+  // Both predictors converge to the same solution (Newton tolerance); the
+  // extrapolation in time starts closer to it while gamma rises smoothly.
+  SmallMuscle plain, extrapolated(30, 3, false, true);
+  unsigned    its_plain = 0, its_extrapolated = 0;
+  for (int k = 0; k < 12; ++k)
+    {
+      its_plain += plain.muscle->step(k, 0.8, nullptr);
+      its_extrapolated += extrapolated.muscle->step(k, 0.8, nullptr);
+      EXPECT_NEAR(extrapolated.solver->nominal_stress(), plain.solver->nominal_stress(),
+                  1e-7 * std::fabs(plain.solver->nominal_stress()));
+    }
+  EXPECT_NEAR(extrapolated.muscle->min_sarcomere_length(), plain.muscle->min_sarcomere_length(), 1e-8);
+  EXPECT_LT(its_extrapolated, its_plain) << its_extrapolated << " against " << its_plain;
 }
 
 TEST(CoupledMuscle, AFailedStepIsRetriedAsTwoHalfSteps)

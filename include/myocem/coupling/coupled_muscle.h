@@ -70,6 +70,11 @@ namespace myocem::coupling
       /// the tissue gets max(gamma, 0), with no stretch sensitivity where
       /// gamma < 0; the fibers' own gamma stays as computed.
       bool clip_negative_gamma = false;
+      /// The start of each 3D solve: false, the last solution with the end
+      /// face's change spread linearly along the fibers; true, the last two
+      /// solutions extrapolated linearly in time (u and p), which is closer
+      /// when gamma changes smoothly: fewer Newton iterations.
+      bool extrapolate_body = false;
     };
 
     CoupledMuscle(mechanics::QuasiStaticSolver &solver, const std::vector<fibers::Fiber> &all_fibers,
@@ -105,6 +110,7 @@ namespace myocem::coupling
       std::vector<std::vector<double>>             lambda, increment;
       std::vector<double>                          probe_distance, q_lambda;
       mechanics::QuasiStaticSolver::State          body;
+      dealii::TrilinosWrappers::MPI::Vector        previous_body; ///< the body's solution a step earlier (empty: none)
       double                                       end_displacement = 0, dt_last = 0;
     };
     /// Saving renews the 3D factorization at the next step, so that the run
@@ -179,6 +185,7 @@ namespace myocem::coupling
     double                                         last_residual = 0;
     double                                         current_end_displacement = 0; ///< cm, at the current time
     double                                         dt_last = 0; ///< of the last step, ms: scales the predicted increments
+    dealii::TrilinosWrappers::MPI::Vector          previous_body; ///< the body's solution before the last step (extrapolation)
     unsigned                                       halvings = 0;
     dealii::TimerOutput                           *timer         = nullptr;
   };

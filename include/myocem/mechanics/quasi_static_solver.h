@@ -132,8 +132,18 @@ namespace myocem::mechanics
     /// last converged state and the NumericalFailure is passed on.
     unsigned solve_stretch_with_retry(double lambda, unsigned max_halvings, std::ostream *log = nullptr,
                                       unsigned *halvings = nullptr);
-    /// The same with the end face's axial displacement in cm.
-    unsigned solve_end_displacement(double u_end, std::ostream *log = nullptr);
+    /// The same with the end face's axial displacement in cm. Newton starts
+    /// from the current solution with the change of the end displacement
+    /// spread linearly along x, or, with @p spread_end_change false, from
+    /// the current solution as it is (after extrapolate()).
+    unsigned solve_end_displacement(double u_end, std::ostream *log = nullptr, bool spread_end_change = true);
+    /// The solution (u, p) of the last load step or state restored, the
+    /// locally owned entries only (the layout extrapolate() takes).
+    const dealii::TrilinosWrappers::MPI::Vector &owned_solution() const { return solution; }
+    /// A predictor for the next load step: solution += factor (solution -
+    /// @p previous), the linear extrapolation in time from two solutions a
+    /// step apart (factor: the next step's size over the last one's).
+    void extrapolate(const dealii::TrilinosWrappers::MPI::Vector &previous, double factor);
     /// Releases u_x of the end face and loads it with the axial force @p
     /// force (kPa cm², a dead load spread uniformly over its initial area).
     unsigned solve_end_force(double force, std::ostream *log = nullptr);
