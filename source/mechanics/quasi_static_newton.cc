@@ -28,6 +28,7 @@
 #include <deal.II/lac/trilinos_sparsity_pattern.h>
 #include <deal.II/numerics/vector_tools.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -173,6 +174,11 @@ namespace myocem::mechanics
     assemble(false);
     const double r0 = residual_norm();
     double       r  = r0;
+    const double reference =
+      parameters.tolerance_on_force_level
+        ? std::max({1.0, std::fabs(face_reaction(parameters.end_face)), std::fabs(face_reaction(parameters.start_face))})
+        : std::max(r0, 1.0);
+    const double tolerance = parameters.newton_tolerance * reference;
     if (log)
       *log << "    " << what << ": |R| = " << r;
     // A kept factorization (modified Newton) costs a solve per iteration;
@@ -181,7 +187,7 @@ namespace myocem::mechanics
     TrilinosWrappers::MPI::Vector update(owned, comm), rhs(owned, comm), start(owned, comm);
     for (unsigned it = 0; it < parameters.max_newton_iterations; ++it)
       {
-        if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
+        if (r <= tolerance)
           {
             if (log)
               *log << "  (" << it << " Newton iterations)" << std::endl;
@@ -219,7 +225,7 @@ namespace myocem::mechanics
           break;
       }
     // Converged in the last iteration allowed.
-    if (r <= parameters.newton_tolerance * std::max(r0, 1.0))
+    if (r <= tolerance)
       {
         if (log)
           *log << "  (" << parameters.max_newton_iterations << " Newton iterations)" << std::endl;

@@ -91,6 +91,13 @@ namespace myocem::mechanics
     prm.enter_subsection("Mechanics");
     prm.declare_entry("Newton tolerance", "1e-10", Patterns::Double(0),
                       "Newton stops when |R| falls below this times max(1, |R| at the start of the load step).");
+    prm.declare_entry("Newton tolerance reference", "initial residual",
+                      Patterns::Selection("initial residual|force level"),
+                      "What the Newton tolerance is relative to: initial residual, max(1, |R| at the start of "
+                      "the load step); force level, max(1, F) with F the larger axial reaction force of the "
+                      "two end faces at the start of the load step (kPa cm^2): a predictor that starts "
+                      "closer to the solution then saves iterations instead of tightening the criterion "
+                      "(doc/performance.md).");
     prm.declare_entry("Maximum Newton iterations", "30", Patterns::Integer(1), "Per load step.");
     prm.declare_entry("Linear solver", "direct", Patterns::Selection("direct|iterative"),
                       "direct: sparse LU (Amesos), best up to some 10^5 dofs; iterative: GMRES with AMG on the "
@@ -177,6 +184,7 @@ namespace myocem::mechanics
     prm.leave_subsection();
     prm.enter_subsection("Mechanics");
     p.newton_tolerance      = prm.get_double("Newton tolerance");
+    p.tolerance_on_force_level = prm.get("Newton tolerance reference") == "force level";
     p.max_newton_iterations = prm.get_integer("Maximum Newton iterations");
     p.linear_solver         = prm.get("Linear solver") == "direct" ? LinearSolver::direct : LinearSolver::iterative;
     p.direct_solver         = prm.get("Direct solver package");

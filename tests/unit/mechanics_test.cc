@@ -83,6 +83,33 @@ TEST(Mechanics, FullNewtonConvergesQuadratically)
     }
 }
 
+TEST(Mechanics, ToleranceOnTheForceLevelStopsWhereTheResidualIsSmallAgainstTheReaction)
+{
+  // lambda = 1.1 -> 1.2: relative to the initial residual (or 1) the
+  // tolerance 1e-6 is an absolute 1e-6 here; relative to the end reaction
+  // (more than 1 kPa cm^2) it is looser, so Newton stops no later, and the
+  // stress agrees with a tight solve.
+  const TransverselyIsotropicMuscle m;
+  auto                              tight = small_box(), residual = small_box(), force = small_box();
+  tight.newton_tolerance = 1e-12;
+  residual.newton_tolerance = force.newton_tolerance = 1e-6;
+  force.tolerance_on_force_level                   = true;
+  std::vector<unsigned> iterations;
+  std::vector<double>   stress, reaction;
+  for (const auto &p : {tight, residual, force})
+    {
+      QuasiStaticSolver solver(m, p);
+      solver.solve_stretch(1.1);
+      iterations.push_back(solver.solve_stretch(1.2));
+      stress.push_back(solver.nominal_stress());
+      reaction.push_back(solver.reaction_force());
+    }
+  EXPECT_GT(std::fabs(reaction[0]), 1.0);
+  EXPECT_LE(iterations[2], iterations[1]);
+  EXPECT_LT(iterations[1], iterations[0]);
+  EXPECT_NEAR(stress[2], stress[0], 1e-4 * std::fabs(stress[0]));
+}
+
 TEST(Mechanics, ActiveStressAddsPmaxGamma)
 {
   // In the homogeneous state the active term adds Pmax gamma to the nominal

@@ -96,6 +96,11 @@ namespace myocem::mechanics
       /// replaces fiber_direction, every cell taking its coarse cell's value.
       std::shared_ptr<const ElementVectors> element_fiber_directions;
       double   newton_tolerance      = 1e-10; ///< on |R|, relative to the first one of a load step (or 1)
+      /// false: newton_tolerance is relative to max(1, |R| at the start of
+      /// the load step); true: to max(1, F), F the larger axial reaction of
+      /// the two end faces at the start of the load step (kPa cm^2), so
+      /// that a better starting point does not tighten the criterion.
+      bool     tolerance_on_force_level = false;
       unsigned max_newton_iterations = 30;
       /// false: the paper's conditions (end faces constrain u_x only,
       /// symmetry faces); true: both end faces fully clamped (non-homogeneous).
