@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 namespace myocem::coupling
@@ -204,14 +205,17 @@ namespace myocem::coupling
         q_increment[q] += q_lambda[q]; // the predicted lambda_f at the end of the step
       solver.set_active_stress_at_points(q_gamma, q_slope, q_increment, parameters.clip_negative_gamma);
     }
-    // The body at t, the previous solution of the next step's extrapolation.
-    dealii::TrilinosWrappers::MPI::Vector body_at_t(solver.owned_solution());
-    const bool extrapolated = parameters.extrapolate_body && previous_body.size() > 0 && dt_last > 0;
+    // With extrapolation: the body at t, the previous solution of the next
+    // step's predictor.
+    std::optional<dealii::TrilinosWrappers::MPI::Vector> body_at_t;
+    if (parameters.extrapolate_body)
+      body_at_t.emplace(solver.owned_solution());
+    const bool extrapolated = body_at_t && previous_body.size() > 0 && dt_last > 0;
     if (extrapolated)
       solver.extrapolate(previous_body, dt / dt_last);
     const unsigned iterations = solver.solve_end_displacement(end_displacement, nullptr, !extrapolated);
-    if (parameters.extrapolate_body)
-      previous_body.swap(body_at_t);
+    if (body_at_t)
+      previous_body.swap(*body_at_t);
     transfer_kinematics(dt);
     q_lambda                 = solver.fiber_stretch_at_points();
     dt_last                  = dt;
