@@ -80,7 +80,7 @@ namespace myocem::studies
                       "keep: the tissue gets gamma of eq. 6 as computed, negative where B falls below "
                       "B(0,0) (fast shortening; near the end of filament overlap, where Phi'(l_S) (B - "
                       "B_rest) < 0 is a negative active stiffness along the fibers: at lambda = 0.75 it "
-                      "grows beyond the shear stiffness of the tissue during a tetanus and the "
+                      "grows beyond the shear stiffness of the tissue within 240 ms and the "
                       "quasi-static equilibrium loses its stability, doc/paper_comparison.md); zero: the "
                       "tissue gets max(gamma, 0), with no stretch sensitivity where gamma < 0.");
     prm.declare_entry("Mechanics predictor", "end displacement",

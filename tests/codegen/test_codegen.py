@@ -100,6 +100,16 @@ class Errors(unittest.TestCase):
                '<apply><csymbol/><ci>k</ci></apply></apply>')
         self.assert_model_refused(simple_model(cell_math=bad), "component 'c'.*<csymbol>")
 
+    def test_left_hand_side_ci_without_a_name(self):
+        # Found by the libFuzzer CellML target: an element inside the <ci>
+        # of a derivative left the name None (AttributeError before).
+        for target in ('<ci><map_variables variable_1="a" variable_2="b"/>y</ci>', '<ci/>'):
+            bad = ('<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar>' + target + '</apply>'
+                   '<ci>k</ci></apply>')
+            self.assert_model_refused(simple_model(cell_math=bad), "component 'c'.*<ci> on the left-hand side")
+        bad = '<apply><eq/><ci><sep/></ci><ci>k</ci></apply>'
+        self.assert_model_refused(simple_model(cell_math=bad), "component 'c'.*<ci> on the left-hand side")
+
     def test_undeclared_variable(self):
         bad = ('<apply><eq/><apply><diff/><bvar><ci>time</ci></bvar><ci>y</ci></apply>'
                '<ci>nope</ci></apply>')

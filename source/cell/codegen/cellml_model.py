@@ -291,7 +291,7 @@ class Model:
                 f"{self.filename}: component '{cname}': equation {eqid} is not of the form lhs = rhs")
         lhs, rhs = kids[1], kids[2]
         if _local(lhs.tag) == "ci":
-            self._equations.append((cname, "algebraic", lhs.text.strip(), rhs, apply.get("id")))
+            self._equations.append((cname, "algebraic", self._ci_name(cname, lhs), rhs, apply.get("id")))
         elif _local(lhs.tag) == "apply" and lhs and _local(lhs[0].tag) == "diff":
             parts = list(lhs)
             bvar = [p for p in parts if _local(p.tag) == "bvar"]
@@ -301,11 +301,21 @@ class Model:
             bv = [p for p in bvar[0] if _local(p.tag) == "ci"]
             if len(bv) != 1 or any(_local(p.tag) == "degree" for p in bvar[0]):
                 raise CellMLError(f"{self.filename}: component '{cname}': only first derivatives are supported")
-            self._equations.append((cname, "state", target[0].text.strip(), rhs, bv[0].text.strip()))
+            self._equations.append((cname, "state", self._ci_name(cname, target[0]), rhs,
+                                    self._ci_name(cname, bv[0])))
         else:
             raise CellMLError(
                 f"{self.filename}: component '{cname}': the left-hand side of an equation must be "
                 "a variable or a time derivative")
+
+    def _ci_name(self, cname, element):
+        """The variable name of a <ci> on an equation's left-hand side: its
+        text, which must be there and hold the whole content."""
+        name = (element.text or "").strip()
+        if not name or len(element):
+            raise CellMLError(f"{self.filename}: component '{cname}': a <ci> on the left-hand side of an "
+                              "equation must hold a variable name and nothing else")
+        return name
 
     def _read_connections(self, roots, extra):
         parent = {q: q for q in self.variables}
