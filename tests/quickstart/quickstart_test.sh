@@ -15,9 +15,14 @@ done
 if grep -q null "$work/run/summary.json"; then
   echo "quickstart_test: a figure is missing"; cat "$work/run/summary.json"; exit 1
 fi
-# The series has every output time of the run (every 2 ms of 200 ms).
-[ "$(grep -c '<DataSet' "$work/run/body.pvd")" = 101 ] || { echo "quickstart_test: body.pvd is incomplete"; exit 1; }
-[ "$(grep -c '<DataSet' "$work/run/fibers.pvd")" = 101 ] || { echo "quickstart_test: fibers.pvd is incomplete"; exit 1; }
+# The series has every output time of the run: End time / Output interval
+# + 1 entries, both read from the prm.
+value_of() { sed -n "s/^ *set $1 *= *\([0-9.eE+-]*\).*/\1/p" "$source_dir/prm/quickstart.prm" | head -1; }
+outputs=$(python3 -c "print(round($(value_of 'End time') / $(value_of 'Output interval')) + 1)")
+for series in body fibers; do
+  [ "$(grep -c '<DataSet' "$work/run/$series.pvd")" = "$outputs" ] ||
+    { echo "quickstart_test: $series.pvd has not the $outputs output times of the run"; exit 1; }
+done
 if command -v pvbatch > /dev/null && command -v Xvfb > /dev/null; then
   source "$source_dir/tests/paraview/private_display.sh"
   start_private_display "$work/xvfb.log"
