@@ -127,6 +127,31 @@ namespace myocem::cell
     return (t >= onset && t < onset + duration_ms) ? amplitude_uA_per_cm2 : 0.0;
   }
 
+  bool Stimulus::active_within(const double a, const double b) const
+  {
+    if (amplitude_uA_per_cm2 == 0 || duration_ms <= 0 || !(b > a))
+      return false;
+    if (period_ms > 0)
+      {
+        if (b <= start_ms)
+          return false;
+        // Pulses k whose onset is before b, back to those that end after a.
+        for (double k = std::ceil((b - start_ms) / period_ms) - 1; k >= 0; --k)
+          {
+            const double onset = start_ms + k * period_ms;
+            if (onset + duration_ms <= a)
+              break;
+            if ((max_pulses == 0 || k < max_pulses) && onset < b)
+              return true;
+          }
+        return false;
+      }
+    for (auto it = std::lower_bound(times.begin(), times.end(), a - duration_ms); it != times.end() && *it < b; ++it)
+      if (*it + duration_ms > a)
+        return true;
+    return false;
+  }
+
   std::vector<double> Stimulus::onsets(const double end) const
   {
     if (period_ms <= 0)

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace myocem::cell
 {
@@ -71,15 +72,24 @@ namespace myocem::cell
     return (scheme == Scheme::heun || scheme == Scheme::semi_implicit) ? 2 : 1;
   }
 
-  TimeIntegrator::TimeIntegrator(const CellModel &model, const Scheme scheme, const std::size_t n_cells)
+  TimeIntegrator::TimeIntegrator(const CellModel &model, const Scheme scheme, const std::size_t n_cells,
+                                 const Block which)
     : model(model)
     , scheme(scheme)
+    , n_block(which == Block::adaptive ? model.kernels().n_adaptive_implicit : model.kernels().n_implicit)
+    , block_states(which == Block::adaptive ? model.kernels().adaptive_implicit_states : model.kernels().implicit_states)
+    , block_pattern(which == Block::adaptive ? model.kernels().adaptive_implicit_pattern
+                                             : model.kernels().implicit_pattern)
+    , block_kernel(which == Block::adaptive ? model.kernels().rhs_and_adaptive_jacobian
+                                            : model.kernels().rhs_and_jacobian)
     , ld(((n_cells + 7) / 8) * 8)
     , k1(model.n_states() * ld)
     , k2(model.n_states() * ld)
     , jacobian(scheme == Scheme::semi_implicit ? model.n_states() * ld : 0)
-    , block(scheme == Scheme::semi_implicit ? model.kernels().n_implicit * model.kernels().n_implicit * ld : 0)
+    , block(scheme == Scheme::semi_implicit ? n_block * n_block * ld : 0)
     , y_stage((scheme == Scheme::heun || scheme == Scheme::semi_implicit) ? model.n_states() * ld : 0)
+    , dt_cells(scheme == Scheme::semi_implicit ? ld : 0)
+    , dt_update(scheme == Scheme::semi_implicit ? ld : 0)
   {
     if (scheme == Scheme::semi_implicit)
       plan_factorization();
@@ -134,83 +144,157 @@ namespace myocem::cell
           break;
 
         case Scheme::semi_implicit:
-          {
-            // ROS2: W k1 = f(y), W k2 = f(y + dt k1) - 2 k1,
-            // y += dt (3/2 k1 + 1/2 k2), W = I - gamma dt J~.
-            constexpr double        gamma = 1.7071067811865475;
-            const double            c     = gamma * dt;
-            const unsigned          mi    = m.n_implicit;
-            double *MYOCEM_RESTRICT ys    = y_stage.data();
-            double *MYOCEM_RESTRICT w     = jacobian.data();
-            double *MYOCEM_RESTRICT B     = block.data();
-            m.rhs_and_jacobian(n, t, y, stride, p, batch.inputs(), a, w, B);
-            // Diagonal part, fused with the first solve: outside the block
-            // w <- 1 / (1 - c J_kk) and k1 = w f; the block's rows are solved
-            // with the block below.
-            for (unsigned k = 0; k < m.n_states; ++k)
-              if (!in_block[k])
-                {
-                  double *wk = w + k * stride, *ak = a + k * stride;
-#pragma omp simd
-                  for (std::size_t q = 0; q < n; ++q)
-                    {
-                      wk[q] = 1.0 / (1.0 - c * wk[q]);
-                      ak[q] *= wk[q];
-                    }
-                }
-            // Block part: W = I - c J on the block, then its sparse LU in
-            // place (unit lower factor), as planned in the constructor.
-            for (unsigned e : kernel_entries)
-              {
-                double    *We   = B + e * stride;
-                const bool diag = e / mi == e % mi;
-#pragma omp simd
-                for (std::size_t q = 0; q < n; ++q)
-                  We[q] = (diag ? 1.0 : 0.0) - c * We[q];
-              }
-            for (unsigned e : unit_entries)
-              std::fill(B + e * stride, B + e * stride + n, 1.0);
-            for (unsigned e : fill_entries)
-              std::fill(B + e * stride, B + e * stride + n, 0.0);
-            for (const Operation &op : factorization)
-              apply(op, B, B, B, n, stride, none);
-            solve_block(a, n, stride); // a = k1
-#pragma omp simd
-            for (std::size_t i = 0; i < total; ++i)
-              ys[i] = y[i] + dt * a[i];
-            m.rhs(n, t + dt, ys, stride, p, batch.inputs(), b);
-            for (unsigned k = 0; k < m.n_states; ++k)
-              {
-                double       *bk = b + k * stride;
-                const double *ak = a + k * stride, *wk = w + k * stride;
-                if (in_block[k])
-#pragma omp simd
-                  for (std::size_t q = 0; q < n; ++q)
-                    bk[q] -= 2.0 * ak[q];
-                else
-#pragma omp simd
-                  for (std::size_t q = 0; q < n; ++q)
-                    bk[q] = (bk[q] - 2.0 * ak[q]) * wk[q];
-              }
-            solve_block(b, n, stride); // b = k2
-#pragma omp simd
-            for (std::size_t i = 0; i < total; ++i)
-              y[i] += dt * (1.5 * a[i] + 0.5 * b[i]);
-            break;
-          }
+          std::fill(dt_cells.data(), dt_cells.data() + n, dt);
+          rosenbrock(batch, t, dt_cells.data(), nullptr);
+          break;
       }
   }
+
+  void TimeIntegrator::step_with_error(CellBatch &batch, const double t, const double *dt, const ErrorWeights &weights,
+                                       double *error, const double shortest_rejected)
+  {
+    if (scheme != Scheme::semi_implicit)
+      throw RunError("error-controlled cell steps need the semi implicit scheme, not " + scheme_name(scheme));
+    error_weights = &weights;
+    rejecting_above = shortest_rejected;
+    rosenbrock(batch, t, dt, error);
+  }
+
+  void TimeIntegrator::rosenbrock(CellBatch &batch, const double t, const double *MYOCEM_RESTRICT dt,
+                                  double *MYOCEM_RESTRICT error)
+  {
+    const GeneratedModel &m      = model.kernels();
+    const std::size_t     n      = batch.n_cells();
+    const std::size_t     stride = batch.ld();
+    const double         *p      = model.parameters().data();
+    double *MYOCEM_RESTRICT y    = batch.y();
+    double *MYOCEM_RESTRICT a    = k1.data();
+    double *MYOCEM_RESTRICT b    = k2.data();
+    // ROS2: W k1 = f(y), W k2 = f(y + dt k1) - 2 k1,
+    // y += dt (3/2 k1 + 1/2 k2), W = I - gamma dt J~; dt per cell.
+    constexpr double        gamma = 1.7071067811865475;
+    const unsigned          mi    = n_block;
+    double *MYOCEM_RESTRICT ys    = y_stage.data();
+    double *MYOCEM_RESTRICT w     = jacobian.data();
+    double *MYOCEM_RESTRICT B     = block.data();
+    block_kernel(n, t, y, stride, p, batch.inputs(), a, w, B);
+    // Diagonal part, fused with the first solve: outside the block
+    // w <- 1 / (1 - c J_kk) and k1 = w f; the block's rows are solved
+    // with the block below.
+    for (unsigned k = 0; k < m.n_states; ++k)
+      if (!in_block[k])
+        {
+          double *wk = w + k * stride, *ak = a + k * stride;
+#pragma omp simd
+          for (std::size_t q = 0; q < n; ++q)
+            {
+              wk[q] = 1.0 / (1.0 - gamma * dt[q] * wk[q]);
+              ak[q] *= wk[q];
+            }
+        }
+    // Block part: W = I - c J on the block, then its sparse LU in
+    // place (unit lower factor), as planned in the constructor.
+    for (unsigned e : kernel_entries)
+      {
+        double    *We   = B + e * stride;
+        const bool diag = e / mi == e % mi;
+#pragma omp simd
+        for (std::size_t q = 0; q < n; ++q)
+          We[q] = (diag ? 1.0 : 0.0) - gamma * dt[q] * We[q];
+      }
+    for (unsigned e : unit_entries)
+      std::fill(B + e * stride, B + e * stride + n, 1.0);
+    for (unsigned e : fill_entries)
+      std::fill(B + e * stride, B + e * stride + n, 0.0);
+    for (const Operation &op : factorization)
+      apply(op, B, B, B, n, stride, none);
+    solve_block(a, n, stride); // a = k1
+    for (unsigned k = 0; k < m.n_states; ++k)
+      {
+        double       *ysk = ys + k * stride;
+        const double *yk = y + k * stride, *ak = a + k * stride;
+#pragma omp simd
+        for (std::size_t q = 0; q < n; ++q)
+          ysk[q] = yk[q] + dt[q] * ak[q];
+      }
+    m.rhs(n, t, ys, stride, p, batch.inputs(), b); // t unused by the models' right-hand sides
+    for (unsigned k = 0; k < m.n_states; ++k)
+      {
+        double       *bk = b + k * stride;
+        const double *ak = a + k * stride, *wk = w + k * stride;
+        if (in_block[k])
+#pragma omp simd
+          for (std::size_t q = 0; q < n; ++q)
+            bk[q] -= 2.0 * ak[q];
+        else
+#pragma omp simd
+          for (std::size_t q = 0; q < n; ++q)
+            bk[q] = (bk[q] - 2.0 * ak[q]) * wk[q];
+      }
+    solve_block(b, n, stride); // b = k2
+    if (error)
+      {
+        // The embedded first-order solution is the linearly implicit Euler
+        // step y + dt k1; the difference to ROS2 estimates the local error
+        // of that step, dt/2 (k1 + k2), weighted per state by
+        // atol_k + rtol |y_k| and reduced to the largest weighted state.
+        std::fill(error, error + n, 0.0);
+        const ErrorWeights &ew = *error_weights;
+        for (unsigned k = 0; k < m.n_states; ++k)
+          {
+            const double *ak = a + k * stride, *bk = b + k * stride, *yk = y + k * stride;
+            const double  atol = ew.absolute[k], rtol = ew.relative;
+            if (ew.root_mean_square)
+#pragma omp simd
+              for (std::size_t q = 0; q < n; ++q)
+                {
+                  const double e = 0.5 * dt[q] * (ak[q] + bk[q]) / (atol + rtol * std::fabs(yk[q]));
+                  error[q] += e * e;
+                }
+            else
+#pragma omp simd
+              for (std::size_t q = 0; q < n; ++q)
+                {
+                  const double e = std::fabs(0.5 * dt[q] * (ak[q] + bk[q])) / (atol + rtol * std::fabs(yk[q]));
+                  error[q]       = std::max(error[q], e);
+                }
+          }
+        if (ew.root_mean_square)
+          for (std::size_t q = 0; q < n; ++q)
+            error[q] = std::sqrt(error[q] / m.n_states);
+      }
+    // A rejected cell (error above 1 with a step longer than
+    // rejecting_above) keeps its state: its update is scaled by 0.
+    const double *MYOCEM_RESTRICT h = dt;
+    if (error && rejecting_above < std::numeric_limits<double>::infinity())
+      {
+        double *MYOCEM_RESTRICT kept = dt_update.data();
+#pragma omp simd
+        for (std::size_t q = 0; q < n; ++q)
+          kept[q] = (error[q] <= 1 || dt[q] <= rejecting_above) ? dt[q] : 0.0;
+        h = kept;
+      }
+    for (unsigned k = 0; k < m.n_states; ++k)
+      {
+        double       *yk = y + k * stride;
+        const double *ak = a + k * stride, *bk = b + k * stride;
+#pragma omp simd
+        for (std::size_t q = 0; q < n; ++q)
+          yk[q] += h[q] * (1.5 * ak[q] + 0.5 * bk[q]);
+      }
+  }
+
   void TimeIntegrator::plan_factorization()
   {
     const GeneratedModel &m  = model.kernels();
-    const unsigned        mi = m.n_implicit;
+    const unsigned        mi = n_block;
     std::vector<bool>     nz(mi * mi);
     in_block.assign(m.n_states, 0);
     for (unsigned r = 0; r < mi; ++r)
-      in_block[m.implicit_states[r]] = 1;
+      in_block[block_states[r]] = 1;
     for (unsigned e = 0; e < mi * mi; ++e)
       {
-        nz[e] = m.implicit_pattern[e] != 0;
+        nz[e] = block_pattern[e] != 0;
         if (nz[e])
           kernel_entries.push_back(e);
         else if (e / mi == e % mi)
@@ -235,7 +319,7 @@ namespace myocem::cell
                   factorization.push_back({i * mi + j, i * mi + k, k * mi + j});
                 }
           }
-    const unsigned *S = m.implicit_states;
+    const unsigned *S = block_states;
     for (unsigned i = 1; i < mi; ++i)
       for (unsigned j = 0; j < i; ++j)
         if (nz[i * mi + j])

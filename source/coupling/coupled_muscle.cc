@@ -152,6 +152,7 @@ namespace myocem::coupling
           const long   n_steps = std::lround(dt / ds);
           for (long k = 0; k < n_steps; ++k)
             g.solver->step(t + k * ds);
+          g.solver->synchronize(t + n_steps * ds); // adaptive 0D steps: every cell at t + dt
         }
     }
     {
@@ -294,6 +295,14 @@ namespace myocem::coupling
         s1 += g.solver->seconds_1d();
       }
     return {dealii::Utilities::MPI::max(s0, comm), dealii::Utilities::MPI::max(s1, comm)};
+  }
+
+  double CoupledMuscle::cell_steps() const
+  {
+    double steps = 0;
+    for (const auto &g : groups)
+      steps += double(g.solver->cell_steps());
+    return dealii::Utilities::MPI::sum(steps, comm);
   }
 
   void CoupledMuscle::check_finite(const double t) const

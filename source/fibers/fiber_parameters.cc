@@ -62,6 +62,20 @@ namespace myocem::fibers
                       "ms; it must divide the splitting step a whole number of times.");
     prm.declare_entry("Scheme", "semi implicit", dealii::Patterns::Selection(cell::TimeIntegrator::scheme_names()),
                       "Time integration of the cell model.");
+    prm.declare_entry("0D step control", "fixed", dealii::Patterns::Selection("fixed|adaptive"),
+                      "fixed: every node steps by the 0D time step. adaptive: nodes whose cells are active "
+                      "step by the 0D time step, the others by their own, longer steps under local error "
+                      "control (the embedded estimate of the semi implicit scheme, which it needs); see "
+                      "doc/performance.md.");
+    prm.declare_entry("0D tolerance", "1e-3", dealii::Patterns::Double(0),
+                      "adaptive: the relative local error allowed per cell step, against the state's size "
+                      "plus its scale in a twitch of the model.");
+    prm.declare_entry("0D largest step", "1", dealii::Patterns::Double(0),
+                      "adaptive: the longest step of a quiet node, ms (rounded down to a power-of-two "
+                      "multiple of the 0D part of the splitting step).");
+    prm.declare_entry("0D guard", "0.5", dealii::Patterns::Double(0),
+                      "adaptive: a change of Vm by diffusion (mV) that makes a quiet node step finely at "
+                      "once: an arriving wavefront.");
     prm.declare_entry("Activation threshold", "-20", dealii::Patterns::Double(),
                       "Vm that marks activation, mV (below the peak of the type I action potential, about 0 mV in a fiber).");
     prm.leave_subsection();
@@ -163,7 +177,20 @@ namespace myocem::fibers
     monodomain.dt_1d                = prm.get_double("1D time step");
     monodomain.scheme               = cell::TimeIntegrator::parse_scheme(prm.get("Scheme"));
     monodomain.activation_threshold = prm.get_double("Activation threshold");
+    monodomain.step_control         = prm.get("0D step control") == "adaptive" ? MonodomainSolver::StepControl::adaptive
+                                                                               : MonodomainSolver::StepControl::fixed;
+    monodomain.multirate.tolerance  = prm.get_double("0D tolerance");
+    monodomain.multirate.max_step   = prm.get_double("0D largest step");
+    monodomain.multirate.guard      = prm.get_double("0D guard");
     prm.leave_subsection();
+    if (monodomain.step_control == MonodomainSolver::StepControl::adaptive)
+      {
+        file.check(monodomain.scheme == cell::TimeIntegrator::Scheme::semi_implicit, "Monodomain/0D step control",
+                   "adaptive needs Scheme = semi implicit (its embedded error estimate)");
+        file.check(monodomain.multirate.tolerance > 0, "Monodomain/0D tolerance", "must be > 0");
+        file.check(monodomain.multirate.max_step > 0, "Monodomain/0D largest step", "must be > 0");
+        file.check(monodomain.multirate.guard > 0, "Monodomain/0D guard", "must be > 0");
+      }
     try
       {
         MonodomainSolver::check_time_steps(monodomain);

@@ -76,6 +76,15 @@ namespace myocem::fibers
         activation.emplace_back(n, std::numeric_limits<double>::quiet_NaN());
       }
     integrator = std::make_unique<cell::TimeIntegrator>(m, p.scheme, largest);
+    if (p.step_control == StepControl::adaptive)
+      {
+        if (p.scheme != cell::TimeIntegrator::Scheme::semi_implicit)
+          throw InputError("adaptive 0D steps need the semi implicit scheme (its embedded error estimate), not " +
+                           cell::TimeIntegrator::scheme_name(p.scheme));
+        multirate = std::make_unique<MultirateCells>(m, p.multirate, largest);
+        for (std::size_t f = 0; f < fibers.size(); ++f)
+          multirate->add_fiber(fibers[f].nodes.size(), stimulated_nodes[f]);
+      }
     lower.resize(largest);
     diagonal.resize(largest);
     upper.resize(largest);
@@ -120,6 +129,12 @@ namespace myocem::fibers
       }
     state.element_lengths = element_lengths;
     state.activation      = activation;
+    if (multirate)
+      {
+        if (!multirate->synchronized())
+          throw RunError("the states of the fibers were saved before synchronize()");
+        state.step_control = multirate->control_state();
+      }
     return state;
   }
 
@@ -132,11 +147,13 @@ namespace myocem::fibers
       }
     element_lengths = state.element_lengths;
     activation      = state.activation;
+    if (multirate)
+      multirate->set_control_state(state.step_control);
   }
 
   void MonodomainSolver::write_state(BinaryWriter &out, const State &state)
   {
-    for (const auto *part : {&state.y, &state.inputs, &state.element_lengths, &state.activation})
+    for (const auto *part : {&state.y, &state.inputs, &state.element_lengths, &state.activation, &state.step_control})
       {
         out.put<unsigned long>(part->size());
         for (const auto &v : *part)
@@ -147,7 +164,7 @@ namespace myocem::fibers
   MonodomainSolver::State MonodomainSolver::read_state(BinaryReader &in)
   {
     State state;
-    for (auto *part : {&state.y, &state.inputs, &state.element_lengths, &state.activation})
+    for (auto *part : {&state.y, &state.inputs, &state.element_lengths, &state.activation, &state.step_control})
       {
         part->resize(in.get<unsigned long>());
         for (auto &v : *part)
@@ -173,6 +190,10 @@ namespace myocem::fibers
       if (state.y[f].size() != std::size_t(model.n_states()) * batches[f]->ld() ||
           state.inputs[f].size() != std::size_t(model.n_inputs()) * batches[f]->ld())
         return false;
+    if (multirate && !same_sizes(state.step_control, multirate->control_state()))
+      return false;
+    if (!multirate && !state.step_control.empty())
+      return false;
     return same_sizes(state.element_lengths, element_lengths) && same_sizes(state.activation, activation);
   }
 
@@ -186,7 +207,14 @@ namespace myocem::fibers
     const auto       start    = std::chrono::steady_clock::now();
     cell::CellBatch &batch    = *batches[f];
     const auto      &protocol = stimuli[f];
-    const long       n_steps = std::lround(duration / dt);
+    if (multirate)
+      {
+        multirate->advance(f, batch, t, duration, dt, protocol);
+        time_0d += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        return;
+      }
+    const long n_steps = std::lround(duration / dt);
+    fixed_cell_steps += n_steps * batch.n_cells();
     for (long k = 0; k < n_steps; ++k)
       {
         const double ts = t + k * dt;
@@ -244,6 +272,21 @@ namespace myocem::fibers
     for (std::size_t f = 0; f < fibers.size(); ++f)
       for (long p = 0; p < std::lround(parts); ++p)
         split_step(f, t + p * dt, dt, parameters.dt_0d / parts, parameters.dt_1d / parts);
+  }
+
+  void MonodomainSolver::synchronize(const double t)
+  {
+    if (!multirate)
+      return;
+    const auto start = std::chrono::steady_clock::now();
+    for (std::size_t f = 0; f < batches.size(); ++f)
+      multirate->synchronize(f, *batches[f], t, parameters.dt_0d);
+    time_0d += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+
+  unsigned long long MonodomainSolver::cell_steps() const
+  {
+    return multirate ? multirate->cell_steps() : fixed_cell_steps;
   }
 
   void MonodomainSolver::split_step(const std::size_t f, const double t, const double dt, const double dt_0d,
@@ -312,6 +355,8 @@ namespace myocem::fibers
   void MonodomainSolver::outputs(const std::size_t f, const double t, std::vector<double> &values) const
   {
     const cell::CellBatch &batch = *batches[f];
+    if (multirate && !multirate->synchronized(f))
+      throw RunError("the outputs of the fibers were read before synchronize()");
     values.resize(model.n_outputs() * batch.ld());
     model.kernels().outputs(batch.n_cells(), t, batch.y(), batch.ld(), model.parameters().data(),
                             batch.inputs(), values.data());

@@ -49,8 +49,10 @@ namespace myocem::studies
         {
           auto &solver = *groups[gi].solver;
           solver.clear_failure();
-          for (long k = 0; k < n_steps && !solver.failure(); ++k)
+          long k = 0;
+          for (; k < n_steps && !solver.failure(); ++k)
             solver.step(t0 + k * dt, refinement);
+          solver.synchronize(t0 + k * dt); // adaptive 0D steps: every cell at the window's end
           solver.check_all_states(t0 + n_steps * dt);
           if (const auto &f = solver.failure())
             {

@@ -205,8 +205,11 @@ namespace myocem::studies
     result.max_volume_change = solver.max_volume_change();
     result.step_halvings     = muscle.step_halvings();
     const auto [cells_s, diffusion_s] = muscle.fiber_seconds();
+    const double cell_steps           = muscle.cell_steps();
     if (context.log && write_output)
       *context.log << "  fibers (0D + 1D): " << cells_s << " s in the cell models, " << diffusion_s
-                   << " s in the 1D diffusion solves (wall, slowest rank)" << std::endl;
+                   << " s in the 1D diffusion solves (wall, slowest rank); "
+                   << cell_steps / std::max<double>(1, muscle.n_fiber_nodes()) / std::max(1e-300, result.end_time)
+                   << " cell steps per node and ms" << std::endl;
   }
 } // namespace myocem::studies

@@ -56,9 +56,25 @@ namespace myocem::cell
     /// Sets every cell to @p values (one value per state).
     void set_all(const std::vector<double> &values);
 
+    /// Cells this batch has room for (the count it was made with).
+    std::size_t capacity() const { return room; }
+    /// Uses the first @p count cells only (at most capacity()): a batch of
+    /// gathered cells reused without allocating.
+    void set_cell_count(std::size_t count);
+    /// Copies the states and inputs of cells @p index[0..count) of @p from
+    /// into cells 0..count of this batch and uses those.
+    void gather(const CellBatch &from, const unsigned *index, std::size_t count);
+    /// Copies the states (not the inputs) of cell j of this batch back into
+    /// cell index[j] of @p to, for every cell in use.
+    void scatter_states(CellBatch &to, const unsigned *index) const;
+    /// Copies the states and inputs of cell @p from to cell @p to.
+    void move_cell(std::size_t from, std::size_t to);
+
   private:
     std::size_t  n;
+    std::size_t  room;
     unsigned     states;
+    unsigned     n_input_arrays;
     std::size_t  stride;
     AlignedArray y_data;
     AlignedArray input_data;

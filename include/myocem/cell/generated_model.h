@@ -135,6 +135,15 @@ namespace myocem::cell
     RhsDiagonalKernel rhs_and_diagonal;
     RhsJacobianKernel rhs_and_jacobian;
     OutputKernel      outputs;
+
+    /// The block of the adaptive 0D steps (role map key `adaptive
+    /// implicit`): the implicit states first, then the added ones; the
+    /// kernel writes the right-hand side, the diagonal and this block. The
+    /// ordinary block and kernel if the model adds none.
+    unsigned             n_adaptive_implicit;
+    const unsigned      *adaptive_implicit_states;
+    const unsigned char *adaptive_implicit_pattern;
+    RhsJacobianKernel    rhs_and_adaptive_jacobian;
   };
 
   /// Adds a model to the registry (called by generated code when loaded).

@@ -35,6 +35,9 @@ namespace myocem::cell
     /// Stimulus current (uA/cm^2) at time @p t (ms).
     double current(double t) const;
 
+    /// Whether a pulse acts at some time in [@p a, @p b) (ms).
+    bool active_within(double a, double b) const;
+
     /// Pulse onset times (ms) up to @p end.
     std::vector<double> onsets(double end) const;
 

@@ -4,6 +4,7 @@
 #include <myocem/cell/cell_batch.h>
 #include <myocem/cell/cell_model.h>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -52,16 +53,50 @@ namespace myocem::cell
     static std::string scheme_name(Scheme scheme);
     static unsigned    order(Scheme scheme);
 
-    TimeIntegrator(const CellModel &model, Scheme scheme, std::size_t n_cells);
+    /// Which block of the Jacobian the semi-implicit scheme treats
+    /// implicitly: the model's `implicit` states, or those plus its
+    /// `adaptive implicit` ones (for the long steps of adaptive 0D steps).
+    enum class Block
+    {
+      ordinary,
+      adaptive
+    };
+
+    TimeIntegrator(const CellModel &model, Scheme scheme, std::size_t n_cells, Block block = Block::ordinary);
 
     /// Advances @p batch from @p t to @p t + @p dt (inputs held constant).
     void step(CellBatch &batch, double t, double dt);
 
+    /// Weights of the local error estimate: state k of a cell is measured
+    /// against absolute[k] + relative |y_k|.
+    struct ErrorWeights
+    {
+      std::vector<double> absolute; ///< per state, in the state's unit
+      double              relative = 1e-3;
+      bool                root_mean_square = false; ///< the norm over the states: false largest, true RMS
+    };
+    /// One semi-implicit step of cell q by its own @p dt[q] (ms), with the
+    /// embedded error estimate: @p error[q] is the largest weighted local
+    /// error over the states of cell q (1: at the tolerance). A cell whose
+    /// error exceeds 1 with a step longer than @p shortest_rejected keeps
+    /// its state (the step is rejected); the others are advanced.
+    void step_with_error(CellBatch &batch, double t, const double *dt, const ErrorWeights &weights, double *error,
+                         double shortest_rejected = std::numeric_limits<double>::infinity());
+
   private:
     const CellModel &model;
     Scheme           scheme;
+    unsigned             n_block;
+    const unsigned      *block_states;
+    const unsigned char *block_pattern;
+    RhsJacobianKernel    block_kernel;
     std::size_t      ld;
-    AlignedArray     k1, k2, jacobian, block, y_stage;
+    AlignedArray     k1, k2, jacobian, block, y_stage, dt_cells, dt_update;
+    const ErrorWeights *error_weights   = nullptr;
+    double              rejecting_above = std::numeric_limits<double>::infinity();
+
+    /// ROS2 with a step per cell; the error estimate into @p error if not null.
+    void rosenbrock(CellBatch &batch, double t, const double *dt, double *error);
 
     /**
      * The sparse LU factorization of the implicit block of W, planned once

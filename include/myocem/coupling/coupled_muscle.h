@@ -142,6 +142,10 @@ namespace myocem::coupling
     /// solvers' own clocks: wall seconds so far in the cell models and in
     /// the 1D diffusion, the largest over the ranks. Collective.
     std::pair<double, double> fiber_seconds() const;
+    /// Cell steps taken so far over all fiber nodes of all ranks (the 0D
+    /// work), and the number of fiber nodes. Collective.
+    double      cell_steps() const;
+    std::size_t n_fiber_nodes() const { return total_nodes; }
 
   private:
     struct LocalFiber

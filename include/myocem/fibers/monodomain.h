@@ -6,6 +6,7 @@
 #include <myocem/cell/stimulus.h>
 #include <myocem/cell/time_integrator.h>
 #include <myocem/fibers/fiber_set.h>
+#include <myocem/fibers/multirate_cells.h>
 
 #include <functional>
 #include <memory>
@@ -49,6 +50,15 @@ namespace myocem::fibers
       godunov
     };
 
+    /// How the 0D steps are chosen: dt_0D everywhere, or per node
+    /// (MultirateCells: fine steps where the cells are active, coarse ones
+    /// with local error control where they are not).
+    enum class StepControl
+    {
+      fixed,
+      adaptive
+    };
+
     struct Parameters
     {
       double                       conductivity       = 3.828; ///< sigma, mS/cm
@@ -60,6 +70,8 @@ namespace myocem::fibers
       cell::TimeIntegrator::Scheme scheme             = cell::TimeIntegrator::Scheme::semi_implicit;
       double                       stimulus_width     = 0.1;   ///< cm, centred on the junction
       double                       activation_threshold = -20.0; ///< mV
+      StepControl                  step_control       = StepControl::fixed;
+      MultirateCells::Parameters   multirate;          ///< for StepControl::adaptive
     };
 
     /// Number of 0D and 1D substeps, checked for whole-number ratios;
@@ -86,6 +98,7 @@ namespace myocem::fibers
     struct State
     {
       std::vector<std::vector<double>> y, inputs, element_lengths, activation;
+      std::vector<std::vector<double>> step_control; ///< MultirateCells::control_state(); empty if fixed
     };
     State save_state() const;
     void  restore_state(const State &state);
@@ -100,6 +113,15 @@ namespace myocem::fibers
     /// @p refinement r > 0 as 2^r splitting steps with all three time steps
     /// divided by 2^r (the retry of a step that failed numerically).
     void step(double t, unsigned refinement = 0);
+
+    /// With adaptive 0D steps, integrates the time that coarse nodes still
+    /// owe, so that every state is at time @p t (the end of the last
+    /// step): call before the states are read or saved. Nothing with fixed steps.
+    void synchronize(double t);
+
+    /// Cell steps taken so far, summed over the nodes (a node's fine,
+    /// coarse and redone steps each count one): the 0D work.
+    unsigned long long cell_steps() const;
 
     /// Where a fiber's states stopped being finite.
     struct Failure
@@ -156,6 +178,8 @@ namespace myocem::fibers
     std::vector<cell::Stimulus>                    stimuli; ///< per fiber
     std::vector<std::unique_ptr<cell::CellBatch>>  batches;
     std::unique_ptr<cell::TimeIntegrator>          integrator;
+    std::unique_ptr<MultirateCells>                multirate; ///< adaptive 0D steps; null if fixed
+    unsigned long long                             fixed_cell_steps = 0;
     std::vector<std::vector<double>>               reference_lengths, element_lengths;
     std::vector<std::vector<unsigned>>             stimulated_nodes;
     std::vector<std::vector<double>>               activation;

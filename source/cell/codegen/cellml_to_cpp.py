@@ -34,6 +34,8 @@ ROLE_KEYS = {
     "default": "VARIABLE = NUMBER: another value of a constant",
     "implicit": "VARIABLE, ...: states whose coupled block of the Jacobian the semi-implicit scheme "
                 "treats implicitly (the rest: its diagonal)",
+    "adaptive implicit": "VARIABLE, ...: states added to that block for adaptive 0D steps, whose long "
+                         "steps need more of the stiff couplings implicit (e.g. the cross-bridge cycle)",
 }
 
 
@@ -46,6 +48,7 @@ class RoleMap:
         self.extensions = []
         self.parameters = []
         self.implicit = []
+        self.adaptive_implicit = []
         try:
             with open(path, "rb") as f:
                 raw_bytes = f.read()
@@ -72,8 +75,9 @@ class RoleMap:
                 self.labelled[words[0]].append((words[1], value, lineno))
             elif key == "extension":
                 self.extensions.append((value, lineno))
-            elif key in ("parameter", "implicit"):
-                target = self.parameters if key == "parameter" else self.implicit
+            elif key in ("parameter", "implicit", "adaptive implicit"):
+                target = {"parameter": self.parameters, "implicit": self.implicit,
+                          "adaptive implicit": self.adaptive_implicit}[key]
                 for v in value.split(","):
                     if v.strip():
                         target.append((v.strip(), lineno))
@@ -197,6 +201,34 @@ def generate(role_path, output_path):
            "double *MYOCEM_RESTRICT jac_diag, [[maybe_unused]] double *MYOCEM_RESTRICT jac_block)")
     block_code = bwriter.write(sig, block_targets)
 
+    # The block of the adaptive 0D steps: the implicit states and then the
+    # `adaptive implicit` ones; the same kernel if there are none.
+    extra_states = resolve_list(roles.adaptive_implicit, model.states, "adaptive implicit state")
+    for c in extra_states:
+        if c in implicit:
+            line = next(n for v, n in roles.adaptive_implicit if role(v, "adaptive implicit state", n) == c)
+            raise CellMLError(f"{role_path}:{line}: adaptive implicit state '{c}' is in the implicit block already")
+    if extra_states:
+        implicit2 = implicit + extra_states
+        block2, block2_extra = system.jacobian([(r, c) for r in implicit2 for c in implicit2])
+        m2 = len(implicit2)
+        pattern2 = [0 if block2[(r, c)] == ex.NUM_ZERO else 1 for r in implicit2 for c in implicit2]
+        block2_targets = jac_targets + [(f"jac_block[{i * m2 + j} * {ld} + c]", block2[(r, c)])
+                                        for i, r in enumerate(implicit2) for j, c in enumerate(implicit2)
+                                        if pattern2[i * m2 + j]]
+        sig = ("void rhs_and_adaptive_jacobian(const std::size_t n_cells, const double t, "
+               "const double *MYOCEM_RESTRICT y, const std::size_t ld, const double *MYOCEM_RESTRICT parameters, "
+               "const double *MYOCEM_RESTRICT inputs, double *MYOCEM_RESTRICT dydt, "
+               "double *MYOCEM_RESTRICT jac_diag, [[maybe_unused]] double *MYOCEM_RESTRICT jac_block)")
+        block2_code = KernelWriter(system, {**extra, **block2_extra}).write(sig, block2_targets)
+        adaptive_arrays = (c_array("const unsigned", "adaptive_implicit_states",
+                                   [model.states.index(c) for c in implicit2], str) + "\n" +
+                           c_array("const unsigned char", "adaptive_implicit_pattern", pattern2, str))
+        adaptive_fields = f"{m2}, adaptive_implicit_states, adaptive_implicit_pattern, &rhs_and_adaptive_jacobian"
+    else:
+        block2_code = adaptive_arrays = ""
+        adaptive_fields = f"{m}, implicit_states, implicit_pattern, &rhs_and_jacobian"
+
     # Outputs: the ionic current (membrane current without stimulus) first.
     cm_tree = ("var", cm)
     iion = ex.neg(ex.mul(cm_tree, ex.substitute(system.rhs[vm], {stim: ex.NUM_ZERO})))
@@ -238,6 +270,7 @@ namespace
 {c_array("const char *const", "output_units", out_units, c_string)}
 {c_array("const unsigned", "implicit_states", [model.states.index(c) for c in implicit], str)}
 {c_array("const unsigned char", "implicit_pattern", pattern, str)}
+{adaptive_arrays}
 {c_array("const myocem::cell::StateRole", "state_roles", state_roles,
          lambda r: "{" + c_string(r[0]) + ", " + str(r[1]) + "}")}
 
@@ -246,6 +279,8 @@ namespace
 {jac_code}
 
 {block_code}
+
+{block2_code}
 
 {out_code}
 
@@ -260,7 +295,8 @@ const myocem::cell::GeneratedModel description{{
   {len(state_roles)}, state_roles,
   {parameters.index(cm)},
   {m}, implicit_states, implicit_pattern,
-  &rhs, &rhs_and_diagonal, &rhs_and_jacobian, &outputs}};
+  &rhs, &rhs_and_diagonal, &rhs_and_jacobian, &outputs,
+  {adaptive_fields}}};
 
 const bool registered = myocem::cell::register_generated_model(description);
 }} // namespace
