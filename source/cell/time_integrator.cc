@@ -244,24 +244,13 @@ namespace myocem::cell
           {
             const double *ak = a + k * stride, *bk = b + k * stride, *yk = y + k * stride;
             const double  atol = ew.absolute[k], rtol = ew.relative;
-            if (ew.root_mean_square)
 #pragma omp simd
-              for (std::size_t q = 0; q < n; ++q)
-                {
-                  const double e = 0.5 * dt[q] * (ak[q] + bk[q]) / (atol + rtol * std::fabs(yk[q]));
-                  error[q] += e * e;
-                }
-            else
-#pragma omp simd
-              for (std::size_t q = 0; q < n; ++q)
-                {
-                  const double e = std::fabs(0.5 * dt[q] * (ak[q] + bk[q])) / (atol + rtol * std::fabs(yk[q]));
-                  error[q]       = std::max(error[q], e);
-                }
+            for (std::size_t q = 0; q < n; ++q)
+              {
+                const double e = std::fabs(0.5 * dt[q] * (ak[q] + bk[q])) / (atol + rtol * std::fabs(yk[q]));
+                error[q]       = std::max(error[q], e);
+              }
           }
-        if (ew.root_mean_square)
-          for (std::size_t q = 0; q < n; ++q)
-            error[q] = std::sqrt(error[q] / m.n_states);
       }
     // A rejected cell (error above 1 with a step longer than
     // rejecting_above) keeps its state: its update is scaled by 0.

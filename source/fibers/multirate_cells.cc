@@ -5,7 +5,6 @@
 #include <cmath>
 #include <map>
 #include <string>
-#include <cstdlib>
 
 namespace myocem::fibers
 {
@@ -67,7 +66,6 @@ namespace myocem::fibers
     if (!(p.tolerance > 0) || !(p.max_step > 0) || !(p.guard > 0))
       throw InputError("the adaptive 0D integration needs a tolerance, a largest step and a guard > 0");
     weights.relative = p.tolerance;
-    weights.root_mean_square = std::getenv("MR_RMS") != nullptr;
     for (const double s : state_scales(m))
       weights.absolute.push_back(p.tolerance * s);
     selected.reserve(largest);

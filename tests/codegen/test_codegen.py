@@ -211,6 +211,38 @@ class Expressions(unittest.TestCase):
 
 
 class ShippedModels(unittest.TestCase):
+    def hodgkin_huxley_roles(self, extra):
+        models = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "models"))
+        text = open(os.path.join(models, "hodgkin_huxley_1952.roles")).read()
+        text = text.replace("model = hodgkin_huxley_1952.cellml",
+                            "model = " + os.path.join(models, "hodgkin_huxley_1952.cellml"))
+        path = write(text + "\n" + extra)
+        for leftover in (path, path + ".cc"):
+            self.addCleanup(lambda f=leftover: os.path.exists(f) and os.remove(f))
+        return path
+
+    def test_adaptive_implicit_block(self):
+        # The adaptive block is the implicit states followed by the added
+        # ones, with its own kernel; without the key, the ordinary block.
+        roles = self.hodgkin_huxley_roles("implicit = membrane/V, sodium_channel_m_gate/m\n"
+                                          "adaptive implicit = sodium_channel_h_gate/h\n")
+        out = roles + ".cc"
+        cellml_to_cpp.generate(roles, out)
+        code = open(out).read()
+        self.assertIn("void rhs_and_adaptive_jacobian(", code)
+        self.assertIn("adaptive_implicit_states[] = {\n  0,\n  1,\n  2}", code)
+        self.assertIn("3, adaptive_implicit_states, adaptive_implicit_pattern, &rhs_and_adaptive_jacobian", code)
+        plain = self.hodgkin_huxley_roles("implicit = membrane/V\n")
+        cellml_to_cpp.generate(plain, plain + ".cc")
+        code = open(plain + ".cc").read()
+        self.assertNotIn("rhs_and_adaptive_jacobian", code)
+        self.assertIn("1, implicit_states, implicit_pattern, &rhs_and_jacobian}", code)
+
+    def test_adaptive_implicit_state_already_implicit(self):
+        roles = self.hodgkin_huxley_roles("implicit = membrane/V\nadaptive implicit = membrane/V\n")
+        with self.assertRaisesRegex(CellMLError, r":18: adaptive implicit state 'membrane/V' is in the implicit block already"):
+            cellml_to_cpp.generate(roles, roles + ".cc")
+
     def test_shipped_models_read(self):
         models = os.path.join(os.path.dirname(__file__), "..", "..", "models")
         counts = {"shorten_ocallaghan_davidson_soboleva_2007.cellml": 56,

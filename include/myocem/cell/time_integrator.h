@@ -73,7 +73,6 @@ namespace myocem::cell
     {
       std::vector<double> absolute; ///< per state, in the state's unit
       double              relative = 1e-3;
-      bool                root_mean_square = false; ///< the norm over the states: false largest, true RMS
     };
     /// One semi-implicit step of cell q by its own @p dt[q] (ms), with the
     /// embedded error estimate: @p error[q] is the largest weighted local

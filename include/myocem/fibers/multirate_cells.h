@@ -19,34 +19,49 @@ namespace myocem::fibers
    * power-of-two multiple of the 0D part's duration tau, at most the
    * largest step). A coarse node is left alone while the splitting goes on:
    * the diffusion still moves its Vm, and the time it owes accumulates. Once
-   * that reaches H, one semi-implicit (ROS2) step of the owed length
-   * advances it, with the embedded error estimate of the scheme:
-   *  - accepted (weighted error <= 1): H changes by 0.9 / sqrt(error),
-   *    between 1/5 and 2 times, rounded down to a power of two;
-   *  - rejected: the node goes back to its state before the step, redoes
-   *    the owed time by fine steps and becomes fine.
-   * Due coarse nodes of a fiber are gathered into one batch (each cell with
-   * its own step), and so are the fine ones: the SIMD lanes stay full.
+   * that reaches H, the node integrates the owed time under error control:
+   * semi-implicit (ROS2) steps, each cell with its own step in one batch
+   * call, with the embedded error estimate of the scheme (the difference to
+   * the linearly implicit Euler step). A step with weighted error > 1 is
+   * rejected (the cell keeps its state) and redone shorter by the error's
+   * factor, by at least half; dt_0D is the shortest step and always
+   * accepted. After the owed time, H follows the last accepted step's
+   * error, between 1/5 and 2 times, rounded down to a power of two.
+   * Due coarse nodes of a fiber are gathered into one batch, and so are
+   * the fine ones: the SIMD lanes stay full.
    *
-   * A fine node becomes coarse when the error of its fine step predicts a
-   * step of at least 2 tau, the diffusion moved its Vm by less than a
-   * quarter of the guard since its last step, and both neighbours are
-   * quiet too (coarse, or fine with such a prediction). Nodes under the
-   * stimulus stay fine. A coarse node is brought to the current time and
-   * made fine at once, before its step is due, when
+   * Two blocks of the Jacobian (TimeIntegrator::Block): the coarse steps
+   * treat the model's `adaptive implicit` states implicitly too (for the
+   * Shorten models the cross-bridge cycle and the charge-movement chain,
+   * stiff and coupled, which otherwise cap any step near 0.02 ms); the fine
+   * steps use the cheaper ordinary block, and every probe_interval-th 0D
+   * part the adaptive one, whose error estimate alone may raise a fine
+   * node's proposed step.
+   *
+   * A fine node becomes coarse when its proposed step is at least 2 tau,
+   * the diffusion moved its Vm by less than a quarter of the guard since
+   * its last step (decaying by half per part, a hysteresis), both
+   * neighbours are quiet too (coarse, or fine with such a proposal), and
+   * for a stimulated node no pulse acts in this part or the next. A coarse
+   * node catches up its owed time and becomes fine at once, before its
+   * step is due, when
    *  - the diffusion moved its Vm by more than the guard (mV) since its
    *    last step: an arriving wavefront, whose foot raises Vm long before
    *    the upstroke, is never stepped over;
-   *  - a neighbour is fine and not quiet (it fires, or is about to).
+   *  - a neighbour is fine and not quiet (it fires, or is about to);
+   *  - it is stimulated and a pulse acts within the part.
    * synchronize() brings every node to the fiber's time, before anyone
    * reads the states (the mechanics, output, checkpoints).
    *
    * Error weights: state k is measured against rtol (s_k + |y_k|), where
    * s_k is the largest |y_k| of a single cell's twitch with this model
-   * (computed once, see state_scales()), at least 1 % of the largest
-   * A state that the twitch leaves at zero takes the largest scale among
-   * the states of its unit (x1, which an isometric twitch leaves at 0,
-   * takes that of x2).
+   * (computed once, see state_scales()). A state that the twitch leaves at
+   * zero takes the largest scale among the states of its unit (x1, which
+   * an isometric twitch leaves at 0, takes that of x2). The norm over the
+   * states is the largest weighted error.
+   *
+   * Every decision depends on the nodes of one fiber only, so results do
+   * not depend on how fibers are distributed over ranks.
    */
   class MultirateCells
   {
