@@ -185,21 +185,27 @@ def generate(role_path, output_path):
            "double *MYOCEM_RESTRICT jac_diag)")
     jac_code = jwriter.write(sig, jac_targets)
 
-    # The implicit block: d f_r / d y_s for r, s in the block, row-major.
+    def block_kernel(name, states):
+        """The kernel `name` writing the right-hand side, the diagonal and
+        the block d f_r / d y_s for r, s in `states` (row-major), and the
+        block's pattern: structurally zero entries are neither computed nor
+        stored."""
+        block, block_extra = system.jacobian([(r, c) for r in states for c in states])
+        m = len(states)
+        pattern = [0 if block[(r, c)] == ex.NUM_ZERO else 1 for r in states for c in states]
+        targets = jac_targets + [(f"jac_block[{i * m + j} * {ld} + c]", block[(r, c)])
+                                 for i, r in enumerate(states) for j, c in enumerate(states)
+                                 if pattern[i * m + j]]
+        sig = (f"void {name}(const std::size_t n_cells, const double t, const double *MYOCEM_RESTRICT y, "
+               "const std::size_t ld, const double *MYOCEM_RESTRICT parameters, "
+               "const double *MYOCEM_RESTRICT inputs, double *MYOCEM_RESTRICT dydt, "
+               "double *MYOCEM_RESTRICT jac_diag, [[maybe_unused]] double *MYOCEM_RESTRICT jac_block)")
+        return KernelWriter(system, {**extra, **block_extra}).write(sig, targets), pattern
+
+    # The implicit block.
     implicit = resolve_list(roles.implicit, model.states, "implicit state")
-    block, block_extra = system.jacobian([(r, c) for r in implicit for c in implicit])
-    bwriter = KernelWriter(system, {**extra, **block_extra})
     m = len(implicit)
-    # Structurally zero entries are neither computed nor stored.
-    pattern = [0 if block[(r, c)] == ex.NUM_ZERO else 1 for r in implicit for c in implicit]
-    block_targets = jac_targets + [(f"jac_block[{i * m + j} * {ld} + c]", block[(r, c)])
-                                   for i, r in enumerate(implicit) for j, c in enumerate(implicit)
-                                   if pattern[i * m + j]]
-    sig = ("void rhs_and_jacobian(const std::size_t n_cells, const double t, const double *MYOCEM_RESTRICT y, "
-           "const std::size_t ld, const double *MYOCEM_RESTRICT parameters, "
-           "const double *MYOCEM_RESTRICT inputs, double *MYOCEM_RESTRICT dydt, "
-           "double *MYOCEM_RESTRICT jac_diag, [[maybe_unused]] double *MYOCEM_RESTRICT jac_block)")
-    block_code = bwriter.write(sig, block_targets)
+    block_code, pattern = block_kernel("rhs_and_jacobian", implicit)
 
     # The block of the adaptive 0D steps: the implicit states and then the
     # `adaptive implicit` ones; the same kernel if there are none.
@@ -210,21 +216,12 @@ def generate(role_path, output_path):
             raise CellMLError(f"{role_path}:{line}: adaptive implicit state '{c}' is in the implicit block already")
     if extra_states:
         implicit2 = implicit + extra_states
-        block2, block2_extra = system.jacobian([(r, c) for r in implicit2 for c in implicit2])
-        m2 = len(implicit2)
-        pattern2 = [0 if block2[(r, c)] == ex.NUM_ZERO else 1 for r in implicit2 for c in implicit2]
-        block2_targets = jac_targets + [(f"jac_block[{i * m2 + j} * {ld} + c]", block2[(r, c)])
-                                        for i, r in enumerate(implicit2) for j, c in enumerate(implicit2)
-                                        if pattern2[i * m2 + j]]
-        sig = ("void rhs_and_adaptive_jacobian(const std::size_t n_cells, const double t, "
-               "const double *MYOCEM_RESTRICT y, const std::size_t ld, const double *MYOCEM_RESTRICT parameters, "
-               "const double *MYOCEM_RESTRICT inputs, double *MYOCEM_RESTRICT dydt, "
-               "double *MYOCEM_RESTRICT jac_diag, [[maybe_unused]] double *MYOCEM_RESTRICT jac_block)")
-        block2_code = KernelWriter(system, {**extra, **block2_extra}).write(sig, block2_targets)
+        block2_code, pattern2 = block_kernel("rhs_and_adaptive_jacobian", implicit2)
         adaptive_arrays = (c_array("const unsigned", "adaptive_implicit_states",
                                    [model.states.index(c) for c in implicit2], str) + "\n" +
                            c_array("const unsigned char", "adaptive_implicit_pattern", pattern2, str))
-        adaptive_fields = f"{m2}, adaptive_implicit_states, adaptive_implicit_pattern, &rhs_and_adaptive_jacobian"
+        adaptive_fields = (f"{len(implicit2)}, adaptive_implicit_states, adaptive_implicit_pattern, "
+                           "&rhs_and_adaptive_jacobian")
     else:
         block2_code = adaptive_arrays = ""
         adaptive_fields = f"{m}, implicit_states, implicit_pattern, &rhs_and_jacobian"
