@@ -69,7 +69,6 @@ namespace myocem::fibers
     for (const double s : state_scales(m))
       weights.absolute.push_back(p.tolerance * s);
     selected.reserve(largest);
-    rejected.reserve(largest);
     released.reserve(largest);
   }
 
@@ -124,7 +123,6 @@ namespace myocem::fibers
               moved[f][i] = std::max(moved[f][i], change);
             }
         }
-    n_released += released.size();
     if (!released.empty())
       {
         selected.clear();

@@ -130,9 +130,9 @@ namespace myocem::fibers
     // Scratch, sized once.
     cell::CellBatch     work;
     cell::AlignedArray  step_sizes, errors, worst_errors, remaining, trial, last_accepted, retried;
-    std::vector<unsigned> selected, rejected, released;
+    std::vector<unsigned> selected, released;
 
-    unsigned long long n_cell_steps = 0, n_rejected = 0, n_released = 0;
+    unsigned long long n_cell_steps = 0, n_rejected = 0;
     double             current_tau  = 0;
 
     bool   quiet(std::size_t f, std::size_t i) const;
