@@ -67,9 +67,10 @@ namespace myocem::fibers
                       "step by the 0D time step, the others by their own, longer steps under local error "
                       "control (the embedded estimate of the semi implicit scheme, which it needs); see "
                       "doc/performance.md.");
-    prm.declare_entry("0D tolerance", "1e-3", dealii::Patterns::Double(0),
+    prm.declare_entry("0D tolerance", "1e-4", dealii::Patterns::Double(0),
                       "adaptive: the relative local error allowed per cell step, against the state's size "
-                      "plus its scale in a twitch of the model.");
+                      "plus its scale in a twitch of the model. 1e-4 keeps the fig10 twitches within 0.5 % of "
+                      "the converged reference at splitting 5e-3 ms (doc/performance.md).");
     prm.declare_entry("0D largest step", "1", dealii::Patterns::Double(0),
                       "adaptive: the longest step of a quiet node, ms (rounded down to a power-of-two "
                       "multiple of the 0D part of the splitting step).");

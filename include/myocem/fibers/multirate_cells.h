@@ -68,7 +68,7 @@ namespace myocem::fibers
   public:
     struct Parameters
     {
-      double tolerance = 1e-3; ///< relative local error per 0D step
+      double tolerance = 1e-4; ///< relative local error per 0D step
       double max_step  = 1.0;  ///< ms, the largest coarse step
       double guard     = 0.5;  ///< mV, the Vm change by diffusion that releases a coarse node
     };
