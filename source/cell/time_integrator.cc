@@ -145,7 +145,7 @@ namespace myocem::cell
 
         case Scheme::semi_implicit:
           std::fill(dt_cells.data(), dt_cells.data() + n, dt);
-          rosenbrock(batch, t, dt_cells.data(), nullptr);
+          rosenbrock(batch, t, dt_cells.data(), nullptr, nullptr, 0);
           break;
       }
   }
@@ -155,13 +155,12 @@ namespace myocem::cell
   {
     if (scheme != Scheme::semi_implicit)
       throw RunError("error-controlled cell steps need the semi implicit scheme, not " + scheme_name(scheme));
-    error_weights = &weights;
-    rejecting_above = shortest_rejected;
-    rosenbrock(batch, t, dt, error);
+    rosenbrock(batch, t, dt, &weights, error, shortest_rejected);
   }
 
   void TimeIntegrator::rosenbrock(CellBatch &batch, const double t, const double *MYOCEM_RESTRICT dt,
-                                  double *MYOCEM_RESTRICT error)
+                                  const ErrorWeights *weights, double *MYOCEM_RESTRICT error,
+                                  const double rejecting_above)
   {
     const GeneratedModel &m      = model.kernels();
     const std::size_t     n      = batch.n_cells();
@@ -239,7 +238,7 @@ namespace myocem::cell
         // of that step, dt/2 (k1 + k2), weighted per state by
         // atol_k + rtol |y_k| and reduced to the largest weighted state.
         std::fill(error, error + n, 0.0);
-        const ErrorWeights &ew = *error_weights;
+        const ErrorWeights &ew = *weights;
         for (unsigned k = 0; k < m.n_states; ++k)
           {
             const double *ak = a + k * stride, *bk = b + k * stride, *yk = y + k * stride;
@@ -253,7 +252,7 @@ namespace myocem::cell
           }
       }
     // A rejected cell (error above 1 with a step longer than
-    // rejecting_above) keeps its state: its update is scaled by 0.
+    // rejecting_above; none without an error estimate) keeps its state: its update is scaled by 0.
     const double *MYOCEM_RESTRICT h = dt;
     if (error && rejecting_above < std::numeric_limits<double>::infinity())
       {

@@ -91,11 +91,12 @@ namespace myocem::cell
     RhsJacobianKernel    block_kernel;
     std::size_t      ld;
     AlignedArray     k1, k2, jacobian, block, y_stage, dt_cells, dt_update;
-    const ErrorWeights *error_weights   = nullptr;
-    double              rejecting_above = std::numeric_limits<double>::infinity();
 
     /// ROS2 with a step per cell; the error estimate into @p error if not null.
-    void rosenbrock(CellBatch &batch, double t, const double *dt, double *error);
+    /// With @p error: the estimate weighted by @p weights, and a cell whose
+    /// error exceeds 1 with a step longer than @p rejecting_above keeps its state.
+    void rosenbrock(CellBatch &batch, double t, const double *dt, const ErrorWeights *weights, double *error,
+                    double rejecting_above);
 
     /**
      * The sparse LU factorization of the implicit block of W, planned once
