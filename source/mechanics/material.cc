@@ -89,24 +89,54 @@ namespace myocem::mechanics
     p_max = prm.get_double("Maximum active stress");
   }
 
+  dealii::Tensor<2, 3> Material::stress_value(const dealii::Tensor<2, 3> &C, const dealii::Tensor<1, 3> &a0,
+                                              const double gamma) const
+  {
+    dealii::Tensor<2, 3, ADNumber> C_ad;
+    for (unsigned i = 0; i < 3; ++i)
+      for (unsigned j = 0; j < 3; ++j)
+        C_ad[i][j] = C[i][j];
+    const auto           S_ad = stress(C_ad, a0, ADNumber(gamma));
+    dealii::Tensor<2, 3> S;
+    for (unsigned i = 0; i < 3; ++i)
+      for (unsigned j = 0; j < 3; ++j)
+        S[i][j] = dealii::Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(S_ad[i][j]);
+    return S;
+  }
+
+  template <typename Number>
+  dealii::Tensor<2, 3, Number> TransverselyIsotropicMuscle::stress_of(const dealii::Tensor<2, 3, Number> &C,
+                                                                      const dealii::Tensor<1, 3>         &a0,
+                                                                      const Number &gamma) const
+  {
+    using std::pow;
+    using std::sqrt;
+    const Number I1 = dealii::trace(C);
+    Number       I4 = 0;
+    for (unsigned i = 0; i < 3; ++i)
+      for (unsigned j = 0; j < 3; ++j)
+        I4 += a0[i] * C[i][j] * a0[j];
+    const Number lambda = sqrt(I4);
+    const Number fiber  = b1 * (pow(lambda, d1 - 2.0) - 1.0 / I4) + p_max * gamma / lambda;
+    dealii::Tensor<2, 3, Number> S;
+    for (unsigned i = 0; i < 3; ++i)
+      for (unsigned j = 0; j < 3; ++j)
+        S[i][j] = (i == j ? 2 * c10 + 2 * c01 * I1 : Number(0.0)) - 2 * c01 * C[i][j] + fiber * a0[i] * a0[j];
+    return S;
+  }
+
   dealii::Tensor<2, 3, ADNumber> TransverselyIsotropicMuscle::stress(const dealii::Tensor<2, 3, ADNumber> &C,
                                                                      const dealii::Tensor<1, 3> &a0,
                                                                      const ADNumber             &gamma) const
   {
-    using std::pow;
-    using std::sqrt;
-    const ADNumber I1 = dealii::trace(C);
-    ADNumber       I4 = 0;
-    for (unsigned i = 0; i < 3; ++i)
-      for (unsigned j = 0; j < 3; ++j)
-        I4 += a0[i] * C[i][j] * a0[j];
-    const ADNumber lambda = sqrt(I4);
-    const ADNumber fiber  = b1 * (pow(lambda, d1 - 2.0) - 1.0 / I4) + p_max * gamma / lambda;
-    dealii::Tensor<2, 3, ADNumber> S;
-    for (unsigned i = 0; i < 3; ++i)
-      for (unsigned j = 0; j < 3; ++j)
-        S[i][j] = (i == j ? 2 * c10 + 2 * c01 * I1 : ADNumber(0.0)) - 2 * c01 * C[i][j] + fiber * a0[i] * a0[j];
-    return S;
+    return stress_of(C, a0, gamma);
+  }
+
+  dealii::Tensor<2, 3> TransverselyIsotropicMuscle::stress_value(const dealii::Tensor<2, 3> &C,
+                                                                 const dealii::Tensor<1, 3> &a0,
+                                                                 const double                gamma) const
+  {
+    return stress_of(C, a0, gamma);
   }
 
   double TransverselyIsotropicMuscle::uniaxial_nominal_stress(const double l) const

@@ -114,37 +114,22 @@ namespace myocem::mechanics
         cell_matrix   = 0;
         for (unsigned q = 0; q < n_q; ++q, ++point)
           {
-            // P(F) = F (S(C) - p J C^-1) at the point, with dP/dF by automatic
-            // differentiation over the nine components of F; the tangent is
-            // contracted with the shape gradients below instead of being
-            // differentiated through all dofs of the cell.
-            Tensor<2, 3, ADNumber> F;
+            // P(F) = F (S(C) - p J C^-1) at the point. With the tangent,
+            // dP/dF by automatic differentiation over the nine components of
+            // F, contracted with the shape gradients below instead of being
+            // differentiated through all dofs of the cell; without it, in
+            // plain numbers (the residual alone is assembled at every Newton
+            // iteration and line-search trial, the tangent rarely).
+            Tensor<2, 3> P, F_value;
+            Tensor<4, 3> A; // dP_ab / dF_cd
             for (unsigned a = 0; a < 3; ++a)
               for (unsigned b = 0; b < 3; ++b)
-                {
-                  const double v = (a == b ? 1.0 : 0.0) + grad_u[q][a][b];
-                  F[a][b]        = with_matrix ? ADNumber(9, 3 * a + b, v) : ADNumber(v);
-                }
-            const Tensor<2, 3, ADNumber> C    = transpose(F) * F;
-            const ADNumber               J    = determinant(F);
-            const ADNumber               pJ   = p[q] * J;
-            const ADNumber               gamma = active_stress(C, point);
-            const Tensor<2, 3, ADNumber> S     = material.stress(C, q_fiber_direction[point], gamma) -
-                                             pJ * invert(C);
-            const Tensor<2, 3, ADNumber> P_ad = F * S;
-            Tensor<2, 3>                 P, F_value;
-            Tensor<4, 3>                 A; // dP_ab / dF_cd
-            for (unsigned a = 0; a < 3; ++a)
-              for (unsigned b = 0; b < 3; ++b)
-                {
-                  P[a][b]       = P_ad[a][b].val();
-                  F_value[a][b] = F[a][b].val();
-                  if (with_matrix)
-                    for (unsigned c = 0; c < 3; ++c)
-                      for (unsigned d = 0; d < 3; ++d)
-                        A[a][b][c][d] = P_ad[a][b].dx(3 * c + d);
-                }
-            const double       j      = J.val();
+                F_value[a][b] = (a == b ? 1.0 : 0.0) + grad_u[q][a][b];
+            if (with_matrix)
+              first_piola_with_tangent(F_value, p[q], point, P, A);
+            else
+              P = first_piola(F_value, p[q], point);
+            const double       j      = determinant(F_value);
             const Tensor<2, 3> JFinvT = j * transpose(invert(F_value)); // dJ/dF
             const double       dx     = fe_values.JxW(q);
             for (unsigned i = 0; i < n_dofs; ++i)
@@ -214,6 +199,44 @@ namespace myocem::mechanics
       tangent_uu.compress(VectorOperation::add);
     residual.compress(VectorOperation::add);
     unconstrained_residual.compress(VectorOperation::add);
+  }
+
+  void QuasiStaticSolver::first_piola_with_tangent(const Tensor<2, 3> &F_value, const double p, const std::size_t point,
+                                                   Tensor<2, 3> &P, Tensor<4, 3> &A) const
+  {
+    Tensor<2, 3, ADNumber> F;
+    for (unsigned a = 0; a < 3; ++a)
+      for (unsigned b = 0; b < 3; ++b)
+        F[a][b] = ADNumber(9, 3 * a + b, F_value[a][b]);
+    const Tensor<2, 3, ADNumber> C     = transpose(F) * F;
+    const ADNumber               pJ    = p * determinant(F);
+    const ADNumber               gamma = active_stress(C, point);
+    const Tensor<2, 3, ADNumber> P_ad  = F * (material.stress(C, q_fiber_direction[point], gamma) - pJ * invert(C));
+    for (unsigned a = 0; a < 3; ++a)
+      for (unsigned b = 0; b < 3; ++b)
+        {
+          P[a][b] = P_ad[a][b].val();
+          for (unsigned c = 0; c < 3; ++c)
+            for (unsigned d = 0; d < 3; ++d)
+              A[a][b][c][d] = P_ad[a][b].dx(3 * c + d);
+        }
+  }
+
+  Tensor<2, 3> QuasiStaticSolver::first_piola(const Tensor<2, 3> &F, const double p, const std::size_t point) const
+  {
+    const Tensor<2, 3> C = transpose(F) * F;
+    return F * (material.stress_value(C, q_fiber_direction[point], active_stress_value(C, point)) -
+                p * determinant(F) * invert(C));
+  }
+
+  double QuasiStaticSolver::active_stress_value(const Tensor<2, 3> &C, const std::size_t point) const
+  {
+    if (q_gamma_slope.empty())
+      return q_gamma[point];
+    const auto &a0     = q_fiber_direction[point];
+    const double lambda = std::sqrt(a0 * (C * a0));
+    const double gamma  = q_gamma[point] + q_gamma_slope[point] * (lambda - q_lambda_ref[point]);
+    return q_gamma_non_negative && gamma < 0 ? 0.0 : gamma;
   }
 
   ADNumber QuasiStaticSolver::active_stress(const Tensor<2, 3, ADNumber> &C, const std::size_t point) const

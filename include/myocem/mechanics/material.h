@@ -36,6 +36,11 @@ namespace myocem::mechanics
     virtual dealii::Tensor<2, 3, ADNumber> stress(const dealii::Tensor<2, 3, ADNumber> &C,
                                                   const dealii::Tensor<1, 3>           &a0,
                                                   const ADNumber                       &gamma) const = 0;
+    /// The same stress in plain numbers, for residuals without a tangent.
+    /// The default evaluates stress() with undifferentiated numbers; a
+    /// material may override it with a cheaper plain-number version.
+    virtual dealii::Tensor<2, 3> stress_value(const dealii::Tensor<2, 3> &C, const dealii::Tensor<1, 3> &a0,
+                                              double gamma) const;
     /// The pressure (kPa) at which S - p C^-1 vanishes at F = I.
     virtual double reference_pressure() const = 0;
     /// Shear modulus mu (kPa) at F = I, for scaling the pressure block.
@@ -91,6 +96,8 @@ namespace myocem::mechanics
 
     dealii::Tensor<2, 3, ADNumber> stress(const dealii::Tensor<2, 3, ADNumber> &C,
                                           const dealii::Tensor<1, 3> &a0, const ADNumber &gamma) const override;
+    dealii::Tensor<2, 3>           stress_value(const dealii::Tensor<2, 3> &C, const dealii::Tensor<1, 3> &a0,
+                                                double gamma) const override;
     double                         reference_pressure() const override { return 2 * c10 + 4 * c01; }
     double                         shear_modulus() const override { return 2 * (c10 + c01); }
 
@@ -100,6 +107,13 @@ namespace myocem::mechanics
     double uniaxial_nominal_stress(double lambda) const override;
 
     double c10 = 6.352e-10, c01 = 3.627, b1 = 2.756e-5, d1 = 43.373, p_max = 73.0; // kPa
+
+  private:
+    /// S(C) for either number type: one formula for the tangent and the
+    /// plain residual.
+    template <typename Number>
+    dealii::Tensor<2, 3, Number> stress_of(const dealii::Tensor<2, 3, Number> &C, const dealii::Tensor<1, 3> &a0,
+                                           const Number &gamma) const;
   };
 } // namespace myocem::mechanics
 

@@ -237,6 +237,12 @@ namespace myocem::mechanics
     void   update_ghosts();
     /// gamma at quadrature point @p point as a function of C (see set_active_stress_at_points()).
     ADNumber active_stress(const dealii::Tensor<2, 3, ADNumber> &C, std::size_t point) const;
+    double   active_stress_value(const dealii::Tensor<2, 3> &C, std::size_t point) const;
+    /// The first Piola-Kirchhoff stress P(F) = F (S(C) - p J C^-1) (kPa) at
+    /// a quadrature point, and with the tangent dP/dF.
+    dealii::Tensor<2, 3> first_piola(const dealii::Tensor<2, 3> &F, double p, std::size_t point) const;
+    void first_piola_with_tangent(const dealii::Tensor<2, 3> &F, double p, std::size_t point,
+                                  dealii::Tensor<2, 3> &P, dealii::Tensor<4, 3> &A) const;
 
     const Material                                 &material;
     Parameters                                      parameters;
