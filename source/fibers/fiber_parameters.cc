@@ -62,11 +62,12 @@ namespace myocem::fibers
                       "ms; it must divide the splitting step a whole number of times.");
     prm.declare_entry("Scheme", "semi implicit", dealii::Patterns::Selection(cell::TimeIntegrator::scheme_names()),
                       "Time integration of the cell model.");
-    prm.declare_entry("0D step control", "fixed", dealii::Patterns::Selection("fixed|adaptive"),
-                      "fixed: every node steps by the 0D time step. adaptive: nodes whose cells are active "
-                      "step by the 0D time step, the others by their own, longer steps under local error "
-                      "control (the embedded estimate of the semi implicit scheme, which it needs); see "
-                      "doc/performance.md.");
+    prm.declare_entry("0D step control", "adaptive", dealii::Patterns::Selection("fixed|adaptive"),
+                      "adaptive: nodes whose cells are active step by the 0D time step, the others by their "
+                      "own, longer steps under local error control (the embedded estimate of the semi "
+                      "implicit scheme, which it needs: other schemes need fixed); see doc/performance.md. "
+                      "fixed: every node steps by the 0D time step, the scheme of versions before the "
+                      "adaptive one, for comparison.");
     prm.declare_entry("0D tolerance", "1e-4", dealii::Patterns::Double(0),
                       "adaptive: the relative local error allowed per cell step, against the state's size "
                       "plus its scale in a twitch of the model. 1e-4 keeps the fig10 twitches within 0.5 % of "
@@ -186,8 +187,9 @@ namespace myocem::fibers
     prm.leave_subsection();
     if (monodomain.step_control == MonodomainSolver::StepControl::adaptive)
       {
-        file.check(monodomain.scheme == cell::TimeIntegrator::Scheme::semi_implicit, "Monodomain/0D step control",
-                   "adaptive needs Scheme = semi implicit (its embedded error estimate)");
+        file.check(monodomain.scheme == cell::TimeIntegrator::Scheme::semi_implicit, "Monodomain/Scheme",
+                   "needs Monodomain/0D step control = fixed: adaptive (the default) needs Scheme = semi "
+                   "implicit (its embedded error estimate)");
         file.check(monodomain.multirate.tolerance > 0, "Monodomain/0D tolerance", "must be > 0");
         file.check(monodomain.multirate.max_step > 0, "Monodomain/0D largest step", "must be > 0");
         file.check(monodomain.multirate.guard > 0, "Monodomain/0D guard", "must be > 0");

@@ -85,9 +85,7 @@ namespace myocem::fibers
         for (std::size_t f = 0; f < fibers.size(); ++f)
           multirate->add_fiber(fibers[f].nodes.size(), stimulated_nodes[f]);
       }
-    lower.resize(largest);
-    diagonal.resize(largest);
-    upper.resize(largest);
+    diffusion_systems.resize(fibers.size());
     rhs.resize(largest);
     previous_vm.resize(largest);
   }
@@ -226,41 +224,75 @@ namespace myocem::fibers
     time_0d += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
 
-  void MonodomainSolver::diffuse(const std::size_t f, const double duration, const double dt)
+  const MonodomainSolver::DiffusionSystem &MonodomainSolver::diffusion_system(const std::size_t f, const double dt)
   {
-    const auto start = std::chrono::steady_clock::now();
     // (M + dt/2 D K) V+ = (M - dt/2 D K) V with the lumped mass M_i =
     // (h_{i-1} + h_i)/2 and the stiffness of linear elements, 1/h.
-    cell::CellBatch           &batch = *batches[f];
-    const std::size_t          n     = batch.n_cells();
-    const std::vector<double> &h     = element_lengths[f];
-    double                    *V     = batch.y() + vm * batch.ld();
-    const long                 steps = std::lround(duration / dt);
-    const double               c     = 0.5 * dt * diffusivity;
+    DiffusionSystem           &system = diffusion_systems[f];
+    const std::vector<double> &h      = element_lengths[f];
+    if (system.dt == dt && system.lengths == h)
+      return system;
+    const std::size_t n = h.size() + 1;
+    const double      c = 0.5 * dt * diffusivity;
+    system.dt           = dt;
+    system.lengths      = h;
+    for (auto *v : {&system.centre, &system.left, &system.right, &system.multiplier, &system.upper, &system.diagonal})
+      v->resize(n);
+    std::vector<double> lower(n);
+    for (std::size_t i = 0; i < n; ++i)
+      {
+        const double left  = i > 0 ? 1.0 / h[i - 1] : 0.0;
+        const double right = i + 1 < n ? 1.0 / h[i] : 0.0;
+        const double mass  = 0.5 * ((i > 0 ? h[i - 1] : 0.0) + (i + 1 < n ? h[i] : 0.0));
+        lower[i]           = -c * left;
+        system.upper[i]    = -c * right;
+        system.diagonal[i] = mass + c * (left + right);
+        system.centre[i]   = mass - c * (left + right);
+        system.left[i]     = c * left;
+        system.right[i]    = c * right;
+      }
+    // Thomas algorithm (the matrix is symmetric positive definite and
+    // diagonally dominant: no pivoting).
+    // diagonal holds the reciprocals of the eliminated pivots and upper the
+    // superdiagonal divided by them: the back substitution is then one
+    // multiply-add per node along its dependency chain.
+    system.multiplier[0] = 0;
+    for (std::size_t i = 1; i < n; ++i)
+      {
+        system.multiplier[i] = lower[i] / system.diagonal[i - 1];
+        system.diagonal[i] -= system.multiplier[i] * system.upper[i - 1];
+      }
+    for (std::size_t i = 0; i < n; ++i)
+      {
+        system.diagonal[i] = 1.0 / system.diagonal[i];
+        system.upper[i] *= system.diagonal[i];
+      }
+    return system;
+  }
+
+  void MonodomainSolver::diffuse(const std::size_t f, const double duration, const double dt)
+  {
+    const auto             start  = std::chrono::steady_clock::now();
+    cell::CellBatch       &batch  = *batches[f];
+    const std::size_t      n      = batch.n_cells();
+    const DiffusionSystem &system = diffusion_system(f, dt);
+    const double *MYOCEM_RESTRICT centre = system.centre.data(), *left = system.left.data(),
+                                  *right = system.right.data(), *w = system.multiplier.data(),
+                                  *upper = system.upper.data(), *diagonal = system.diagonal.data();
+    double *MYOCEM_RESTRICT V     = batch.y() + vm * batch.ld();
+    double *MYOCEM_RESTRICT b     = rhs.data();
+    const long              steps = std::lround(duration / dt);
     for (long k = 0; k < steps; ++k)
       {
         for (std::size_t i = 0; i < n; ++i)
-          {
-            const double left  = i > 0 ? 1.0 / h[i - 1] : 0.0;
-            const double right = i + 1 < n ? 1.0 / h[i] : 0.0;
-            const double mass  = 0.5 * ((i > 0 ? h[i - 1] : 0.0) + (i + 1 < n ? h[i] : 0.0));
-            lower[i]           = -c * left;
-            upper[i]           = -c * right;
-            diagonal[i]        = mass + c * (left + right);
-            rhs[i]             = (mass - c * (left + right)) * V[i] + (i > 0 ? c * left * V[i - 1] : 0.0) +
-                     (i + 1 < n ? c * right * V[i + 1] : 0.0);
-          }
-        // Thomas algorithm (the matrix is symmetric positive definite and
-        // diagonally dominant: no pivoting).
+          b[i] = centre[i] * V[i] + (i > 0 ? left[i] * V[i - 1] : 0.0) + (i + 1 < n ? right[i] * V[i + 1] : 0.0);
         for (std::size_t i = 1; i < n; ++i)
-          {
-            const double w = lower[i] / diagonal[i - 1];
-            diagonal[i] -= w * upper[i - 1];
-            rhs[i] -= w * rhs[i - 1];
-          }
-        V[n - 1] = rhs[n - 1] / diagonal[n - 1];
+          b[i] -= w[i] * b[i - 1];
+        for (std::size_t i = 0; i < n; ++i)
+          b[i] *= diagonal[i];
+        V[n - 1] = b[n - 1];
         for (std::size_t i = n - 1; i-- > 0;)
-          V[i] = (rhs[i] - upper[i] * V[i + 1]) / diagonal[i];
+          V[i] = b[i] - upper[i] * V[i + 1];
       }
     time_1d += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }

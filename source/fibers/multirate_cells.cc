@@ -85,11 +85,6 @@ namespace myocem::fibers
       stimulated.back()[i] = 1;
   }
 
-  bool MultirateCells::quiet(const std::size_t f, const std::size_t i) const
-  {
-    return coarse_step[f][i] > 0 || proposal[f][i] >= 2 * current_tau;
-  }
-
   double MultirateCells::rounded_step(const double h) const
   {
     const double tau = current_tau;
@@ -102,11 +97,14 @@ namespace myocem::fibers
   void MultirateCells::advance(const std::size_t f, cell::CellBatch &batch, const double t, const double tau,
                                const double dt_0d, const cell::Stimulus &protocol)
   {
-    current_tau        = tau;
-    const std::size_t n = batch.n_cells();
-    const double     *V = batch.y() + vm * batch.ld();
-    auto             &H = coarse_step[f];
-    auto             &D = owed[f];
+    current_tau           = tau;
+    const std::size_t   n = batch.n_cells();
+    const double       *V = batch.y() + vm * batch.ld();
+    double             *H = coarse_step[f].data(), *D = owed[f].data();
+    const double       *P = proposal[f].data(); // the steps change it through proposal[f]
+    const unsigned char *S = stimulated[f].data();
+    const double        two_tau  = 2 * tau;
+    const auto          is_quiet = [&](const std::size_t i) { return H[i] > 0 || P[i] >= two_tau; };
 
     // 1. Coarse nodes that the diffusion moved, or whose neighbour is busy,
     //    catch up and become fine.
@@ -116,8 +114,8 @@ namespace myocem::fibers
       if (H[i] > 0)
         {
           const double change = std::fabs(V[i] - vm_stepped[f][i]);
-          if (change > parameters.guard || (i > 0 && !quiet(f, i - 1)) || (i + 1 < n && !quiet(f, i + 1)) ||
-              (stimulated[f][i] && pulse_now))
+          if (change > parameters.guard || (i > 0 && !is_quiet(i - 1)) || (i + 1 < n && !is_quiet(i + 1)) ||
+              (S[i] && pulse_now))
             {
               released.push_back(i);
               moved[f][i] = std::max(moved[f][i], change);
@@ -134,32 +132,36 @@ namespace myocem::fibers
           H[i] = 0;
       }
 
-    // 2. Fine nodes.
+    // 2. One pass sorts the nodes: fine ones (selected) and coarse ones
+    //    whose owed time reaches their step (due). The fine steps leave
+    //    the coarse nodes alone, so the order of the two kinds of steps
+    //    does not matter.
     selected.clear();
+    due.clear();
     for (std::size_t i = 0; i < n; ++i)
       if (H[i] == 0)
         selected.push_back(i);
-    fine_steps(f, batch, t, tau, dt_0d, &protocol);
-
-    // 3. Coarse nodes whose owed time reached their step.
-    selected.clear();
-    for (std::size_t i = 0; i < n; ++i)
-      if (H[i] > 0)
+      else
         {
           D[i] += tau;
           if (D[i] >= H[i] * (1 - 1e-9))
-            selected.push_back(i);
+            due.push_back(i);
         }
+    fine_steps(f, batch, t, tau, dt_0d, &protocol);
+    std::swap(selected, due); // selected: the due coarse nodes; due: the fine ones
     owed_steps(f, batch, t + tau, dt_0d, true);
 
-    // 4. Quiet fine nodes between quiet neighbours become coarse.
-    // Stimulated nodes only while no pulse comes within the next part.
+    // 3. Quiet fine nodes between quiet neighbours become coarse, in
+    //    increasing order (a node just made coarse is a quiet neighbour).
+    //    Stimulated nodes only while no pulse comes within the next part.
+    //    A coarse node that its owed steps made fine has a proposal below
+    //    2 tau and stays fine: only the fine nodes of step 2 are candidates.
     const bool pulse_next = protocol.active_within(t + tau, t + 2 * tau);
-    for (std::size_t i = 0; i < n; ++i)
-      if (H[i] == 0 && !(stimulated[f][i] && (pulse_now || pulse_next)) && proposal[f][i] >= 2 * tau &&
-          moved[f][i] < 0.25 * parameters.guard && (i == 0 || quiet(f, i - 1)) && (i + 1 == n || quiet(f, i + 1)))
+    for (const unsigned i : due)
+      if (H[i] == 0 && !(S[i] && (pulse_now || pulse_next)) && P[i] >= two_tau &&
+          moved[f][i] < 0.25 * parameters.guard && (i == 0 || is_quiet(i - 1)) && (i + 1 == n || is_quiet(i + 1)))
         {
-          H[i] = rounded_step(proposal[f][i]);
+          H[i] = rounded_step(P[i]);
           D[i] = 0;
         }
   }

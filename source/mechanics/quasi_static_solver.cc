@@ -89,9 +89,12 @@ namespace myocem::mechanics
                       "holds a0 per hexahedron.");
     prm.leave_subsection();
     prm.enter_subsection("Mechanics");
-    prm.declare_entry("Newton tolerance", "1e-10", Patterns::Double(0),
-                      "Newton stops when |R| falls below this times max(1, |R| at the start of the load step).");
-    prm.declare_entry("Newton tolerance reference", "initial residual",
+    prm.declare_entry("Newton tolerance", "1e-6", Patterns::Double(0),
+                      "Newton stops when |R| (kPa cm^2) falls below this times the Newton tolerance reference. "
+                      "1e-6 on the force level moves the fig10 key figures by at most 1e-5 relative against "
+                      "1e-10 on the initial residual, with a third of the Newton iterations "
+                      "(doc/performance.md).");
+    prm.declare_entry("Newton tolerance reference", "force level",
                       Patterns::Selection("initial residual|force level"),
                       "What the Newton tolerance is relative to: initial residual, max(1, |R| at the start of "
                       "the load step); force level, max(1, F) with F the larger axial reaction force of the "

@@ -83,7 +83,7 @@ namespace myocem::studies
                       "grows beyond the shear stiffness of the tissue within 240 ms and the "
                       "quasi-static equilibrium loses its stability, doc/paper_comparison.md); zero: the "
                       "tissue gets max(gamma, 0), with no stretch sensitivity where gamma < 0.");
-    prm.declare_entry("Mechanics predictor", "end displacement",
+    prm.declare_entry("Mechanics predictor", "extrapolation",
                       dealii::Patterns::Selection("end displacement|extrapolation"),
                       "Where Newton starts each mechanics step: end displacement, the last solution with "
                       "the change of the end face spread linearly along the fibers; extrapolation, the "

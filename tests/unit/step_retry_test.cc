@@ -124,7 +124,7 @@ namespace
     return "set Study type = fibers\n"
            "subsection Fibers\n  set Length = 2\n  set Fibers in y = 1\n  set Fibers in z = 1\n"
            "  set Node spacing = 0.01\nend\n"
-           "subsection Monodomain\n  set Scheme = heun\n  set Splitting time step = " +
+           "subsection Monodomain\n  set Scheme = heun\n  set 0D step control = fixed\n  set Splitting time step = " +
            dt_split + "\n  set 1D time step = " + dt_split + "\n  set 0D time step = " + dt_0d +
            "\nend\nsubsection Time stepping\n  set End time = 7\n  set Maximum step halvings = " +
            std::to_string(halvings) + "\nend\nsubsection Output\n  set Output interval = 0.5\nend\n";

@@ -183,7 +183,18 @@ namespace myocem::fibers
     std::vector<std::vector<double>>               reference_lengths, element_lengths;
     std::vector<std::vector<unsigned>>             stimulated_nodes;
     std::vector<std::vector<double>>               activation;
-    std::vector<double>                            lower, diagonal, upper, rhs, previous_vm; // scratch
+    /// The Crank-Nicolson system of a fiber, eliminated once for its
+    /// element lengths and step (they change only at mechanics steps).
+    struct DiffusionSystem
+    {
+      double              dt = -1;
+      std::vector<double> lengths;
+      std::vector<double> centre, left, right; ///< right-hand side: (M - dt/2 D K) V
+      std::vector<double> multiplier, upper, diagonal; ///< Thomas elimination of (M + dt/2 D K): L, D^-1 U, D^-1
+    };
+    const DiffusionSystem                         &diffusion_system(std::size_t f, double dt);
+    std::vector<DiffusionSystem>                   diffusion_systems; ///< per fiber
+    std::vector<double>                            rhs, previous_vm; // scratch
     unsigned                                       vm;
     double                                         diffusivity; ///< sigma / (Am Cm), cm^2/ms
     double                                         time_0d = 0, time_1d = 0; ///< wall s

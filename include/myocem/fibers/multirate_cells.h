@@ -130,12 +130,11 @@ namespace myocem::fibers
     // Scratch, sized once.
     cell::CellBatch     work;
     cell::AlignedArray  step_sizes, errors, worst_errors, remaining, trial, last_accepted, retried;
-    std::vector<unsigned> selected, released;
+    std::vector<unsigned> selected, released, due;
 
     unsigned long long n_cell_steps = 0, n_rejected = 0;
     double             current_tau  = 0;
 
-    bool   quiet(std::size_t f, std::size_t i) const;
     double rounded_step(double h) const;
     /// Fine steps over [t, t + duration) for the nodes in selected.
     void fine_steps(std::size_t f, cell::CellBatch &batch, double t, double duration, double dt_0d,
