@@ -6,6 +6,7 @@
 #include <myocem/mechanics/quasi_static_solver.h>
 
 #include "block_preconditioner.h"
+#include "sparse_direct_solver.h"
 #include "quasi_static_common.h"
 
 #include <deal.II/base/function_parser.h>
@@ -45,10 +46,9 @@ namespace myocem::mechanics
     const auto timing = scope(timer, "factorize");
     if (parameters.linear_solver == LinearSolver::direct)
       {
-        direct_control = std::make_unique<SolverControl>(1, 0);
-        direct         = std::make_unique<TrilinosWrappers::SolverDirect>(
-          *direct_control, TrilinosWrappers::SolverDirect::AdditionalData(false, parameters.direct_solver));
-        direct->initialize(tangent);
+        if (!direct)
+          direct = std::make_unique<SparseDirectSolver>(parameters.direct_solver);
+        direct->factorize(tangent);
       }
     else
       {

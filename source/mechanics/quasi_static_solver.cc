@@ -8,6 +8,7 @@
 #include <myocem/mechanics/quasi_static_solver.h>
 
 #include "block_preconditioner.h"
+#include "sparse_direct_solver.h"
 #include "quasi_static_common.h"
 
 #include <deal.II/base/function_parser.h>
@@ -273,6 +274,7 @@ namespace myocem::mechanics
                                     Utilities::MPI::this_mpi_process(comm));
     sparsity.compress();
     tangent.reinit(sparsity);
+    direct.reset(); // the analysis of the old pattern
     if (parameters.linear_solver == LinearSolver::iterative)
       {
         const IndexSet relevant_u = relevant.get_view(0, n_u);

@@ -27,10 +27,6 @@ namespace dealii
 {
   class ParameterHandler;
   class SolverControl;
-  namespace TrilinosWrappers
-  {
-    class SolverDirect;
-  }
 } // namespace dealii
 
 namespace myocem
@@ -43,6 +39,8 @@ namespace myocem::mechanics
   struct ElementVectors;
 
   class BlockPreconditioner;
+
+  class SparseDirectSolver;
 
   /**
    * Quasi-static finite elasticity of incompressible, transversely isotropic
@@ -266,8 +264,7 @@ namespace myocem::mechanics
     double                                          traction = 0; ///< on the end face, kPa
     double                                          end_u    = 0; ///< prescribed end displacement, cm
     bool                                            end_free = false;
-    std::unique_ptr<dealii::SolverControl>          direct_control;
-    std::unique_ptr<dealii::TrilinosWrappers::SolverDirect> direct;
+    std::unique_ptr<SparseDirectSolver>             direct; ///< kept with its analysis of the pattern
     std::unique_ptr<BlockPreconditioner>            preconditioner;
     bool                                            factorized     = false;
     unsigned                                        factorizations = 0, linear_iterations = 0;
