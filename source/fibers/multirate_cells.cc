@@ -321,7 +321,9 @@ namespace myocem::fibers
               {
                 remaining[j] -= h;
                 last_accepted[j] = h * (retried[j] ? std::min(1.0, factor) : factor);
-                trial[j]         = h * std::min(retried[j] ? 1.0 : 2.0, factor);
+                // Never below dt_0d: an infinite error (a failing cell,
+                // accepted at dt_0d) would give a zero step and no progress.
+                trial[j]         = std::max(dt_0d, h * std::min(retried[j] ? 1.0 : 2.0, factor));
               }
             else
               {

@@ -53,7 +53,7 @@ namespace myocem::mechanics
     }
   } // namespace
 
-  void QuasiStaticSolver::declare_parameters(ParameterHandler &prm)
+  void QuasiStaticSolver::declare_parameters(ParameterHandler &prm, const NewtonDefaults &newton)
   {
     prm.enter_subsection("Geometry");
     prm.declare_entry("Length", "4", Patterns::Double(0), "Of the box along the fibers (x), cm.");
@@ -90,12 +90,12 @@ namespace myocem::mechanics
                       "holds a0 per hexahedron.");
     prm.leave_subsection();
     prm.enter_subsection("Mechanics");
-    prm.declare_entry("Newton tolerance", "1e-6", Patterns::Double(0),
+    prm.declare_entry("Newton tolerance", newton.tolerance, Patterns::Double(0),
                       "Newton stops when |R| (kPa cm^2) falls below this times the Newton tolerance reference. "
-                      "1e-6 on the force level moves the fig10 key figures by at most 1e-5 relative against "
-                      "1e-10 on the initial residual, with a third of the Newton iterations "
-                      "(doc/performance.md).");
-    prm.declare_entry("Newton tolerance reference", "force level",
+                      "The muscle study's default, 1e-6 on the force level, moves the fig10 key figures by at "
+                      "most 1e-5 relative against 1e-10 on the initial residual (the passive stretch study's "
+                      "default), with a third of the Newton iterations (doc/performance.md).");
+    prm.declare_entry("Newton tolerance reference", newton.reference,
                       Patterns::Selection("initial residual|force level"),
                       "What the Newton tolerance is relative to: initial residual, max(1, |R| at the start of "
                       "the load step); force level, max(1, F) with F the larger axial reaction force of the "

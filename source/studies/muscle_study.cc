@@ -47,7 +47,9 @@ namespace myocem::studies
     prm.leave_subsection();
     fibers::FiberParameters::declare_parameters(prm, /*with_box_extent=*/false);
     mechanics::declare_material_parameters(prm);
-    mechanics::QuasiStaticSolver::declare_parameters(prm);
+    // Every mechanics step of a twitch is a load step: Newton stops on the
+    // force level (doc/performance.md, "Fewer Newton iterations").
+    mechanics::QuasiStaticSolver::declare_parameters(prm, {"1e-6", "force level"});
     prm.enter_subsection("Muscle");
     prm.declare_entry("Stretches", "1.2", dealii::Patterns::List(dealii::Patterns::Double(0)),
                       "Prestretch of the specimen along the fibers before the stimulus; several: one "

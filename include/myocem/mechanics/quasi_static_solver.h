@@ -119,7 +119,17 @@ namespace myocem::mechanics
 
     /// Declares subsection "Mechanics" (solver) and the geometry entries of
     /// subsection "Geometry"; parse() reads them back.
-    static void       declare_parameters(dealii::ParameterHandler &prm);
+    /// The defaults of Newton's stopping test, which differ by study: tight
+    /// on the initial residual where a few load steps are compared with
+    /// closed forms (passive stretch), on the force level where every
+    /// millisecond of a twitch is a load step (muscle).
+    struct NewtonDefaults
+    {
+      const char *tolerance = "1e-10";
+      const char *reference = "initial residual";
+    };
+    static void declare_parameters(dealii::ParameterHandler &prm, const NewtonDefaults &newton);
+    static void declare_parameters(dealii::ParameterHandler &prm) { declare_parameters(prm, NewtonDefaults()); }
     static Parameters parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file);
 
     QuasiStaticSolver(const Material &material, const Parameters &p, MPI_Comm comm = MPI_COMM_WORLD);
