@@ -130,7 +130,7 @@ namespace myocem::mechanics
             else
               P = first_piola(F_value, p[q], point);
             const double       j      = determinant(F_value);
-            const Tensor<2, 3> JFinvT = j * transpose(invert(F_value)); // dJ/dF
+            const Tensor<2, 3> JFinvT = with_matrix ? j * transpose(invert(F_value)) : Tensor<2, 3>(); // dJ/dF
             const double       dx     = fe_values.JxW(q);
             for (unsigned i = 0; i < n_dofs; ++i)
               if (comp[i] < 3)
