@@ -65,6 +65,7 @@ file(GLOB_RECURSE MYOCEM_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_SOURCE_DIR}/source/fibers/*.cc
   ${CMAKE_SOURCE_DIR}/source/mechanics/*.cc
   ${CMAKE_SOURCE_DIR}/source/coupling/*.cc
+  ${CMAKE_SOURCE_DIR}/source/emg/*.cc
   ${CMAKE_SOURCE_DIR}/source/studies/*.cc
   ${CMAKE_SOURCE_DIR}/source/io/*.cc
   ${CMAKE_SOURCE_DIR}/source/app/*.cc)

@@ -102,6 +102,7 @@ namespace myocem::studies
                       "parameters are the defaults of the model.");
     prm.leave_subsection();
     fibers::FiberParameters::declare_parameters(prm, /*with_box_extent=*/true);
+    emg::EmgRecorder::declare_parameters(prm);
     prm.enter_subsection("Fibers");
     prm.declare_entry("Stretch", "1", dealii::Patterns::Double(0),
                       "Uniform fiber stretch lambda imposed on the fibers (no mechanics in this study).");
@@ -156,6 +157,19 @@ namespace myocem::studies
     };
     fiber_parameters.check_box(file);
     check(stretch > 0, "Fibers/Stretch", "must be > 0");
+    const auto &box = fiber_parameters.box;
+    emg.parse_parameters(prm, file, {{box.length * stretch, box.width, box.height}});
+    if (emg.enabled())
+      {
+        const double steps = emg.output_interval() / fiber_parameters.monodomain.dt_splitting;
+        check(std::fabs(steps - std::round(steps)) < 1e-9 * steps && steps >= 1 - 1e-9, "EMG/Output interval",
+              "must be a whole multiple of the splitting time step");
+        const double outputs = output_interval_ms / emg.output_interval();
+        check(output_interval_ms == 0 || std::fabs(outputs - std::round(outputs)) < 1e-9 * outputs,
+              "Output/Output interval", "must be 0 or a whole multiple of `EMG/Output interval` when the EMG is on");
+        check(checkpoint_interval_ms == 0, "Time stepping/Checkpoint interval",
+              "must be 0 when the EMG is on: emg.csv is not part of the checkpoints yet");
+      }
     const double ratio = output_interval_ms / fiber_parameters.monodomain.dt_splitting;
     check(output_interval_ms == 0 || std::fabs(ratio - std::round(ratio)) < 1e-9 * ratio, "Output/Output interval",
           "must be 0 or a whole multiple of the splitting time step");
@@ -173,6 +187,8 @@ namespace myocem::studies
   long FiberStudy::window_steps() const
   {
     const double dt = fiber_parameters.monodomain.dt_splitting;
+    if (emg.enabled())
+      return std::lround(emg.output_interval() / dt);
     return output_interval_ms > 0 ? std::lround(output_interval_ms / dt) : std::max(1L, std::lround(1.0 / dt));
   }
 
@@ -337,6 +353,34 @@ namespace myocem::studies
           first            = g.solver.get();
           std::tie(p1, p2) = fiber_parameters.probe_nodes(first->fiber(0));
         }
+    // The EMG sees every node of every fiber: Vm gathered in the global
+    // numbering of the nodes, the fibers drawn stretched along x.
+    std::vector<std::size_t> node_offset{0};
+    for (const auto &f : all)
+      node_offset.push_back(node_offset.back() + f.nodes.size());
+    const long emg_every  = emg.enabled() ? std::lround(emg.output_interval() / dt) : 0;
+    const long skin_every = emg.enabled() ? std::lround(emg.skin_output_interval() / dt) : 0;
+    const auto record_emg = [&](const long k) {
+      std::vector<double> vm(node_offset.back(), 0.0);
+      for (const auto &g : out.groups)
+        for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
+          for (std::size_t i = 0; i < g.solver->fiber(f).nodes.size(); ++i)
+            vm[node_offset[g.global[f]] + i] = g.solver->membrane_potential(f, i);
+      MPI_Allreduce(MPI_IN_PLACE, vm.data(), int(vm.size()), MPI_DOUBLE, MPI_SUM, comm);
+      emg.record(k * dt, vm, skin_every > 0 && k % skin_every == 0);
+    };
+    if (emg.enabled())
+      {
+        std::vector<std::vector<dealii::Point<3>>> geometry;
+        for (const auto &f : all)
+          {
+            geometry.emplace_back();
+            for (const auto &x : f.nodes)
+              geometry.back().emplace_back(x[0] * stretch, x[1], x[2]);
+          }
+        emg.start(geometry, fiber_parameters.monodomain.conductivity, context.output->path(), comm, context.log);
+        record_emg(0);
+      }
     const auto sample = [&](const double t) {
       if (context.is_root() && first)
         out.csv.add_row({t, first->membrane_potential(0, p1), first->membrane_potential(0, p2)});
@@ -365,6 +409,8 @@ namespace myocem::studies
         const double t = k1 * dt;
         if (every > 0 && k1 % every == 0)
           sample(t);
+        if (emg_every > 0 && k1 % emg_every == 0)
+          record_emg(k1);
         progress.update(t);
         if (checkpoint_every > 0)
           {
@@ -390,6 +436,8 @@ namespace myocem::studies
                        {{"Vm (mV)", {"Vm_probe_1_mV", "Vm_probe_2_mV"}}}, context.log);
       }
     write_summary(out.groups, all, halvings, context);
+    if (emg.enabled())
+      emg.finish(context.is_root() ? context.summary : nullptr, context.log);
   }
 
   void FiberStudy::write_summary(const std::vector<fibers::FiberGroup> &groups, const std::vector<fibers::Fiber> &all,

@@ -18,7 +18,8 @@ DEPENDS_ON = {
     "fibers": ["cell"],
     "mechanics": ["base", "io"],
     "coupling": ["fibers", "mechanics"],
-    "studies": ["coupling"],
+    "emg": ["base", "io"],
+    "studies": ["coupling", "emg"],
     "app": ["studies"],
 }
 

@@ -3,6 +3,7 @@
 
 #include <myocem/cell/cell_model.h>
 #include <myocem/cell/stimulus.h>
+#include <myocem/emg/emg_recorder.h>
 #include <myocem/fibers/fiber_parameters.h>
 #include <myocem/fibers/fiber_set.h>
 #include <myocem/fibers/monodomain.h>
@@ -24,7 +25,9 @@ namespace myocem::studies
    *    at the fiber ends, the number of activated nodes per compartment;
    *  - timeseries.csv: Vm at the probes of fiber 0;
    *  - fibers.pvd: the fibers as polylines with Vm (and gamma, if the model
-   *    has it) for ParaView.
+   *    has it) for ParaView;
+   *  - with `EMG/Output interval` > 0, the surface EMG of the fibers in the
+   *    box (emg::EmgRecorder): emg.csv, emg.png, emg_skin.pvd.
    */
   class FiberStudy : public Study
   {
@@ -35,8 +38,8 @@ namespace myocem::studies
     void        run(const RunContext &context) override;
 
   private:
-    /// Splitting steps of a window: an output interval, or 1 ms without
-    /// output; a failed window is retried, and checkpoints lie between them.
+    /// Splitting steps of a window: an EMG interval, an output interval, or
+    /// 1 ms without output; a failed window is retried, and checkpoints lie between them.
     long window_steps() const;
 
     /// What a run writes into as it goes, with the fibers of this rank.
@@ -70,6 +73,7 @@ namespace myocem::studies
     double                                 checkpoint_interval_ms = 0;
     unsigned                               max_step_halvings = 3;
     bool                                   diffusion_on_deformed = true;
+    emg::EmgRecorder                       emg;
   };
 } // namespace myocem::studies
 

@@ -1,0 +1,118 @@
+#ifndef MYOCEM_EMG_EMG_RECORDER_H
+#define MYOCEM_EMG_EMG_RECORDER_H
+
+#include <myocem/emg/electrodes.h>
+#include <myocem/emg/volume_conductor.h>
+#include <myocem/io/timeseries_writer.h>
+#include <myocem/io/vtu_writer.h>
+
+#include <mpi.h>
+
+#include <array>
+#include <iosfwd>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace dealii
+{
+  class ParameterHandler;
+}
+
+namespace myocem
+{
+  class ParameterFile;
+  namespace io
+  {
+    class SummaryWriter;
+  }
+} // namespace myocem
+
+namespace myocem::emg
+{
+  /// Where the sources of phi_e come from (doc/emg.md compares them).
+  enum class SourceModel
+  {
+    line_sources, ///< the fibers' transmembrane currents at their nodes
+    bidomain      ///< Vm of the fiber nodes averaged onto the mesh, -div(sigma_i grad Vm)
+  };
+
+  /**
+   * Transmembrane current (uA) of every node of every fiber, the change of
+   * the axial current sigma A dVm/ds along the fiber, lumped at the nodes:
+   *
+   *   I_k = G [(V_k+1 - V_k) / h_k+ - (V_k - V_k-1) / h_k-],
+   *
+   * with no axial current through the fiber ends, so that the currents of a
+   * fiber add up to zero. @p offsets: the first node of each fiber in @p
+   * nodes (and one past the last); @p conductance G = sigma_i A in mS cm.
+   */
+  void transmembrane_currents(const std::vector<std::size_t> &offsets, const std::vector<dealii::Point<3>> &nodes,
+                              const std::vector<double> &vm_mV, double conductance, std::vector<double> &current_uA);
+
+  /**
+   * Surface EMG of a fiber or muscle study (subsection "EMG"): every
+   * `Output interval` the extracellular potential of the fibers in the
+   * muscle box with its fat layer (VolumeConductor, on the undeformed
+   * geometry), recorded at the electrodes of subsection "Electrodes" into
+   * emg.csv (time_ms, then the monopolar, single- and double-differential
+   * channels), drawn into emg.png, and phi_e on the skin as emg_skin.pvd.
+   */
+  class EmgRecorder
+  {
+  public:
+    static void declare_parameters(dealii::ParameterHandler &prm);
+    /// @p muscle_box: the extent of the muscle in x (along the fibers), y, z (cm).
+    void parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file,
+                          const std::array<double, 3> &muscle_box);
+
+    bool   enabled() const { return interval_ms > 0; }
+    double output_interval() const { return interval_ms; } ///< ms
+    double skin_output_interval() const { return skin_interval_ms; } ///< ms
+
+    /// Builds the conductor and locates the fibers' nodes (all fibers, in
+    /// the global numbering, in cm) and the electrodes in it; opens emg.csv
+    /// in @p directory. @p fiber_conductivity: sigma of the monodomain,
+    /// mS/cm. Collective.
+    void start(const std::vector<std::vector<dealii::Point<3>>> &fibers, double fiber_conductivity,
+               const std::string &directory, MPI_Comm comm, std::ostream *log);
+    /// phi_e for @p vm_mV, Vm of every node of every fiber (the same on
+    /// every rank), at time @p t_ms: a row of emg.csv, and a step of
+    /// emg_skin.pvd if @p skin. Collective.
+    void record(double t_ms, const std::vector<double> &vm_mV, bool skin);
+    /// Closes emg.csv, draws emg.png and adds the EMG figures to @p summary
+    /// (rank 0; nullptr on the others). Collective.
+    void finish(io::SummaryWriter *summary, std::ostream *log);
+
+    /// Seconds of the last solve, and of all so far (this rank).
+    double seconds_per_solve() const { return solves ? solve_seconds / solves : 0.0; }
+
+  private:
+    io::PolylineData skin_output() const;
+
+    // Parameters
+    double             interval_ms = 0, skin_interval_ms = 1;
+    SourceModel        source      = SourceModel::line_sources;
+    double             fat_cm = 0, cell_cm = 0.1, volume_fraction = 0.8, tolerance = 1e-8;
+    Conductivities     sigma;
+    std::array<double, 3> box{{1, 1, 1}};
+    ElectrodeLayout    layout;
+
+    // State of a run
+    MPI_Comm                                                          comm = MPI_COMM_WORLD;
+    std::unique_ptr<dealii::parallel::distributed::Triangulation<3>> tria;
+    std::unique_ptr<VolumeConductor>                                 conductor;
+    std::vector<std::size_t>                                         offsets;
+    std::vector<dealii::Point<3>>                                    nodes;
+    double                                                           conductance = 0; ///< mS cm
+    std::vector<double>                                              current;
+    io::TimeseriesWriter                                             csv;
+    std::unique_ptr<io::PolylineSeries>                              skin_series;
+    std::string                                                      directory;
+    std::vector<double>                                              peak_to_peak_min, peak_to_peak_max;
+    double                                                           solve_seconds = 0;
+    unsigned long                                                    solves = 0, cg_iterations = 0;
+  };
+} // namespace myocem::emg
+
+#endif

@@ -1,0 +1,134 @@
+#ifndef MYOCEM_EMG_VOLUME_CONDUCTOR_H
+#define MYOCEM_EMG_VOLUME_CONDUCTOR_H
+
+#include <deal.II/base/point.h>
+#include <deal.II/base/tensor.h>
+#include <deal.II/distributed/tria.h>
+#include <deal.II/dofs/dof_handler.h>
+#include <deal.II/fe/fe_q.h>
+#include <deal.II/lac/affine_constraints.h>
+#include <deal.II/lac/trilinos_precondition.h>
+#include <deal.II/lac/trilinos_sparse_matrix.h>
+#include <deal.II/lac/trilinos_vector.h>
+
+#include <mpi.h>
+
+#include <array>
+#include <memory>
+#include <vector>
+
+namespace myocem::emg
+{
+  /// Material ids of the conductor's cells.
+  enum Material : unsigned char
+  {
+    muscle = 0,
+    fat    = 1
+  };
+
+  /// Conductivities of the volume conductor, mS/cm (0.1 S/m).
+  struct Conductivities
+  {
+    double intracellular_along  = 3.0;  ///< bulk sigma_i along the fibers
+    double intracellular_across = 0.0;  ///< bulk sigma_i across them
+    double extracellular_along  = 5.0;  ///< sigma_e along the fibers
+    double extracellular_across = 1.0;  ///< sigma_e across them
+    double fat                  = 0.5;  ///< isotropic, in the fat layer
+  };
+
+  /**
+   * The muscle box [0, L] x [0, W] x [0, H] (cm), with a fat layer of
+   * thickness @p fat_cm on its four faces parallel to the x axis (the
+   * fiber direction), meshed with hexahedra of edge at most @p cell_cm
+   * (the fat layer with whole cells: its thickness must be at least one).
+   * Muscle cells get Material::muscle, fat cells Material::fat; the outer
+   * faces parallel to x (the skin) get boundary id 1, the end faces 0.
+   */
+  void make_conductor_mesh(dealii::parallel::distributed::Triangulation<3> &tria, const std::array<double, 3> &box,
+                           double fat_cm, double cell_cm);
+
+  /**
+   * The extracellular potential phi_e (mV) of active fibers in a volume
+   * conductor, the static bidomain equation
+   *
+   *   div((sigma_i + sigma_e) grad phi_e) = -div(sigma_i grad Vm)  in the muscle,
+   *   div(sigma_fat grad phi_e)           = 0                      in the fat,
+   *
+   * phi_e and the normal current continuous between them, no current
+   * through the outer surface, phi_e = 0 at a grounded vertex. The tensors
+   * are transversely isotropic about the fiber direction a0. Linear finite
+   * elements; the operator is assembled once (the geometry is fixed) and
+   * solved by CG with an algebraic multigrid preconditioner set up once.
+   *
+   * Two sources, both given at fixed source points (fiber nodes) located
+   * once in the mesh:
+   *  - line sources: the fibers' transmembrane currents as point currents
+   *    (uA) at their nodes, the right-hand side sum_k I_k v(x_k);
+   *  - bidomain: Vm at the source points is averaged onto the mesh vertices
+   *    (weights: the shape functions at the points), and the right-hand side
+   *    is -(sigma_i grad Vm_h, grad v).
+   * Units: x cm, sigma mS/cm, Vm and phi_e mV, currents uA.
+   */
+  class VolumeConductor
+  {
+  public:
+    /// @p tria must outlive the conductor; @p ground must be one of its vertices.
+    VolumeConductor(const dealii::parallel::distributed::Triangulation<3> &tria, const Conductivities &sigma,
+                    const dealii::Tensor<1, 3> &fiber_direction, const dealii::Point<3> &ground,
+                    double relative_tolerance);
+    ~VolumeConductor();
+
+    /// Locates the source points (the same list on every rank) in the mesh;
+    /// throws RunError naming the first one outside it. Collective.
+    void set_source_points(const std::vector<dealii::Point<3>> &points);
+    /// Locates the probe points, at which probe_values() evaluates phi_e. Collective.
+    void set_probe_points(const std::vector<dealii::Point<3>> &points);
+
+    /// phi_e for point currents @p current_uA at the source points. Collective.
+    void solve_line_sources(const std::vector<double> &current_uA);
+    /// phi_e for the membrane potential @p vm_mV at the source points. Collective.
+    void solve_bidomain(const std::vector<double> &vm_mV);
+
+    /// phi_e at the probe points, on every rank (mV). Collective.
+    std::vector<double> probe_values() const;
+
+    const dealii::DoFHandler<3>                 &dof_handler() const { return dofs; }
+    /// phi_e with the ghost entries of this rank's cells.
+    const dealii::TrilinosWrappers::MPI::Vector &potential() const { return ghosted; }
+    unsigned                                     last_iterations() const { return iterations; }
+    dealii::types::global_dof_index              n_dofs() const { return dofs.n_dofs(); }
+
+    /// The conductivity tensor of a cell (mS/cm): sigma_i + sigma_e in the
+    /// muscle (@p intracellular_only: sigma_i alone), sigma_fat in the fat.
+    dealii::Tensor<2, 3> conductivity(unsigned char material, bool intracellular_only) const;
+
+  private:
+    struct Located
+    {
+      std::size_t                                          index; ///< in the list of points
+      dealii::DoFHandler<3>::active_cell_iterator          cell;
+      dealii::Point<3>                                     reference;
+    };
+    /// Each point is owned by the lowest rank that has it in one of its own cells.
+    std::vector<Located> locate(const std::vector<dealii::Point<3>> &points, const char *what) const;
+    void                 assemble();
+    void                 solve();
+
+    MPI_Comm                                  comm;
+    Conductivities                            sigma;
+    dealii::Tensor<1, 3>                      a0;
+    double                                    tolerance;
+    dealii::FE_Q<3>                           fe;
+    dealii::DoFHandler<3>                     dofs;
+    dealii::IndexSet                          owned, relevant;
+    dealii::AffineConstraints<double>         constraints; ///< the grounded vertex
+    dealii::TrilinosWrappers::SparseMatrix    system, intracellular; ///< (sigma grad, grad); (sigma_i grad, grad) unconstrained
+    dealii::TrilinosWrappers::PreconditionAMG amg;
+    dealii::TrilinosWrappers::MPI::Vector     rhs, solution, ghosted;
+    std::vector<Located>                      sources, probes;
+    std::size_t                               probe_count = 0;
+    unsigned                                  iterations = 0;
+  };
+} // namespace myocem::emg
+
+#endif

@@ -1,0 +1,314 @@
+#include <myocem/base/input_error.h>
+#include <myocem/emg/volume_conductor.h>
+
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_values.h>
+#include <deal.II/grid/grid_generator.h>
+#include <deal.II/grid/grid_tools.h>
+#include <deal.II/grid/grid_tools_cache.h>
+#include <deal.II/lac/solver_cg.h>
+#include <deal.II/lac/solver_control.h>
+#include <deal.II/lac/trilinos_sparsity_pattern.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace myocem::emg
+{
+  namespace
+  {
+    /// Steps of at most @p h covering @p length in whole cells.
+    std::vector<double> steps(const double length, const double h)
+    {
+      const unsigned n = std::max(1u, static_cast<unsigned>(std::ceil(length / h - 1e-9)));
+      return std::vector<double>(n, length / n);
+    }
+  } // namespace
+
+  void make_conductor_mesh(dealii::parallel::distributed::Triangulation<3> &tria, const std::array<double, 3> &box,
+                           const double fat_cm, const double cell_cm)
+  {
+    std::vector<std::vector<double>> step_sizes(3);
+    step_sizes[0] = steps(box[0], cell_cm);
+    for (unsigned d = 1; d < 3; ++d)
+      {
+        const auto fat    = fat_cm > 0 ? steps(fat_cm, cell_cm) : std::vector<double>();
+        const auto muscle = steps(box[d], cell_cm);
+        step_sizes[d]     = fat;
+        step_sizes[d].insert(step_sizes[d].end(), muscle.begin(), muscle.end());
+        step_sizes[d].insert(step_sizes[d].end(), fat.begin(), fat.end());
+      }
+    dealii::GridGenerator::subdivided_hyper_rectangle(tria, step_sizes, dealii::Point<3>(0, -fat_cm, -fat_cm),
+                                                      dealii::Point<3>(box[0], box[1] + fat_cm, box[2] + fat_cm));
+    const double eps = 1e-9 * std::max({box[0], box[1], box[2]});
+    for (const auto &cell : tria.active_cell_iterators())
+      {
+        const auto c      = cell->center();
+        const bool inside = c[1] > 0 && c[1] < box[1] && c[2] > 0 && c[2] < box[2];
+        cell->set_material_id(inside ? Material::muscle : Material::fat);
+        for (const unsigned f : cell->face_indices())
+          if (cell->face(f)->at_boundary())
+            {
+              const auto x = cell->face(f)->center();
+              cell->face(f)->set_boundary_id(std::fabs(x[0]) < eps || std::fabs(x[0] - box[0]) < eps ? 0 : 1);
+            }
+      }
+  }
+
+  VolumeConductor::VolumeConductor(const dealii::parallel::distributed::Triangulation<3> &tria,
+                                   const Conductivities &s, const dealii::Tensor<1, 3> &fiber_direction,
+                                   const dealii::Point<3> &ground, const double relative_tolerance)
+    : comm(tria.get_communicator())
+    , sigma(s)
+    , a0(fiber_direction / fiber_direction.norm())
+    , tolerance(relative_tolerance)
+    , fe(1)
+    , dofs(tria)
+  {
+    dofs.distribute_dofs(fe);
+    owned = dofs.locally_owned_dofs();
+    dealii::DoFTools::extract_locally_relevant_dofs(dofs, relevant);
+
+    // The grounded vertex: every rank that sees it constrains it.
+    constraints.reinit(relevant);
+    const double eps   = 1e-9 * (1 + ground.norm());
+    bool         found = false;
+    for (const auto &cell : dofs.active_cell_iterators())
+      if (!cell->is_artificial())
+        for (const unsigned v : cell->vertex_indices())
+          if (cell->vertex(v).distance(ground) < eps)
+            {
+              const auto dof = cell->vertex_dof_index(v, 0);
+              if (!constraints.is_constrained(dof))
+                constraints.add_line(dof);
+              found = true;
+            }
+    if (dealii::Utilities::MPI::max(int(found), comm) == 0)
+      throw RunError("the grounded point of the volume conductor is not a vertex of its mesh");
+    constraints.close();
+    assemble();
+  }
+
+  VolumeConductor::~VolumeConductor() = default;
+
+  dealii::Tensor<2, 3> VolumeConductor::conductivity(const unsigned char material, const bool intracellular_only) const
+  {
+    const auto identity = dealii::unit_symmetric_tensor<3>();
+    const auto aa       = dealii::outer_product(a0, a0);
+    if (material == Material::fat)
+      return intracellular_only ? dealii::Tensor<2, 3>() : dealii::Tensor<2, 3>(sigma.fat * identity);
+    const double along  = sigma.intracellular_along + (intracellular_only ? 0 : sigma.extracellular_along);
+    const double across = sigma.intracellular_across + (intracellular_only ? 0 : sigma.extracellular_across);
+    return across * dealii::Tensor<2, 3>(identity) + (along - across) * aa;
+  }
+
+  void VolumeConductor::assemble()
+  {
+    const unsigned                     rank = dealii::Utilities::MPI::this_mpi_process(comm);
+    dealii::TrilinosWrappers::SparsityPattern pattern(owned, owned, relevant, comm);
+    dealii::DoFTools::make_sparsity_pattern(dofs, pattern, constraints, true, rank);
+    pattern.compress();
+    system.reinit(pattern);
+    intracellular.reinit(pattern);
+
+    const dealii::QGauss<3>    quadrature(2);
+    dealii::FEValues<3>        values(fe, quadrature, dealii::update_gradients | dealii::update_JxW_values);
+    const unsigned             n = fe.n_dofs_per_cell();
+    dealii::FullMatrix<double> total(n, n), inner(n, n);
+    std::vector<dealii::types::global_dof_index> indices(n);
+    for (const auto &cell : dofs.active_cell_iterators())
+      if (cell->is_locally_owned())
+        {
+          values.reinit(cell);
+          const auto s_total = conductivity(cell->material_id(), false);
+          const auto s_inner = conductivity(cell->material_id(), true);
+          total              = 0;
+          inner              = 0;
+          for (unsigned q = 0; q < quadrature.size(); ++q)
+            for (unsigned i = 0; i < n; ++i)
+              {
+                const auto gi = values.shape_grad(i, q) * values.JxW(q);
+                for (unsigned j = 0; j < n; ++j)
+                  {
+                    const auto &gj = values.shape_grad(j, q);
+                    total(i, j) += gi * (s_total * gj);
+                    inner(i, j) += gi * (s_inner * gj);
+                  }
+              }
+          cell->get_dof_indices(indices);
+          constraints.distribute_local_to_global(total, indices, system);
+          intracellular.add(indices, inner);
+        }
+    system.compress(dealii::VectorOperation::add);
+    intracellular.compress(dealii::VectorOperation::add);
+
+    // Anisotropic, but smooth coefficients: a plain smoothed-aggregation
+    // AMG set up once serves every solve.
+    dealii::TrilinosWrappers::PreconditionAMG::AdditionalData data;
+    data.elliptic              = true;
+    data.higher_order_elements = false;
+    data.smoother_sweeps       = 2;
+    data.aggregation_threshold = 0.02;
+    amg.initialize(system, data);
+
+    rhs.reinit(owned, comm);
+    solution.reinit(owned, comm);
+    ghosted.reinit(owned, relevant, comm);
+  }
+
+  std::vector<VolumeConductor::Located> VolumeConductor::locate(const std::vector<dealii::Point<3>> &points,
+                                                                const char *what) const
+  {
+    const unsigned rank  = dealii::Utilities::MPI::this_mpi_process(comm);
+    const unsigned ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
+    const dealii::GridTools::Cache<3> cache(dofs.get_triangulation());
+    std::vector<Located>              found;
+    std::vector<unsigned>             owner(points.size(), ranks);
+    typename dealii::Triangulation<3>::active_cell_iterator hint = dofs.get_triangulation().begin_active();
+    for (std::size_t i = 0; i < points.size(); ++i)
+      {
+        std::pair<typename dealii::Triangulation<3>::active_cell_iterator, dealii::Point<3>> hit;
+        try
+          {
+            hit = dealii::GridTools::find_active_cell_around_point(cache, points[i], hint);
+          }
+        catch (...)
+          {
+            continue;
+          }
+        if (hit.first.state() != dealii::IteratorState::valid)
+          continue;
+        hint = hit.first;
+        if (!hit.first->is_locally_owned())
+          continue;
+        owner[i] = rank;
+        found.push_back({i, typename dealii::DoFHandler<3>::active_cell_iterator(&dofs.get_triangulation(),
+                                                                                 hit.first->level(),
+                                                                                 hit.first->index(), &dofs),
+                         dealii::GeometryInfo<3>::project_to_unit_cell(hit.second)});
+      }
+    MPI_Allreduce(MPI_IN_PLACE, owner.data(), int(owner.size()), MPI_UNSIGNED, MPI_MIN, comm);
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (owner[i] == ranks)
+        {
+          std::ostringstream message;
+          message << what << ' ' << i << " at (" << points[i] << ") cm lies outside the volume conductor";
+          throw RunError(message.str());
+        }
+    found.erase(std::remove_if(found.begin(), found.end(), [&](const Located &l) { return owner[l.index] != rank; }),
+                found.end());
+    return found;
+  }
+
+  void VolumeConductor::set_source_points(const std::vector<dealii::Point<3>> &points)
+  {
+    sources = locate(points, "source point");
+  }
+
+  void VolumeConductor::set_probe_points(const std::vector<dealii::Point<3>> &points)
+  {
+    probes = locate(points, "electrode");
+    std::sort(probes.begin(), probes.end(), [](const Located &a, const Located &b) { return a.index < b.index; });
+    probe_count = points.size();
+  }
+
+  void VolumeConductor::solve_line_sources(const std::vector<double> &current_uA)
+  {
+    rhs                = 0;
+    const unsigned n   = fe.n_dofs_per_cell();
+    dealii::Vector<double>                       local(n);
+    std::vector<dealii::types::global_dof_index> indices(n);
+    for (const auto &s : sources)
+      {
+        for (unsigned j = 0; j < n; ++j)
+          local[j] = current_uA[s.index] * fe.shape_value(j, s.reference);
+        s.cell->get_dof_indices(indices);
+        constraints.distribute_local_to_global(local, indices, rhs);
+      }
+    rhs.compress(dealii::VectorOperation::add);
+    solve();
+  }
+
+  void VolumeConductor::solve_bidomain(const std::vector<double> &vm_mV)
+  {
+    // Vm at the vertices: the mean of the sources' Vm weighted by the shape
+    // functions at them (vertices that no source weighs get the mean Vm).
+    dealii::TrilinosWrappers::MPI::Vector weighted(owned, comm), weight(owned, comm), vm(owned, comm);
+    const unsigned                               n = fe.n_dofs_per_cell();
+    std::vector<dealii::types::global_dof_index> indices(n);
+    std::vector<double>                          w(n), wv(n);
+    for (const auto &s : sources)
+      {
+        s.cell->get_dof_indices(indices);
+        for (unsigned j = 0; j < n; ++j)
+          {
+            w[j]  = fe.shape_value(j, s.reference);
+            wv[j] = w[j] * vm_mV[s.index];
+          }
+        weighted.add(indices, wv);
+        weight.add(indices, w);
+      }
+    weighted.compress(dealii::VectorOperation::add);
+    weight.compress(dealii::VectorOperation::add);
+    double mean = 0;
+    for (const double v : vm_mV)
+      mean += v;
+    mean /= std::max<std::size_t>(1, vm_mV.size());
+    for (const auto i : owned)
+      vm[i] = weight[i] > 0 ? weighted[i] / weight[i] : mean;
+    vm.compress(dealii::VectorOperation::insert);
+    intracellular.vmult(rhs, vm);
+    rhs *= -1.0;
+    for (const auto &line : constraints.get_lines())
+      if (owned.is_element(line.index))
+        rhs[line.index] = 0;
+    rhs.compress(dealii::VectorOperation::insert);
+    solve();
+  }
+
+  void VolumeConductor::solve()
+  {
+    const double norm = rhs.l2_norm();
+    iterations        = 0;
+    if (norm == 0)
+      solution = 0;
+    else
+      {
+        // Starts from the last phi_e: consecutive outputs differ little.
+        dealii::SolverControl                                 control(2000, tolerance * norm);
+        dealii::SolverCG<dealii::TrilinosWrappers::MPI::Vector> cg(control);
+        try
+          {
+            cg.solve(system, solution, rhs, amg);
+          }
+        catch (const std::exception &)
+          {
+            std::ostringstream message;
+            message << "the extracellular potential did not converge in " << control.last_step()
+                    << " CG iterations (residual " << control.last_value() << " against " << control.tolerance()
+                    << ")";
+            throw NumericalFailure(message.str());
+          }
+        iterations = control.last_step();
+      }
+    constraints.distribute(solution);
+    ghosted = solution;
+  }
+
+  std::vector<double> VolumeConductor::probe_values() const
+  {
+    std::vector<double>                          values(probe_count, 0.0);
+    const unsigned                               n = fe.n_dofs_per_cell();
+    std::vector<dealii::types::global_dof_index> indices(n);
+    for (const auto &p : probes)
+      {
+        p.cell->get_dof_indices(indices);
+        for (unsigned j = 0; j < n; ++j)
+          values[p.index] += ghosted[indices[j]] * fe.shape_value(j, p.reference);
+      }
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), int(values.size()), MPI_DOUBLE, MPI_SUM, comm);
+    return values;
+  }
+} // namespace myocem::emg
