@@ -7,6 +7,8 @@
 #include <deal.II/grid/grid_generator.h>
 #include <deal.II/grid/grid_tools.h>
 #include <deal.II/grid/grid_tools_cache.h>
+#include <deal.II/fe/mapping_q1.h>
+#include <deal.II/numerics/rtree.h>
 #include <deal.II/lac/solver_cg.h>
 #include <deal.II/lac/solver_control.h>
 #include <deal.II/lac/trilinos_sparsity_pattern.h>
@@ -163,31 +165,47 @@ namespace myocem::emg
   {
     const unsigned rank  = dealii::Utilities::MPI::this_mpi_process(comm);
     const unsigned ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
+    // This rank's cells in an R-tree of their bounding boxes: each point is
+    // looked for only among the cells whose box holds it.
     const dealii::GridTools::Cache<3> cache(dofs.get_triangulation());
+    const auto                       &tree = cache.get_locally_owned_cell_bounding_boxes_rtree();
+    const dealii::MappingQ1<3>        mapping;
     std::vector<Located>              found;
     std::vector<unsigned>             owner(points.size(), ranks);
-    typename dealii::Triangulation<3>::active_cell_iterator hint = dofs.get_triangulation().begin_active();
+    const double eps = 1e-10 * dealii::GridTools::diameter(dofs.get_triangulation());
+    std::vector<std::pair<dealii::BoundingBox<3>, typename dealii::Triangulation<3>::active_cell_iterator>> hits;
     for (std::size_t i = 0; i < points.size(); ++i)
       {
-        std::pair<typename dealii::Triangulation<3>::active_cell_iterator, dealii::Point<3>> hit;
-        try
+        // A small box around the point: points on the outer surface (fiber
+        // ends, electrodes) stay inside despite rounding.
+        hits.clear();
+        dealii::Point<3> lo = points[i], hi = points[i];
+        for (unsigned d = 0; d < 3; ++d)
           {
-            hit = dealii::GridTools::find_active_cell_around_point(cache, points[i], hint);
+            lo[d] -= eps;
+            hi[d] += eps;
           }
-        catch (...)
+        tree.query(boost::geometry::index::intersects(dealii::BoundingBox<3>({lo, hi})), std::back_inserter(hits));
+        for (const auto &[box, cell] : hits)
           {
-            continue;
+            dealii::Point<3> reference;
+            try
+              {
+                reference = mapping.transform_real_to_unit_cell(cell, points[i]);
+              }
+            catch (const typename dealii::Mapping<3>::ExcTransformationFailed &)
+              {
+                continue;
+              }
+            if (!dealii::GeometryInfo<3>::is_inside_unit_cell(reference, 1e-8))
+              continue;
+            owner[i] = rank;
+            found.push_back({i, typename dealii::DoFHandler<3>::active_cell_iterator(&dofs.get_triangulation(),
+                                                                                     cell->level(), cell->index(),
+                                                                                     &dofs),
+                             dealii::GeometryInfo<3>::project_to_unit_cell(reference)});
+            break;
           }
-        if (hit.first.state() != dealii::IteratorState::valid)
-          continue;
-        hint = hit.first;
-        if (!hit.first->is_locally_owned())
-          continue;
-        owner[i] = rank;
-        found.push_back({i, typename dealii::DoFHandler<3>::active_cell_iterator(&dofs.get_triangulation(),
-                                                                                 hit.first->level(),
-                                                                                 hit.first->index(), &dofs),
-                         dealii::GeometryInfo<3>::project_to_unit_cell(hit.second)});
       }
     MPI_Allreduce(MPI_IN_PLACE, owner.data(), int(owner.size()), MPI_UNSIGNED, MPI_MIN, comm);
     for (std::size_t i = 0; i < points.size(); ++i)
