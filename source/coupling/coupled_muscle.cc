@@ -31,6 +31,7 @@ namespace myocem::coupling
     , l_s0(fiber_parameters.resting_sarcomere_length_um)
     , parameters(p)
     , comm(c)
+    , splitting_step(fiber_parameters.monodomain.dt_splitting)
   {
     for (const auto *m : {&type_2_model, &type_1_model})
       for (const char *needed : {"gamma"})
@@ -146,14 +147,24 @@ namespace myocem::coupling
           d *= dt / dt_last;
     {
       const auto timing = scope(timer, "fibers (0D + 1D)");
-      for (auto &g : groups)
+      // Every rank takes the same splitting steps (also one without fibers),
+      // so that an observer's collective calls match.
+      const double ds      = splitting_step;
+      const long   n_steps = std::lround(dt / ds);
+      for (long k = 0; k < n_steps; ++k)
         {
-          const double ds      = g.solver->splitting_time_step();
-          const long   n_steps = std::lround(dt / ds);
-          for (long k = 0; k < n_steps; ++k)
+          for (auto &g : groups)
             g.solver->step(t + k * ds);
-          g.solver->synchronize(t + n_steps * ds); // adaptive 0D steps: every cell at t + dt
+          const double t_k = t + (k + 1) * ds, samples = t_k / std::max(sample_interval, 1e-300);
+          if (sample && std::fabs(samples - std::round(samples)) < 1e-6)
+            {
+              for (auto &g : groups)
+                g.solver->synchronize(t_k);
+              sample(t_k);
+            }
         }
+      for (auto &g : groups)
+        g.solver->synchronize(t + n_steps * ds); // adaptive 0D steps: every cell at t + dt
     }
     {
       const auto timing = scope(timer, "homogenize gamma");
@@ -534,6 +545,33 @@ namespace myocem::coupling
     sum   = dealii::Utilities::MPI::sum(sum, comm);
     count = dealii::Utilities::MPI::sum(count, comm);
     return count > 0 ? sum / count : std::nan("");
+  }
+
+  void CoupledMuscle::set_sample_callback(const double interval_ms, std::function<void(double)> f)
+  {
+    sample_interval = interval_ms;
+    sample          = interval_ms > 0 ? std::move(f) : nullptr;
+  }
+
+  std::vector<double> CoupledMuscle::membrane_potentials() const
+  {
+    std::vector<double> vm(total_nodes, 0.0);
+    for (const auto &lf : local)
+      for (std::size_t i = 0; i < lf.x.size(); ++i)
+        vm[lf.global_first + i] = lf.group->solver->membrane_potential(lf.index, i);
+    MPI_Allreduce(MPI_IN_PLACE, vm.data(), int(vm.size()), MPI_DOUBLE, MPI_SUM, comm);
+    return vm;
+  }
+
+  std::vector<double> CoupledMuscle::deformed_positions() const
+  {
+    std::vector<double> x(3 * total_nodes, 0.0);
+    for (const auto &lf : local)
+      for (std::size_t i = 0; i < lf.x.size(); ++i)
+        for (unsigned d = 0; d < 3; ++d)
+          x[3 * (lf.global_first + i) + d] = lf.x[i][d];
+    MPI_Allreduce(MPI_IN_PLACE, x.data(), int(x.size()), MPI_DOUBLE, MPI_SUM, comm);
+    return x;
   }
 
   io::PolylineData CoupledMuscle::fiber_output(const double t) const

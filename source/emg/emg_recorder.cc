@@ -29,9 +29,14 @@ namespace myocem::emg
         }
   }
 
-  void EmgRecorder::declare_parameters(dealii::ParameterHandler &prm)
+  void EmgRecorder::declare_parameters(dealii::ParameterHandler &prm, const bool with_geometry)
   {
     prm.enter_subsection("EMG");
+    if (with_geometry)
+      prm.declare_entry("Geometry", "deformed", dealii::Patterns::Selection("deformed|undeformed"),
+                        "deformed: the volume conductor follows the body (rebuilt after every 3D step; the fat "
+                        "layer moves with the muscle surface beneath it; the fibers' current node spacing "
+                        "gives their currents); undeformed: the reference box and fibers.");
     prm.declare_entry("Output interval", "0", dealii::Patterns::Double(0),
                       "Simulated time between EMG samples, ms (a whole multiple of the splitting step); 0: no EMG. "
                       "Each sample solves for the extracellular potential (doc/emg.md).");
@@ -61,11 +66,12 @@ namespace myocem::emg
   }
 
   void EmgRecorder::parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file,
-                                     const std::array<double, 3> &muscle_box)
+                                     const std::array<double, 3> &muscle_box, const bool with_geometry)
   {
     box = muscle_box;
     prm.enter_subsection("EMG");
     interval_ms                = prm.get_double("Output interval");
+    on_deformed                = with_geometry && prm.get("Geometry") == "deformed";
     skin_interval_ms           = prm.get_double("Skin output interval");
     source                     = prm.get("Source") == "bidomain" ? SourceModel::bidomain : SourceModel::line_sources;
     fat_cm                     = prm.get_double("Fat layer thickness");
@@ -116,7 +122,8 @@ namespace myocem::emg
       }
     // Each fiber stands for the muscle's cross-section divided among the
     // fibers: the volume of the muscle per length of fiber.
-    conductance = sigma.intracellular_along * box[0] * box[1] * box[2] / std::max(total_length, 1e-300);
+    bulk_sigma_volume = sigma.intracellular_along * box[0] * box[1] * box[2];
+    conductance       = bulk_sigma_volume / std::max(total_length, 1e-300);
     conductor->set_source_points(nodes);
     conductor->set_probe_points(layout.points(box, fat_cm));
     peak_to_peak_min.assign(layout.channel_names().size(), std::numeric_limits<double>::infinity());
@@ -135,12 +142,41 @@ namespace myocem::emg
            << (source == SourceModel::bidomain ? "bidomain source" : "line sources") << std::endl;
   }
 
-  void EmgRecorder::record(const double t, const std::vector<double> &vm, const bool skin)
+  std::vector<dealii::Point<3>> EmgRecorder::deformation_points() const
+  {
+    auto points = conductor->vertex_points();
+    for (auto &p : points)
+      for (unsigned d = 1; d < 3; ++d)
+        p[d] = std::clamp(p[d], 0.0, box[d]);
+    return points;
+  }
+
+  void EmgRecorder::deform(const std::vector<dealii::Tensor<1, 3>> &u)
+  {
+    conductor->deform(u);
+  }
+
+  void EmgRecorder::record(const double t, const std::vector<double> &vm, const bool skin,
+                           const std::vector<double> *positions)
   {
     dealii::Timer timer;
     if (source == SourceModel::line_sources)
       {
-        transmembrane_currents(offsets, nodes, vm, conductance, current);
+        if (positions)
+          {
+            // The tissue is incompressible: the volume each fiber stands for
+            // stays, spread over its current length.
+            moved_nodes.resize(nodes.size());
+            double length = 0;
+            for (std::size_t k = 0; k < nodes.size(); ++k)
+              moved_nodes[k] = dealii::Point<3>((*positions)[3 * k], (*positions)[3 * k + 1], (*positions)[3 * k + 2]);
+            for (std::size_t f = 0; f + 1 < offsets.size(); ++f)
+              for (std::size_t k = offsets[f]; k + 1 < offsets[f + 1]; ++k)
+                length += moved_nodes[k + 1].distance(moved_nodes[k]);
+            transmembrane_currents(offsets, moved_nodes, vm, bulk_sigma_volume / std::max(length, 1e-300), current);
+          }
+        else
+          transmembrane_currents(offsets, nodes, vm, conductance, current);
         conductor->solve_line_sources(current);
       }
     else
@@ -177,7 +213,7 @@ namespace myocem::emg
             {
               for (const unsigned v : {0u, 1u, 3u, 2u}) // deal.II's lexicographic order to VTK's
                 {
-                  const auto x = cell->face(f)->vertex(v);
+                  const auto x = conductor->current_position(cell, f, v);
                   data.points.push_back({{x[0], x[1], x[2]}});
                   phi.push_back(u[cell->face(f)->vertex_dof_index(v, 0)]);
                 }

@@ -8,6 +8,7 @@
 #include <deal.II/grid/grid_tools.h>
 #include <deal.II/grid/grid_tools_cache.h>
 #include <deal.II/fe/mapping_q1.h>
+#include <deal.II/fe/mapping_q1_eulerian.h>
 #include <deal.II/numerics/rtree.h>
 #include <deal.II/lac/solver_cg.h>
 #include <deal.II/lac/solver_control.h>
@@ -68,6 +69,8 @@ namespace myocem::emg
     , tolerance(relative_tolerance)
     , fe(1)
     , dofs(tria)
+    , vector_fe(dealii::FE_Q<3>(1), 3)
+    , vector_dofs(tria)
   {
     dofs.distribute_dofs(fe);
     owned = dofs.locally_owned_dofs();
@@ -90,6 +93,7 @@ namespace myocem::emg
     if (dealii::Utilities::MPI::max(int(found), comm) == 0)
       throw RunError("the grounded point of the volume conductor is not a vertex of its mesh");
     constraints.close();
+    setup_system();
     assemble();
   }
 
@@ -106,7 +110,7 @@ namespace myocem::emg
     return across * dealii::Tensor<2, 3>(identity) + (along - across) * aa;
   }
 
-  void VolumeConductor::assemble()
+  void VolumeConductor::setup_system()
   {
     const unsigned                     rank = dealii::Utilities::MPI::this_mpi_process(comm);
     dealii::TrilinosWrappers::SparsityPattern pattern(owned, owned, relevant, comm);
@@ -114,9 +118,68 @@ namespace myocem::emg
     pattern.compress();
     system.reinit(pattern);
     intracellular.reinit(pattern);
+    rhs.reinit(owned, comm);
+    solution.reinit(owned, comm);
+    ghosted.reinit(owned, relevant, comm);
 
-    const dealii::QGauss<3>    quadrature(2);
-    dealii::FEValues<3>        values(fe, quadrature, dealii::update_gradients | dealii::update_JxW_values);
+    // This rank's own vertices, for a displacement of the mesh.
+    vector_dofs.distribute_dofs(vector_fe);
+    const auto vector_owned = vector_dofs.locally_owned_dofs();
+    std::vector<bool> seen(vector_dofs.n_locally_owned_dofs(), false);
+    for (const auto &cell : vector_dofs.active_cell_iterators())
+      if (cell->is_locally_owned())
+        for (const unsigned v : cell->vertex_indices())
+          {
+            const auto first = cell->vertex_dof_index(v, 0);
+            if (!vector_owned.is_element(first) || seen[vector_owned.index_within_set(first)])
+              continue;
+            seen[vector_owned.index_within_set(first)] = true;
+            vertices.push_back(cell->vertex(v));
+            vertex_dofs.push_back({first, cell->vertex_dof_index(v, 1), cell->vertex_dof_index(v, 2)});
+          }
+  }
+
+  void VolumeConductor::deform(const std::vector<dealii::Tensor<1, 3>> &u)
+  {
+    dealii::IndexSet vector_relevant;
+    dealii::DoFTools::extract_locally_relevant_dofs(vector_dofs, vector_relevant);
+    dealii::TrilinosWrappers::MPI::Vector owned_u(vector_dofs.locally_owned_dofs(), comm);
+    for (std::size_t i = 0; i < vertices.size(); ++i)
+      for (unsigned d = 0; d < 3; ++d)
+        owned_u[vertex_dofs[i][d]] = u[i][d];
+    owned_u.compress(dealii::VectorOperation::insert);
+    displacement.reinit(vector_dofs.locally_owned_dofs(), vector_relevant, comm);
+    displacement = owned_u;
+    system        = 0;
+    intracellular = 0;
+    assemble();
+  }
+
+  dealii::Point<3> VolumeConductor::current_position(const dealii::DoFHandler<3>::active_cell_iterator &cell,
+                                                     const unsigned face, const unsigned vertex) const
+  {
+    dealii::Point<3> x = cell->face(face)->vertex(vertex);
+    if (displacement.size() > 0)
+      {
+        const typename dealii::DoFHandler<3>::active_cell_iterator vcell(&dofs.get_triangulation(), cell->level(),
+                                                                         cell->index(), &vector_dofs);
+        for (unsigned d = 0; d < 3; ++d)
+          x[d] += displacement[vcell->face(face)->vertex_dof_index(vertex, d)];
+      }
+    return x;
+  }
+
+  void VolumeConductor::assemble()
+  {
+    const dealii::QGauss<3> quadrature(2);
+    const auto              flags = dealii::update_gradients | dealii::update_JxW_values;
+    const dealii::MappingQ1<3> reference_mapping;
+    std::unique_ptr<dealii::MappingQ1Eulerian<3, dealii::TrilinosWrappers::MPI::Vector>> moved;
+    if (displacement.size() > 0)
+      moved = std::make_unique<dealii::MappingQ1Eulerian<3, dealii::TrilinosWrappers::MPI::Vector>>(vector_dofs,
+                                                                                                  displacement);
+    dealii::FEValues<3> values(moved ? static_cast<const dealii::Mapping<3> &>(*moved) : reference_mapping, fe,
+                               quadrature, flags);
     const unsigned             n = fe.n_dofs_per_cell();
     dealii::FullMatrix<double> total(n, n), inner(n, n);
     std::vector<dealii::types::global_dof_index> indices(n);
@@ -154,10 +217,6 @@ namespace myocem::emg
     data.smoother_sweeps       = 2;
     data.aggregation_threshold = 0.02;
     amg.initialize(system, data);
-
-    rhs.reinit(owned, comm);
-    solution.reinit(owned, comm);
-    ghosted.reinit(owned, relevant, comm);
   }
 
   std::vector<VolumeConductor::Located> VolumeConductor::locate(const std::vector<dealii::Point<3>> &points,

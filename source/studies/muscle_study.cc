@@ -46,6 +46,7 @@ namespace myocem::studies
     prm.declare_entry("Type I theta", "1700", dealii::Patterns::Double(0), "heidlauf_xb/theta of type I fibers, um^-2.");
     prm.leave_subsection();
     fibers::FiberParameters::declare_parameters(prm, /*with_box_extent=*/false);
+    emg::EmgRecorder::declare_parameters(prm, /*with_geometry=*/true);
     mechanics::declare_material_parameters(prm);
     // Every mechanics step of a twitch is a load step: Newton stops on the
     // force level (doc/performance.md, "Fewer Newton iterations").
@@ -150,6 +151,7 @@ namespace myocem::studies
     fiber_parameters.box.width  = geometry.width;
     fiber_parameters.box.height = geometry.height;
     fiber_parameters.check_box(file);
+    emg.parse_parameters(prm, file, {{geometry.length, geometry.width, geometry.height}}, /*with_geometry=*/true);
     prm.enter_subsection("Muscle");
     stretches.clear();
     for (const auto &s : dealii::Utilities::split_string_list(prm.get("Stretches")))
@@ -196,6 +198,17 @@ namespace myocem::studies
     file.check(calibration_time >= 100, "Muscle/Calibration time", "must be at least 100 ms");
     file.check(checkpoint_interval == 0 || whole(checkpoint_interval, dt_3d), "Muscle/Checkpoint interval",
                "must be 0 or a whole multiple of the mechanics time step");
+    if (emg.enabled())
+      {
+        file.check(whole(emg.output_interval(), fiber_parameters.monodomain.dt_splitting), "EMG/Output interval",
+                   "must be a whole multiple of Monodomain/Splitting time step");
+        file.check(geometry.mesh_file.empty(), "EMG/Output interval",
+                   "needs the box of subsection Geometry (no mesh file): the volume conductor is the box with its fat layer");
+        file.check(stretches.size() == 1 && !force_velocity, "EMG/Output interval",
+                   "needs a single time course: one stretch, Muscle/Experiment = time course");
+        file.check(checkpoint_interval == 0, "Muscle/Checkpoint interval",
+                   "must be 0 when the EMG is on: emg.csv is not part of the checkpoints yet");
+      }
     if (force_velocity)
       {
         file.check(stretches.size() == 1, "Muscle/Stretches", "force velocity takes one stretch");

@@ -8,10 +8,14 @@
 #include <myocem/base/peak_tracker.h>
 #include <myocem/base/progress_reporter.h>
 #include <myocem/io/timeseries_writer.h>
+#include <myocem/mechanics/material_points.h>
 #include <myocem/io/vtu_writer.h>
 #include <myocem/studies/muscle_study.h>
 
 #include <deal.II/base/timer.h>
+
+#include <map>
+#include <memory>
 
 #include <algorithm>
 #include <cmath>
@@ -116,6 +120,58 @@ namespace myocem::studies
           csv.add_row({0, result.passive, u_pre, result.min_ls, result.max_ls, 0, 0});
         output(0);
       }
+    // The surface EMG: samples taken inside each 3D step are kept until the
+    // step has succeeded (a retried step takes them again), then recorded on
+    // the conductor of the step's start; a deformed conductor then moves to
+    // the new body.
+    const bool                                                   with_emg = emg.enabled() && write_output;
+    std::map<long, std::pair<double, std::vector<std::vector<double>>>> pending;
+    std::unique_ptr<mechanics::MaterialPoints>                   conductor_points;
+    const long skin_every = with_emg ? std::lround(emg.skin_output_interval() / emg.output_interval()) : 0;
+    const auto take_sample = [&](const double t) {
+      std::vector<std::vector<double>> data{muscle.membrane_potentials()};
+      if (emg.deformed())
+        data.push_back(muscle.deformed_positions());
+      pending[std::lround(t / emg.output_interval())] = {t, std::move(data)};
+    };
+    const auto record_pending = [&]() {
+      const auto timing = dealii::TimerOutput::Scope(timer, "EMG");
+      for (const auto &[index, sample] : pending)
+        emg.record(sample.first, sample.second[0], skin_every > 0 && index % skin_every == 0,
+                   emg.deformed() ? &sample.second[1] : nullptr);
+      pending.clear();
+      if (emg.deformed())
+        {
+          const auto               kinematics = conductor_points->evaluate();
+          std::vector<dealii::Tensor<1, 3>> u(kinematics.size());
+          for (std::size_t i = 0; i < u.size(); ++i)
+            u[i] = kinematics[i].u;
+          emg.deform(u);
+        }
+    };
+    if (with_emg)
+      {
+        const auto timing = dealii::TimerOutput::Scope(timer, "EMG");
+        std::vector<std::vector<dealii::Point<3>>> reference;
+        for (const auto &f : fiber_parameters.make_fibers())
+          {
+            reference.emplace_back();
+            for (const auto &x : f.nodes)
+              reference.back().emplace_back(x[0], x[1], x[2]);
+          }
+        emg.start(reference, fiber_parameters.monodomain.conductivity, context.output->path(), comm, context.log);
+        if (emg.deformed())
+          {
+            conductor_points = std::make_unique<mechanics::MaterialPoints>(solver, emg.deformation_points());
+            const auto               kinematics = conductor_points->evaluate();
+            std::vector<dealii::Tensor<1, 3>> u(kinematics.size());
+            for (std::size_t i = 0; i < u.size(); ++i)
+              u[i] = kinematics[i].u;
+            emg.deform(u); // the prestretched body
+          }
+        muscle.set_sample_callback(emg.output_interval(), take_sample);
+        take_sample(k * dt_3d);
+      }
     ProgressReporter progress(context.log, end_time);
     for (; k < n_steps; ++k)
       {
@@ -138,6 +194,8 @@ namespace myocem::studies
                     << "; timeseries.csv and the body and fibers at t = " << t << " ms are written";
             throw NumericalFailure(message.str());
           }
+        if (with_emg)
+          record_pending();
         const double stress = 0.1 * solver.nominal_stress();
         result.newton_iterations += it;
         result.integral += 0.5 * (stress + previous_stress) * dt_3d; // trapezoidal, N ms / cm^2
@@ -191,6 +249,11 @@ namespace myocem::studies
     progress.finish(k * dt_3d);
     if (csv.is_open())
       csv.close();
+    if (with_emg)
+      {
+        muscle.set_sample_callback(0, nullptr);
+        emg.finish(context.is_root() ? context.summary : nullptr, context.log);
+      }
     result.steps             = k;
     result.end_time          = k * dt_3d;
     result.peak              = peak.peak_value();

@@ -137,6 +137,18 @@ namespace myocem::coupling
     /// The fibers of this rank on the deformed body with Vm, gamma, l_S.
     io::PolylineData fiber_output(double t) const;
 
+    /// An observer of the fibers inside the 3D steps (the EMG): step() calls
+    /// @p f after every splitting step that ends at a whole multiple of @p
+    /// interval_ms, with every cell at that time. A step that is retried
+    /// calls it again for the same times. Collective.
+    void set_sample_callback(double interval_ms, std::function<void(double t)> f);
+    /// Vm (mV) at every node of every fiber in the global numbering of the
+    /// nodes, on every rank. Collective.
+    std::vector<double> membrane_potentials() const;
+    /// Deformed positions (cm) of every node of every fiber, x y z per node,
+    /// on every rank (those of the end of the last 3D step). Collective.
+    std::vector<double> deformed_positions() const;
+
     void set_timer(dealii::TimerOutput *t) { timer = t; }
     /// The TimerOutput section "fibers (0D + 1D)" split by the fiber
     /// solvers' own clocks: wall seconds so far in the cell models and in
@@ -192,6 +204,9 @@ namespace myocem::coupling
     dealii::TrilinosWrappers::MPI::Vector          previous_body; ///< the body's solution before the last step (extrapolation)
     unsigned                                       halvings = 0;
     dealii::TimerOutput                           *timer         = nullptr;
+    double                                         splitting_step = 0; ///< ms
+    double                                         sample_interval = 0; ///< ms, 0: no observer
+    std::function<void(double)>                    sample;
   };
 } // namespace myocem::coupling
 

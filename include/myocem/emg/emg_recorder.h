@@ -61,10 +61,11 @@ namespace myocem::emg
   class EmgRecorder
   {
   public:
-    static void declare_parameters(dealii::ParameterHandler &prm);
+    /// @p with_geometry: declare `Geometry` (a study whose body deforms).
+    static void declare_parameters(dealii::ParameterHandler &prm, bool with_geometry = false);
     /// @p muscle_box: the extent of the muscle in x (along the fibers), y, z (cm).
     void parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file,
-                          const std::array<double, 3> &muscle_box);
+                          const std::array<double, 3> &muscle_box, bool with_geometry = false);
 
     bool   enabled() const { return interval_ms > 0; }
     double output_interval() const { return interval_ms; } ///< ms
@@ -78,8 +79,21 @@ namespace myocem::emg
                const std::string &directory, MPI_Comm comm, std::ostream *log);
     /// phi_e for @p vm_mV, Vm of every node of every fiber (the same on
     /// every rank), at time @p t_ms: a row of emg.csv, and a step of
-    /// emg_skin.pvd if @p skin. Collective.
-    void record(double t_ms, const std::vector<double> &vm_mV, bool skin);
+    /// emg_skin.pvd if @p skin. @p positions (x y z per node, cm): the
+    /// fibers' current nodes, for the axial currents; nullptr: those of
+    /// start(). Collective.
+    void record(double t_ms, const std::vector<double> &vm_mV, bool skin,
+                const std::vector<double> *positions = nullptr);
+
+    /// `Geometry = deformed`: the conductor follows the body.
+    bool deformed() const { return on_deformed; }
+    /// Where the body's displacement is wanted for each of this rank's
+    /// conductor vertices: the vertex itself in the muscle, the nearest
+    /// point of the muscle box in the fat layer (which moves with the
+    /// muscle's surface beneath it).
+    std::vector<dealii::Point<3>> deformation_points() const;
+    /// Moves the conductor by @p u (cm) at deformation_points(). Collective.
+    void deform(const std::vector<dealii::Tensor<1, 3>> &u);
     /// Closes emg.csv, draws emg.png and adds the EMG figures to @p summary
     /// (rank 0; nullptr on the others). Collective.
     void finish(io::SummaryWriter *summary, std::ostream *log);
@@ -92,6 +106,7 @@ namespace myocem::emg
 
     // Parameters
     double             interval_ms = 0, skin_interval_ms = 1;
+    bool               on_deformed = false;
     SourceModel        source      = SourceModel::line_sources;
     double             fat_cm = 0, cell_cm = 0.1, volume_fraction = 0.8, tolerance = 1e-8;
     Conductivities     sigma;
@@ -105,6 +120,8 @@ namespace myocem::emg
     std::vector<std::size_t>                                         offsets;
     std::vector<dealii::Point<3>>                                    nodes;
     double                                                           conductance = 0; ///< mS cm
+    double                                                           bulk_sigma_volume = 0; ///< sigma_i,bulk V, mS cm^2
+    std::vector<dealii::Point<3>>                                    moved_nodes;
     std::vector<double>                                              current;
     io::TimeseriesWriter                                             csv;
     std::unique_ptr<io::PolylineSeries>                              skin_series;

@@ -6,6 +6,7 @@
 #include <deal.II/distributed/tria.h>
 #include <deal.II/dofs/dof_handler.h>
 #include <deal.II/fe/fe_q.h>
+#include <deal.II/fe/fe_system.h>
 #include <deal.II/lac/affine_constraints.h>
 #include <deal.II/lac/trilinos_precondition.h>
 #include <deal.II/lac/trilinos_sparse_matrix.h>
@@ -92,6 +93,19 @@ namespace myocem::emg
     /// phi_e at the probe points, on every rank (mV). Collective.
     std::vector<double> probe_values() const;
 
+    /// The reference positions of this rank's mesh vertices, whose
+    /// displacements deform() takes, in the same order.
+    const std::vector<dealii::Point<3>> &vertex_points() const { return vertices; }
+    /// Moves the vertices by @p displacement (cm, one per vertex_points())
+    /// and rebuilds the operator and its preconditioner on the deformed
+    /// mesh. The sources and electrodes keep their reference coordinates in
+    /// their cells (they move with the tissue), and the conductivity keeps
+    /// the reference fiber direction. Collective.
+    void deform(const std::vector<dealii::Tensor<1, 3>> &displacement);
+    /// The current position of a mesh vertex of this rank's cells.
+    dealii::Point<3> current_position(const dealii::DoFHandler<3>::active_cell_iterator &cell, unsigned face,
+                                      unsigned vertex) const;
+
     const dealii::DoFHandler<3>                 &dof_handler() const { return dofs; }
     /// phi_e with the ghost entries of this rank's cells.
     const dealii::TrilinosWrappers::MPI::Vector &potential() const { return ghosted; }
@@ -111,6 +125,7 @@ namespace myocem::emg
     };
     /// Each point is owned by the lowest rank that has it in one of its own cells.
     std::vector<Located> locate(const std::vector<dealii::Point<3>> &points, const char *what) const;
+    void                 setup_system();
     void                 assemble();
     void                 solve();
 
@@ -125,6 +140,12 @@ namespace myocem::emg
     dealii::TrilinosWrappers::SparseMatrix    system, intracellular; ///< (sigma grad, grad); (sigma_i grad, grad) unconstrained
     dealii::TrilinosWrappers::PreconditionAMG amg;
     dealii::TrilinosWrappers::MPI::Vector     rhs, solution, ghosted;
+    // The displacement of the mesh (deformed geometry): linear vector field.
+    dealii::FESystem<3>                       vector_fe;
+    dealii::DoFHandler<3>                     vector_dofs;
+    dealii::TrilinosWrappers::MPI::Vector     displacement; ///< with ghosts; empty: undeformed
+    std::vector<dealii::Point<3>>             vertices;     ///< this rank's own vertices
+    std::vector<std::array<dealii::types::global_dof_index, 3>> vertex_dofs;
     std::vector<Located>                      sources, probes;
     std::size_t                               probe_count = 0;
     unsigned                                  iterations = 0;

@@ -4,6 +4,7 @@
 #include <myocem/cell/cell_model.h>
 #include <myocem/cell/stimulus.h>
 #include <myocem/coupling/coupled_muscle.h>
+#include <myocem/emg/emg_recorder.h>
 #include <myocem/fibers/fiber_parameters.h>
 #include <myocem/mechanics/material.h>
 #include <myocem/mechanics/quasi_static_solver.h>
@@ -33,7 +34,8 @@ namespace myocem::studies
    * velocity, coupling residual), timeseries.csv (time_ms,
    * nominal_stress_N_per_cm2, ...) with its PNG plot, and body.pvd /
    * fibers.pvd for ParaView (the deformed body; Vm, gamma, l_S on the
-   * deformed fibers).
+   * deformed fibers); with `EMG/Output interval` > 0 the surface EMG
+   * (emg::EmgRecorder) on the deformed or the reference body.
    */
   class MuscleStudy : public Study
   {
@@ -82,6 +84,9 @@ namespace myocem::studies
     unsigned n_nearest            = 4;
     unsigned max_step_halvings    = 3;
     double   checkpoint_interval  = 0; ///< ms, 0: none
+    /// The surface EMG of the time course (`EMG/Output interval` > 0);
+    /// mutable: run_one() records into it.
+    mutable emg::EmgRecorder emg;
 
     /// With several stretches (force-length) checkpoints hold the stretches
     /// done, not the time course of one.
