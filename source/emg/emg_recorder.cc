@@ -37,6 +37,11 @@ namespace myocem::emg
                         "deformed: the volume conductor follows the body (rebuilt after every 3D step; the fat "
                         "layer moves with the muscle surface beneath it; the fibers' current node spacing "
                         "gives their currents); undeformed: the reference box and fibers.");
+    if (with_geometry)
+      prm.declare_entry("Geometry update interval", "0", dealii::Patterns::Double(0),
+                        "With Geometry = deformed: simulated time between rebuilds of the conductor on the "
+                        "deformed body, ms (a whole multiple of the mechanics time step; each rebuild assembles "
+                        "the operator and sets up the multigrid anew); 0: after every 3D step.");
     prm.declare_entry("Output interval", "0", dealii::Patterns::Double(0),
                       "Simulated time between EMG samples, ms (a whole multiple of the splitting step); 0: no EMG. "
                       "Each sample solves for the extracellular potential (doc/emg.md).");
@@ -54,6 +59,11 @@ namespace myocem::emg
     prm.declare_entry("Fiber volume fraction", "0.8", dealii::Patterns::Double(0, 1),
                       "Part of the muscle's volume inside the fibers: the bulk intracellular conductivity along "
                       "the fibers is this times the monodomain's conductivity (none across them).");
+    prm.declare_entry("Cross-section per fiber", "0", dealii::Patterns::Double(0),
+                      "The cross-section of tissue each simulated fiber stands for, cm^2 (its line source "
+                      "carries sigma_i,bulk times this times dVm/ds); 0: the fibers fill the muscle, the "
+                      "muscle's volume over the fibers' total length. Set it when the fibers are a part of "
+                      "the muscle only, such as one motor unit.");
     prm.declare_entry("Extracellular conductivity along fibers", "5", dealii::Patterns::Double(0),
                       "sigma_e along the fibers, mS/cm (5 mS/cm = 0.5 S/m).");
     prm.declare_entry("Extracellular conductivity across fibers", "1", dealii::Patterns::Double(0),
@@ -72,11 +82,13 @@ namespace myocem::emg
     prm.enter_subsection("EMG");
     interval_ms                = prm.get_double("Output interval");
     on_deformed                = with_geometry && prm.get("Geometry") == "deformed";
+    update_interval_ms         = with_geometry ? prm.get_double("Geometry update interval") : 0.0;
     skin_interval_ms           = prm.get_double("Skin output interval");
     source                     = prm.get("Source") == "bidomain" ? SourceModel::bidomain : SourceModel::line_sources;
     fat_cm                     = prm.get_double("Fat layer thickness");
     cell_cm                    = prm.get_double("Cell size");
     volume_fraction            = prm.get_double("Fiber volume fraction");
+    cross_section              = prm.get_double("Cross-section per fiber");
     sigma.extracellular_along  = prm.get_double("Extracellular conductivity along fibers");
     sigma.extracellular_across = prm.get_double("Extracellular conductivity across fibers");
     sigma.fat                  = prm.get_double("Fat conductivity");
@@ -122,8 +134,12 @@ namespace myocem::emg
       }
     // Each fiber stands for the muscle's cross-section divided among the
     // fibers: the volume of the muscle per length of fiber.
+    // Each fiber stands for a cross-section A_f: given, or the muscle's
+    // volume per length of fiber (the fibers fill the muscle).
     bulk_sigma_volume = sigma.intracellular_along * box[0] * box[1] * box[2];
-    conductance       = bulk_sigma_volume / std::max(total_length, 1e-300);
+    conductance       = cross_section > 0 ? sigma.intracellular_along * cross_section :
+                                            bulk_sigma_volume / std::max(total_length, 1e-300);
+    total_reference_length = total_length;
     conductor->set_source_points(nodes);
     conductor->set_probe_points(layout.points(box, fat_cm));
     peak_to_peak_min.assign(layout.channel_names().size(), std::numeric_limits<double>::infinity());
@@ -173,7 +189,10 @@ namespace myocem::emg
             for (std::size_t f = 0; f + 1 < offsets.size(); ++f)
               for (std::size_t k = offsets[f]; k + 1 < offsets[f + 1]; ++k)
                 length += moved_nodes[k + 1].distance(moved_nodes[k]);
-            transmembrane_currents(offsets, moved_nodes, vm, bulk_sigma_volume / std::max(length, 1e-300), current);
+            // A given cross-section shrinks as the fibers lengthen.
+            const double g = cross_section > 0 ? conductance * total_reference_length / std::max(length, 1e-300) :
+                                                 bulk_sigma_volume / std::max(length, 1e-300);
+            transmembrane_currents(offsets, moved_nodes, vm, g, current);
           }
         else
           transmembrane_currents(offsets, nodes, vm, conductance, current);

@@ -134,13 +134,14 @@ namespace myocem::studies
         data.push_back(muscle.deformed_positions());
       pending[std::lround(t / emg.output_interval())] = {t, std::move(data)};
     };
-    const auto record_pending = [&]() {
+    const long update_every = with_emg ? std::max(1L, std::lround(emg.geometry_update_interval() / dt_3d)) : 1;
+    const auto record_pending = [&](const long steps_done) {
       const auto timing = dealii::TimerOutput::Scope(timer, "EMG");
       for (const auto &[index, sample] : pending)
         emg.record(sample.first, sample.second[0], skin_every > 0 && index % skin_every == 0,
                    emg.deformed() ? &sample.second[1] : nullptr);
       pending.clear();
-      if (emg.deformed())
+      if (emg.deformed() && steps_done % update_every == 0)
         {
           const auto               kinematics = conductor_points->evaluate();
           std::vector<dealii::Tensor<1, 3>> u(kinematics.size());
@@ -195,7 +196,7 @@ namespace myocem::studies
             throw NumericalFailure(message.str());
           }
         if (with_emg)
-          record_pending();
+          record_pending(k + 1);
         const double stress = 0.1 * solver.nominal_stress();
         result.newton_iterations += it;
         result.integral += 0.5 * (stress + previous_stress) * dt_3d; // trapezoidal, N ms / cm^2

@@ -87,6 +87,8 @@ namespace myocem::emg
 
     /// `Geometry = deformed`: the conductor follows the body.
     bool deformed() const { return on_deformed; }
+    /// ms between rebuilds of a deformed conductor; 0: every 3D step.
+    double geometry_update_interval() const { return update_interval_ms; }
     /// Where the body's displacement is wanted for each of this rank's
     /// conductor vertices: the vertex itself in the muscle, the nearest
     /// point of the muscle box in the fat layer (which moves with the
@@ -107,8 +109,10 @@ namespace myocem::emg
     // Parameters
     double             interval_ms = 0, skin_interval_ms = 1;
     bool               on_deformed = false;
+    double             update_interval_ms = 0;
     SourceModel        source      = SourceModel::line_sources;
     double             fat_cm = 0, cell_cm = 0.1, volume_fraction = 0.8, tolerance = 1e-8;
+    double             cross_section = 0; ///< cm^2 per fiber, 0: the fibers fill the muscle
     Conductivities     sigma;
     std::array<double, 3> box{{1, 1, 1}};
     ElectrodeLayout    layout;
@@ -121,6 +125,7 @@ namespace myocem::emg
     std::vector<dealii::Point<3>>                                    nodes;
     double                                                           conductance = 0; ///< mS cm
     double                                                           bulk_sigma_volume = 0; ///< sigma_i,bulk V, mS cm^2
+    double                                                           total_reference_length = 0; ///< cm
     std::vector<dealii::Point<3>>                                    moved_nodes;
     std::vector<double>                                              current;
     io::TimeseriesWriter                                             csv;
