@@ -28,7 +28,7 @@ subsection Fibers
   set Fibers in y     = 8
   set Fibers in z     = 8
   set Node spacing    = 0.02
-  set Probe positions = 0.6, 0.9
+  set Probe positions = 0.55, 0.6
 end
 subsection Time stepping
   set End time = 8
@@ -85,7 +85,10 @@ def main():
             cmd = [a.myocem, prm, "-o", os.path.join(a.workdir, name)]
             if a.ranks > 1:
                 cmd = ["mpirun", "--oversubscribe", "-np", str(a.ranks)] + cmd
-            log = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+            run = subprocess.run(cmd, capture_output=True, text=True)
+            if run.returncode != 0:
+                raise SystemExit("%s failed:\n%s" % (" ".join(cmd), run.stderr))
+            log = run.stdout
             seconds = float(re.search(r"EMG: \d+ solves, ([0-9.e-]+) s each", log).group(1))
             unknowns = int(re.search(r"cells, (\d+) unknowns", log).group(1))
             runs[(source, h)] = (signals(os.path.join(a.workdir, name, "emg.csv")), seconds, unknowns)

@@ -311,7 +311,8 @@ namespace myocem::emg
   void VolumeConductor::solve_bidomain(const std::vector<double> &vm_mV)
   {
     // Vm at the vertices: the mean of the sources' Vm weighted by the shape
-    // functions at them (vertices that no source weighs get the mean Vm).
+    // functions at them (vertices that no source weighs get the mean Vm of
+    // all sources).
     dealii::TrilinosWrappers::MPI::Vector weighted(owned, comm), weight(owned, comm), vm(owned, comm);
     const unsigned                               n = fe.n_dofs_per_cell();
     std::vector<dealii::types::global_dof_index> indices(n);
@@ -333,8 +334,11 @@ namespace myocem::emg
     for (const double v : vm_mV)
       mean += v;
     mean /= std::max<std::size_t>(1, vm_mV.size());
+    // A vertex that only rounding gives a weight (a node on a face of its
+    // cell weighs the vertices off the face with about 1e-16) counts as
+    // unweighted; otherwise the cell that the search picked would decide.
     for (const auto i : owned)
-      vm[i] = weight[i] > 0 ? weighted[i] / weight[i] : mean;
+      vm[i] = weight[i] > 1e-8 ? weighted[i] / weight[i] : mean;
     vm.compress(dealii::VectorOperation::insert);
     intracellular.vmult(rhs, vm);
     rhs *= -1.0;
