@@ -86,7 +86,7 @@ def main():
             if a.ranks > 1:
                 cmd = ["mpirun", "--oversubscribe", "-np", str(a.ranks)] + cmd
             run = subprocess.run(cmd, capture_output=True, text=True)
-            if run.returncode != 0:
+            if run.returncode not in (0, 3):  # 3: a figure such as the conduction velocity not measured
                 raise SystemExit("%s failed:\n%s" % (" ".join(cmd), run.stderr))
             log = run.stdout
             seconds = float(re.search(r"EMG: \d+ solves, ([0-9.e-]+) s each", log).group(1))
