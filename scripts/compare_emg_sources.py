@@ -3,9 +3,9 @@
 (6 x 1 x 1 cm, 8 x 8 fibers, 2 mm fat, one twitch, 8 ms) with line sources
 and with the bidomain source on volume-conductor meshes of 2, 1 and 0.5 mm,
 and prints a Markdown table of the error of the monopolar and single
-differential signals of the grid's middle column (relative L2 over time and
-channels) against line sources on the finest mesh, with the seconds per
-solve.
+differential signals of a row of electrodes along the fibers (relative L2
+over time and channels) against a denser tissue: 16 x 16 fibers, line
+sources, 0.5 mm, with the seconds per solve.
 
     scripts/compare_emg_sources.py MYOCEM WORKDIR [--ranks N]
 """
@@ -25,8 +25,8 @@ subsection Fibers
   set Length          = 6
   set Width           = 1
   set Height          = 1
-  set Fibers in y     = 8
-  set Fibers in z     = 8
+  set Fibers in y     = {n}
+  set Fibers in z     = {n}
   set Node spacing    = 0.02
   set Probe positions = 0.55, 0.6
 end
@@ -76,12 +76,13 @@ def main():
     a = p.parse_args()
     os.makedirs(a.workdir, exist_ok=True)
     runs = {}
-    for source in ("line sources", "bidomain"):
-        for h in ("0.2", "0.1", "0.05"):
-            name = "%s_%s" % (source.split()[0], h)
+    cases = [("line sources", "0.05", 16)] + [(s, h, 8) for s in ("line sources", "bidomain")
+                                               for h in ("0.2", "0.1", "0.05")]
+    for source, h, n in cases:
+            name = "%s_%s_%d" % (source.split()[0], h, n)
             prm = os.path.join(a.workdir, name + ".prm")
             with open(prm, "w") as f:
-                f.write(PRM.format(source=source, h=h))
+                f.write(PRM.format(source=source, h=h, n=n))
             cmd = [a.myocem, prm, "-o", os.path.join(a.workdir, name)]
             if a.ranks > 1:
                 cmd = ["mpirun", "--oversubscribe", "-np", str(a.ranks)] + cmd
@@ -91,12 +92,12 @@ def main():
             log = run.stdout
             seconds = float(re.search(r"EMG: \d+ solves, ([0-9.e-]+) s each", log).group(1))
             unknowns = int(re.search(r"cells, (\d+) unknowns", log).group(1))
-            runs[(source, h)] = (signals(os.path.join(a.workdir, name, "emg.csv")), seconds, unknowns)
-    reference = runs[("line sources", "0.05")][0]
-    print("| source | cell size (mm) | unknowns | s per solve | error monopolar | error single differential |")
-    print("|---|---|---|---|---|---|")
-    for (source, h), (s, seconds, unknowns) in runs.items():
-        print("| %s | %g | %d | %.3f | %.2f %% | %.2f %% |" % (source, float(h) * 10, unknowns, seconds,
+            runs[(source, h, n)] = (signals(os.path.join(a.workdir, name, "emg.csv")), seconds, unknowns)
+    reference = runs[("line sources", "0.05", 16)][0]
+    print("| source | fibers | cell size (mm) | unknowns | s per solve | error monopolar | error single differential |")
+    print("|---|---|---|---|---|---|---|")
+    for (source, h, n), (s, seconds, unknowns) in runs.items():
+        print("| %s | %d x %d | %g | %d | %.3f | %.2f %% | %.2f %% |" % (source, n, n, float(h) * 10, unknowns, seconds,
                                                           100 * error(s, reference, "mono"),
                                                           100 * error(s, reference, "sd")))
 

@@ -49,8 +49,8 @@ namespace myocem::emg
                       "Simulated time between steps of emg_skin.pvd, phi_e on the skin, ms (a whole multiple of "
                       "the EMG output interval); 0: none.");
     prm.declare_entry("Source", "line sources", dealii::Patterns::Selection("line sources|bidomain"),
-                      "line sources: the fibers' transmembrane currents at their nodes; bidomain: Vm of the fiber "
-                      "nodes averaged onto the mesh, source -div(sigma_i grad Vm).");
+                      "line sources: the fibers' transmembrane currents at their nodes; bidomain: Vm of the nearest "
+                      "fiber node at each vertex of the mesh, source -div(sigma_i grad Vm).");
     prm.declare_entry("Fat layer thickness", "0", dealii::Patterns::Double(0),
                       "Thickness of the fat layer on the four faces of the muscle parallel to the fibers, cm; 0: "
                       "the skin is the muscle's surface. At least one cell (`Cell size`).");
@@ -106,6 +106,9 @@ namespace myocem::emg
     file.check(sigma.extracellular_across > 0, "EMG/Extracellular conductivity across fibers", "must be > 0");
     file.check(sigma.fat > 0 || fat_cm == 0, "EMG/Fat conductivity", "must be > 0");
     file.check(tolerance > 0 && tolerance < 1, "EMG/Solver tolerance", "must lie in (0, 1)");
+    file.check(source == SourceModel::line_sources || cross_section == 0, "EMG/Cross-section per fiber",
+               "must be 0 with Source = bidomain: there the fibers fill the muscle, each the tissue nearest to it "
+               "(a part of the muscle's fibers, such as one motor unit, needs line sources)");
     const double ratio = skin_interval_ms / interval_ms;
     file.check(skin_interval_ms == 0 || std::fabs(ratio - std::round(ratio)) < 1e-9 * ratio,
                "EMG/Skin output interval", "must be 0 or a whole multiple of `EMG/Output interval`");

@@ -282,6 +282,25 @@ namespace myocem::emg
   void VolumeConductor::set_source_points(const std::vector<dealii::Point<3>> &points)
   {
     sources = locate(points, "source point");
+    // For the bidomain source: the source point nearest to each of this
+    // rank's vertices (every source point is known on every rank).
+    nearest_source.clear();
+    if (points.empty())
+      return;
+    const auto tree = dealii::pack_rtree_of_indices(points);
+    std::vector<bool> seen(owned.n_elements(), false);
+    for (const auto &cell : dofs.active_cell_iterators())
+      if (cell->is_locally_owned())
+        for (const unsigned v : cell->vertex_indices())
+          {
+            const auto dof = cell->vertex_dof_index(v, 0);
+            if (!owned.is_element(dof) || seen[owned.index_within_set(dof)])
+              continue;
+            seen[owned.index_within_set(dof)] = true;
+            std::vector<unsigned int> hit;
+            tree.query(boost::geometry::index::nearest(cell->vertex(v), 1), std::back_inserter(hit));
+            nearest_source.emplace_back(dof, hit.front());
+          }
   }
 
   void VolumeConductor::set_probe_points(const std::vector<dealii::Point<3>> &points)
@@ -310,35 +329,13 @@ namespace myocem::emg
 
   void VolumeConductor::solve_bidomain(const std::vector<double> &vm_mV)
   {
-    // Vm at the vertices: the mean of the sources' Vm weighted by the shape
-    // functions at them (vertices that no source weighs get the mean Vm of
-    // all sources).
-    dealii::TrilinosWrappers::MPI::Vector weighted(owned, comm), weight(owned, comm), vm(owned, comm);
-    const unsigned                               n = fe.n_dofs_per_cell();
-    std::vector<dealii::types::global_dof_index> indices(n);
-    std::vector<double>                          w(n), wv(n);
-    for (const auto &s : sources)
-      {
-        s.cell->get_dof_indices(indices);
-        for (unsigned j = 0; j < n; ++j)
-          {
-            w[j]  = fe.shape_value(j, s.reference);
-            wv[j] = w[j] * vm_mV[s.index];
-          }
-        weighted.add(indices, wv);
-        weight.add(indices, w);
-      }
-    weighted.compress(dealii::VectorOperation::add);
-    weight.compress(dealii::VectorOperation::add);
-    double mean = 0;
-    for (const double v : vm_mV)
-      mean += v;
-    mean /= std::max<std::size_t>(1, vm_mV.size());
-    // A vertex that only rounding gives a weight (a node on a face of its
-    // cell weighs the vertices off the face with about 1e-16) counts as
-    // unweighted; otherwise the cell that the search picked would decide.
-    for (const auto i : owned)
-      vm[i] = weight[i] > 1e-8 ? weighted[i] / weight[i] : mean;
+    // Vm at each vertex: that of the nearest source point. sigma_i has no
+    // part across the fibers, so only Vm along them matters, and each fiber
+    // gives its Vm to the tube of tissue nearest to it: its share of the
+    // cross-section, whatever the mesh's resolution against the fibers'.
+    dealii::TrilinosWrappers::MPI::Vector vm(owned, comm);
+    for (const auto &[dof, k] : nearest_source)
+      vm[dof] = vm_mV[k];
     vm.compress(dealii::VectorOperation::insert);
     intracellular.vmult(rhs, vm);
     rhs *= -1.0;

@@ -34,7 +34,7 @@ namespace myocem::emg
   enum class SourceModel
   {
     line_sources, ///< the fibers' transmembrane currents at their nodes
-    bidomain      ///< Vm of the fiber nodes averaged onto the mesh, -div(sigma_i grad Vm)
+    bidomain      ///< Vm of the nearest fiber node at each mesh vertex, -div(sigma_i grad Vm)
   };
 
   /**

@@ -65,9 +65,10 @@ namespace myocem::emg
    * once in the mesh:
    *  - line sources: the fibers' transmembrane currents as point currents
    *    (uA) at their nodes, the right-hand side sum_k I_k v(x_k);
-   *  - bidomain: Vm at the source points is averaged onto the mesh vertices
-   *    (weights: the shape functions at the points), and the right-hand side
-   *    is -(sigma_i grad Vm_h, grad v).
+   *  - bidomain: each mesh vertex takes Vm of the source point nearest to it
+   *    (sigma_i acts along the fibers only, so each fiber fills its share of
+   *    the cross-section), and the right-hand side is -(sigma_i grad Vm_h,
+   *    grad v).
    * Units: x cm, sigma mS/cm, Vm and phi_e mV, currents uA.
    */
   class VolumeConductor
@@ -147,6 +148,8 @@ namespace myocem::emg
     std::vector<dealii::Point<3>>             vertices;     ///< this rank's own vertices
     std::vector<std::array<dealii::types::global_dof_index, 3>> vertex_dofs;
     std::vector<Located>                      sources, probes;
+    /// (vertex dof of this rank, the source point nearest to it)
+    std::vector<std::pair<dealii::types::global_dof_index, unsigned int>> nearest_source;
     std::size_t                               probe_count = 0;
     unsigned                                  iterations = 0;
   };
