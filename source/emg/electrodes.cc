@@ -14,7 +14,11 @@ namespace myocem::emg
   {
     prm.enter_subsection("Electrodes");
     prm.declare_entry("Rows", "0", dealii::Patterns::Integer(0, 1000),
-                      "Rows of the electrode grid, along the fibers (x); 0: no grid.");
+                      "Rows of the electrode grid, one after the other along the fibers (x) unless `Orientation` "
+                      "turns the grid; 0: no grid. The differential channels go from row to row.");
+    prm.declare_entry("Orientation", "rows along fibers", dealii::Patterns::Selection("rows along fibers|rows across fibers"),
+                      "rows along fibers: row r + 1 lies further along x than row r; rows across fibers: the grid "
+                      "turned by 90 degrees on its face, rows following each other across the fibers.");
     prm.declare_entry("Columns", "1", dealii::Patterns::Integer(1, 1000), "Columns of the grid, across the fibers.");
     prm.declare_entry("Spacing", "0.8", dealii::Patterns::Double(0), "Distance between neighbouring electrodes, cm.");
     prm.declare_entry("Face", "top", dealii::Patterns::Selection("top|bottom|front|back"),
@@ -37,6 +41,7 @@ namespace myocem::emg
   {
     prm.enter_subsection("Electrodes");
     rows              = prm.get_integer("Rows");
+    rows_along_fibers = prm.get("Orientation") == "rows along fibers";
     columns           = prm.get_integer("Columns");
     spacing           = prm.get_double("Spacing");
     const auto name   = prm.get("Face");
@@ -59,8 +64,8 @@ namespace myocem::emg
         std::ostringstream range;
         range << "must keep the grid on the skin: along the fibers in [0, " << box[0] << "] cm, across them in ["
               << 0.0 - fat_cm << ", " << across_max << "] cm";
-        const double half_along  = 0.5 * (rows - 1) * spacing;
-        const double half_across = 0.5 * (columns - 1) * spacing;
+        const double half_along  = 0.5 * ((rows_along_fibers ? rows : columns) - 1) * spacing;
+        const double half_across = 0.5 * ((rows_along_fibers ? columns : rows) - 1) * spacing;
         file.check(spacing > 0, here + "Spacing", "must be > 0");
         file.check(along - half_along >= -eps && along + half_along <= box[0] + eps, here + "Position along fibers",
                    range.str());
@@ -107,8 +112,9 @@ namespace myocem::emg
     for (unsigned r = 0; r < rows; ++r)
       for (unsigned c = 0; c < columns; ++c)
         {
-          const double x = along + (r - 0.5 * (rows - 1.0)) * spacing;
-          const double q = across + (c - 0.5 * (columns - 1.0)) * spacing;
+          const double dr = (r - 0.5 * (rows - 1.0)) * spacing, dc = (c - 0.5 * (columns - 1.0)) * spacing;
+          const double x  = along + (rows_along_fibers ? dr : dc);
+          const double q  = across + (rows_along_fibers ? dc : dr);
           switch (face)
             {
               case Face::top: result.emplace_back(x, q, box[2] + fat_cm); break;

@@ -175,3 +175,35 @@ TEST(Electrodes, ChannelsOfAGrid)
   EXPECT_DOUBLE_EQ(ch[10], 16 - 8 + 1); // dd r1 c0
   EXPECT_DOUBLE_EQ(ch[11], 32 - 16 + 2);
 }
+
+TEST(Electrodes, GridPositionsOnTheFaces)
+{
+  // A 3 x 2 grid at 1 cm centred at x = 5, across = 1 on a 10 x 2 x 3 cm box
+  // with a 0.5 cm fat layer: on top rows go along x, columns along y.
+  myocem::emg::ElectrodeLayout layout;
+  layout.rows    = 3;
+  layout.columns = 2;
+  layout.spacing = 1;
+  layout.along   = 5;
+  layout.across  = 1;
+  const std::array<double, 3> box{{10, 2, 3}};
+  auto                        p = layout.points(box, 0.5);
+  ASSERT_EQ(p.size(), 6u);
+  EXPECT_DOUBLE_EQ(p[0][0], 4);
+  EXPECT_DOUBLE_EQ(p[0][1], 0.5);
+  EXPECT_DOUBLE_EQ(p[0][2], 3.5);
+  EXPECT_DOUBLE_EQ(p[5][0], 6);
+  EXPECT_DOUBLE_EQ(p[5][1], 1.5);
+  // Turned: rows follow each other across the fibers.
+  layout.rows_along_fibers = false;
+  p                        = layout.points(box, 0.5);
+  EXPECT_DOUBLE_EQ(p[0][0], 4.5);
+  EXPECT_DOUBLE_EQ(p[0][1], 0);
+  EXPECT_DOUBLE_EQ(p[5][0], 5.5);
+  EXPECT_DOUBLE_EQ(p[5][1], 2);
+  // On the front face the columns go along z, y is the skin's.
+  layout.face = myocem::emg::ElectrodeLayout::Face::front;
+  p           = layout.points(box, 0.5);
+  EXPECT_DOUBLE_EQ(p[0][1], -0.5);
+  EXPECT_DOUBLE_EQ(p[0][2], 0);
+}

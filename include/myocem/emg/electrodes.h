@@ -22,10 +22,10 @@ namespace myocem::emg
   /**
    * The electrodes on the skin (subsection "EMG/Electrodes"): a grid of
    * rows x columns electrodes on one face of the skin, rows along the
-   * fibers (x), columns across them, centred at a given position, and any
-   * number of single electrodes. The channels are
+   * fibers (x) and columns across them, or turned by 90 degrees, centred at
+   * a given position, and any number of single electrodes. The channels are
    *  - monopolar: phi_e at each electrode against the grounded point;
-   *  - single differential: phi_e(r + 1, c) - phi_e(r, c), along the fibers;
+   *  - single differential: phi_e(r + 1, c) - phi_e(r, c), from row to row;
    *  - double differential: phi_e(r + 1, c) - 2 phi_e(r, c) + phi_e(r - 1, c);
    *  - each single electrode, monopolar.
    * The skin is the outer surface parallel to the fibers of the muscle box
@@ -43,6 +43,7 @@ namespace myocem::emg
     };
 
     unsigned                       rows = 0, columns = 0;
+    bool                           rows_along_fibers = true; ///< false: the grid turned by 90 degrees on its face
     double                         spacing = 0.8;      ///< cm
     Face                           face    = Face::top;
     double                         along = 0, across = 0; ///< centre of the grid on the face, cm
