@@ -22,6 +22,25 @@ namespace myocem::emg
 {
   namespace
   {
+    /// Calls @p f(cell, vertex) once for each vertex of this rank's cells
+    /// whose first degree of freedom in @p dofs this rank owns.
+    template <typename F>
+    void for_each_own_vertex(const dealii::DoFHandler<3> &dofs, F f)
+    {
+      const auto        owned = dofs.locally_owned_dofs();
+      std::vector<bool> seen(owned.n_elements(), false);
+      for (const auto &cell : dofs.active_cell_iterators())
+        if (cell->is_locally_owned())
+          for (const unsigned v : cell->vertex_indices())
+            {
+              const auto first = cell->vertex_dof_index(v, 0);
+              if (!owned.is_element(first) || seen[owned.index_within_set(first)])
+                continue;
+              seen[owned.index_within_set(first)] = true;
+              f(cell, v);
+            }
+    }
+
     /// Steps of at most @p h covering @p length in whole cells.
     std::vector<double> steps(const double length, const double h)
     {
@@ -124,19 +143,10 @@ namespace myocem::emg
 
     // This rank's own vertices, for a displacement of the mesh.
     vector_dofs.distribute_dofs(vector_fe);
-    const auto vector_owned = vector_dofs.locally_owned_dofs();
-    std::vector<bool> seen(vector_dofs.n_locally_owned_dofs(), false);
-    for (const auto &cell : vector_dofs.active_cell_iterators())
-      if (cell->is_locally_owned())
-        for (const unsigned v : cell->vertex_indices())
-          {
-            const auto first = cell->vertex_dof_index(v, 0);
-            if (!vector_owned.is_element(first) || seen[vector_owned.index_within_set(first)])
-              continue;
-            seen[vector_owned.index_within_set(first)] = true;
-            vertices.push_back(cell->vertex(v));
-            vertex_dofs.push_back({first, cell->vertex_dof_index(v, 1), cell->vertex_dof_index(v, 2)});
-          }
+    for_each_own_vertex(vector_dofs, [&](const auto &cell, const unsigned v) {
+      vertices.push_back(cell->vertex(v));
+      vertex_dofs.push_back({cell->vertex_dof_index(v, 0), cell->vertex_dof_index(v, 1), cell->vertex_dof_index(v, 2)});
+    });
   }
 
   void VolumeConductor::deform(const std::vector<dealii::Tensor<1, 3>> &u)
@@ -288,19 +298,11 @@ namespace myocem::emg
     if (points.empty())
       return;
     const auto tree = dealii::pack_rtree_of_indices(points);
-    std::vector<bool> seen(owned.n_elements(), false);
-    for (const auto &cell : dofs.active_cell_iterators())
-      if (cell->is_locally_owned())
-        for (const unsigned v : cell->vertex_indices())
-          {
-            const auto dof = cell->vertex_dof_index(v, 0);
-            if (!owned.is_element(dof) || seen[owned.index_within_set(dof)])
-              continue;
-            seen[owned.index_within_set(dof)] = true;
-            std::vector<unsigned int> hit;
-            tree.query(boost::geometry::index::nearest(cell->vertex(v), 1), std::back_inserter(hit));
-            nearest_source.emplace_back(dof, hit.front());
-          }
+    for_each_own_vertex(dofs, [&](const auto &cell, const unsigned v) {
+      std::vector<unsigned int> hit;
+      tree.query(boost::geometry::index::nearest(cell->vertex(v), 1), std::back_inserter(hit));
+      nearest_source.emplace_back(cell->vertex_dof_index(v, 0), hit.front());
+    });
   }
 
   void VolumeConductor::set_probe_points(const std::vector<dealii::Point<3>> &points)
