@@ -7,6 +7,10 @@
 #include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <cstdlib>
+#include <cmath>
+#include <cerrno>
+#include <regex>
 #include <set>
 #include <sstream>
 
@@ -359,6 +363,30 @@ namespace myocem
   void ParameterFile::parse_into(dealii::ParameterHandler &prm) const
   {
     check_declared(prm);
+    // deal.II's Double pattern accepts numbers that std::strtod cannot hold
+    // (1e-400 underflows); ParameterHandler::get_double then fails deep in
+    // a study. Every number written in a value must be a finite double.
+    for (const auto &[path, value] : values)
+      {
+        static const std::regex number(R"([+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?)");
+        std::string             token;
+        std::istringstream      words(value);
+        while (std::getline(words, token, ','))
+          {
+            std::istringstream parts(token);
+            std::string        word;
+            while (parts >> word)
+              if (std::regex_match(word, number))
+                {
+                  errno             = 0;
+                  const double x    = std::strtod(word.c_str(), nullptr);
+                  const bool   fits = errno != ERANGE && std::isfinite(x);
+                  if (!fits)
+                    throw InputError(where(path) + "entry '" + path + "': the number " + word +
+                                     " is not representable as a double (it over- or underflows)");
+                }
+          }
+      }
     try
       {
         prm.parse_input(file, "", /*skip_undefined=*/false, /*assert_mandatory_entries_are_found=*/true);

@@ -30,7 +30,7 @@ run_myocem "$prm" "$work/whole"; wait $pid || { cat "$work/whole.log"; exit 1; }
 # machine's speed (possibly while a checkpoint is being written).
 run_myocem "$prm" "$work/killed"
 wait_for_step "$work/killed" 1
-sleep 0.$((RANDOM % 10))
+sleep 0.0$((RANDOM % 10)) # within about one checkpoint interval (0.1 s here)
 pkill -9 -f -- "-o $work/killed"; wait $pid 2> /dev/null
 echo "killed at checkpoint step $(sed -n 's/^step = //p' "$work/killed/checkpoint/manifest.txt")"
 [ -f "$work/killed/summary.json" ] && { echo "the killed run had finished: kill it earlier"; exit 1; }
