@@ -169,7 +169,17 @@ namespace myocem
     if (!cl.output_directory.empty())
       prm.set("Output directory", cl.output_directory);
     std::unique_ptr<Study> study = info->create();
-    study->parse_parameters(prm, file);
+    try
+      {
+        study->parse_parameters(prm, file);
+      }
+    catch (const dealii::ExceptionBase &e)
+      {
+        // A value that matched its pattern and still cannot be read as what
+        // it declares (deal.II's Double pattern lets through values that
+        // get_double then refuses; found by the parameter fuzzer).
+        throw InputError(file.unreadable_value_message(e.what()));
+      }
     if (cl.check_only)
       {
         if (root)

@@ -272,6 +272,13 @@ namespace myocem
                                  path.substr(0, 200) + (path.size() > 200 ? "..." : "") + "' has " +
                                  std::to_string(s.value.size()) + " characters; at most " +
                                  std::to_string(max_value_length) + " are read");
+              // deal.II reads {a|b} as the variants of a parameter loop
+              // and then checks no pattern: a value with a brace would
+              // reach a study unchecked.
+              if (s.value.find('{') != std::string::npos)
+                throw InputError(file + ":" + std::to_string(s.line) + ": the value of entry '" +
+                                 path.substr(0, 200) + (path.size() > 200 ? "..." : "") +
+                                 "' contains '{': myocem reads one value per entry (no {a|b} variants)");
               lines[path]            = s.line;
               values[path]           = s.value;
               break;
@@ -415,6 +422,21 @@ namespace myocem
   {
     if (!ok)
       throw InputError(where(path) + "entry '" + path + "': " + what);
+  }
+
+  std::string ParameterFile::unreadable_value_message(const std::string &what) const
+  {
+    // deal.II names the entry as "for entry <NAME>", without its subsection.
+    static const std::regex entry(R"(for\s+entry\s+<([^>]*)>)");
+    std::smatch             m;
+    if (std::regex_search(what, m, entry))
+      for (const auto &[path, value] : values)
+        if (path == m[1].str() || (path.size() > m[1].length() &&
+                                   path.compare(path.size() - m[1].length() - 1, std::string::npos,
+                                                "/" + m[1].str()) == 0))
+          return where(path) + "entry '" + path + "': the value '" + value.substr(0, 80) +
+                 (value.size() > 80 ? "..." : "") + "' cannot be read as the number it must be";
+    return file + ": a value cannot be read as the number it must be";
   }
 
   void ParameterFile::require_readable(const std::string &path, const std::string &resolved) const

@@ -64,6 +64,11 @@ namespace myocem
     /// cross-field checks of parse_parameters().
     void check(bool ok, const std::string &path, const std::string &what) const;
 
+    /// The message for deal.II's refusal @p what of a value that matched
+    /// its pattern (ParameterHandler::get_double and friends): file, line and
+    /// entry of the value it names.
+    std::string unreadable_value_message(const std::string &what) const;
+
     /// Checks that the file named by entry @p path (already resolved) exists
     /// and can be read; throws an InputError naming the entry otherwise.
     void require_readable(const std::string &path, const std::string &resolved) const;
