@@ -134,6 +134,14 @@ namespace myocem::studies
         data.push_back(muscle.deformed_positions());
       pending[std::lround(t / emg.output_interval())] = {t, std::move(data)};
     };
+    // The deformed conductor moved to the body's current displacement.
+    const auto follow_body = [&]() {
+      const auto                        kinematics = conductor_points->evaluate();
+      std::vector<dealii::Tensor<1, 3>> u(kinematics.size());
+      for (std::size_t i = 0; i < u.size(); ++i)
+        u[i] = kinematics[i].u;
+      emg.deform(u);
+    };
     const long update_every = with_emg ? std::max(1L, std::lround(emg.geometry_update_interval() / dt_3d)) : 1;
     const auto record_pending = [&](const long steps_done) {
       const auto timing = dealii::TimerOutput::Scope(timer, "EMG");
@@ -142,13 +150,7 @@ namespace myocem::studies
                    emg.deformed() ? &sample.second[1] : nullptr);
       pending.clear();
       if (emg.deformed() && steps_done % update_every == 0)
-        {
-          const auto               kinematics = conductor_points->evaluate();
-          std::vector<dealii::Tensor<1, 3>> u(kinematics.size());
-          for (std::size_t i = 0; i < u.size(); ++i)
-            u[i] = kinematics[i].u;
-          emg.deform(u);
-        }
+        follow_body();
     };
     if (with_emg)
       {
@@ -164,11 +166,7 @@ namespace myocem::studies
         if (emg.deformed())
           {
             conductor_points = std::make_unique<mechanics::MaterialPoints>(solver, emg.deformation_points());
-            const auto               kinematics = conductor_points->evaluate();
-            std::vector<dealii::Tensor<1, 3>> u(kinematics.size());
-            for (std::size_t i = 0; i < u.size(); ++i)
-              u[i] = kinematics[i].u;
-            emg.deform(u); // the prestretched body
+            follow_body(); // the prestretched body
           }
         muscle.set_sample_callback(emg.output_interval(), take_sample);
         take_sample(k * dt_3d);

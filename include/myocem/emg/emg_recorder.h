@@ -100,9 +100,6 @@ namespace myocem::emg
     /// (rank 0; nullptr on the others). Collective.
     void finish(io::SummaryWriter *summary, std::ostream *log);
 
-    /// Seconds of the last solve, and of all so far (this rank).
-    double seconds_per_solve() const { return solves ? solve_seconds / solves : 0.0; }
-
   private:
     io::PolylineData skin_output() const;
 
