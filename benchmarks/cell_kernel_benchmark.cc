@@ -129,6 +129,45 @@ namespace
     step_benchmark(state, TimeIntegrator::Scheme::semi_implicit, 10, "shorten_2007_fast_heidlauf2014");
   }
 
+  // The error-controlled semi-implicit step of the adaptive 0D steps
+  // (MultirateCells), with the ordinary block (fine steps) or the adaptive
+  // one (coarse steps), on the batch sizes that a fiber's due nodes form:
+  // from one SIMD register to a whole fiber. Counters: the planned
+  // factorization's operations and fill-in (each operation is one pass
+  // over the batch).
+  void step_with_error_benchmark(benchmark::State &state, const TimeIntegrator::Block block)
+  {
+    const CellModel   model("shorten_2007_fast_heidlauf2014");
+    const std::size_t n     = state.range(0);
+    CellBatch         batch = excited_batch(model, n);
+    for (std::size_t c = 0; c < n; ++c)
+      batch.input(model.input_index("sarcomere length"), c) = 2.4;
+    TimeIntegrator               integrator(model, TimeIntegrator::Scheme::semi_implicit, n, block);
+    TimeIntegrator::ErrorWeights weights;
+    weights.absolute.assign(model.n_states(), 1e-6);
+    weights.relative = 1e-4;
+    AlignedArray dt(batch.ld()), error(batch.ld());
+    std::fill(dt.data(), dt.data() + n, 2.5e-3);
+    double t = 0;
+    for (auto _ : state)
+      {
+        integrator.step_with_error(batch, t, dt.data(), weights, error.data());
+        t += 2.5e-3;
+        benchmark::ClobberMemory();
+      }
+    set_ns_per_cell_step(state, static_cast<double>(n));
+    state.counters["factorization_operations"] = integrator.factorization_operations();
+    state.counters["fill_in"]                  = integrator.fill_in();
+  }
+  void BM_StepWithErrorOrdinaryBlock(benchmark::State &state)
+  {
+    step_with_error_benchmark(state, TimeIntegrator::Block::ordinary);
+  }
+  void BM_StepWithErrorAdaptiveBlock(benchmark::State &state)
+  {
+    step_with_error_benchmark(state, TimeIntegrator::Block::adaptive);
+  }
+
   // The extended model's semi-implicit step through cell::BatchRunner, as
   // the half-sarcomere study runs it: with its retry (every state of every
   // cell checked after each step, the batch copied at each 0.1 ms window's
@@ -221,6 +260,8 @@ BENCHMARK(BM_GeneratedRushLarsenStep)->Arg(1000)->Arg(10000)->Arg(100000);
 BENCHMARK(BM_GeneratedSemiImplicitStep)->Arg(1000)->Arg(10000)->Arg(100000);
 BENCHMARK(BM_ExtendedHeunStep)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_ExtendedSemiImplicitStep)->Arg(22)->Arg(1000)->Arg(10000);
+BENCHMARK(BM_StepWithErrorOrdinaryBlock)->Arg(8)->Arg(32)->Arg(128)->Arg(1200);
+BENCHMARK(BM_StepWithErrorAdaptiveBlock)->Arg(8)->Arg(32)->Arg(128)->Arg(1200);
 BENCHMARK(BM_BatchRunnerSemiImplicitStep)->Arg(22)->Arg(1000);
 BENCHMARK(BM_UncheckedStepLoop)->Arg(22)->Arg(1000);
 BENCHMARK(BM_CellByCellHeunStep)->Arg(1000)->Arg(10000);

@@ -11,7 +11,8 @@
 // BM_CoupledStep: arguments fibers per direction (2: 4 fibers, 4: 16 as in
 // the paper's runs, 8: 64 on the same 3D mesh, for the cost and memory per
 // fiber node), node spacing in um, 0D step control (0 fixed, 1 adaptive at
-// the tolerance 3e-4). Run one size per process
+// the tolerance 3e-4, both at splitting 1e-2 / 0D 5e-3 ms; 2 adaptive at
+// today's fig10 steps 5e-3 / 2.5e-3 ms and the default tolerance 1e-4). Run one size per process
 // (--benchmark_filter=BM_CoupledStep/8/100/0) for its own peak memory. Each
 // iteration is one mechanics step of 1 ms during the rise of the twitch
 // (from 5 ms on).
@@ -54,7 +55,7 @@ namespace
   };
 
   /// The prestretched cuboid with @p per_direction^2 fibers at @p ds_um.
-  void set_up(Setup &s, const long per_direction, const long ds_um, const bool adaptive, const MPI_Comm comm)
+  void set_up(Setup &s, const long per_direction, const long ds_um, const long control, const MPI_Comm comm)
   {
     mechanics::QuasiStaticSolver::Parameters geometry;
     geometry.length  = 12;
@@ -66,14 +67,17 @@ namespace
     s.fp.box.n_y = s.fp.box.n_z = per_direction;
     s.fp.box.ds                 = ds_um * 1e-4; // um -> cm
     s.fp.probes                 = {0.6667, 0.8333};
-    // The fiber time steps of the fig10 studies (doc/coupling.md).
-    s.fp.monodomain.dt_splitting = 1e-2;
-    s.fp.monodomain.dt_0d        = 5e-3;
-    s.fp.monodomain.dt_1d        = 1e-2;
-    if (adaptive)
+    // The fiber time steps of the fig10 studies until session 7
+    // (doc/coupling.md); control 2: those of today's fig10 studies, with
+    // the default tolerance (every key figure within 0.5 % of the
+    // converged reference, doc/performance.md).
+    s.fp.monodomain.dt_splitting = control == 2 ? 5e-3 : 1e-2;
+    s.fp.monodomain.dt_0d        = control == 2 ? 2.5e-3 : 5e-3;
+    s.fp.monodomain.dt_1d        = control == 2 ? 5e-3 : 1e-2;
+    if (control > 0)
       {
         s.fp.monodomain.step_control        = fibers::MonodomainSolver::StepControl::adaptive;
-        s.fp.monodomain.multirate.tolerance = 3e-4;
+        s.fp.monodomain.multirate.tolerance = control == 2 ? 1e-4 : 3e-4;
       }
     const cell::Stimulus stimulus = cell::Stimulus::from_times(150, 0.5, {0.0});
     s.fast = std::make_unique<cell::CellModel>("shorten_2007_fast_heidlauf2014");
@@ -117,7 +121,7 @@ namespace
   {
     const MPI_Comm comm = MPI_COMM_WORLD;
     Setup          s;
-    set_up(s, state.range(0), state.range(1), state.range(2) == 1, comm);
+    set_up(s, state.range(0), state.range(1), state.range(2), comm);
     double t = 0;
     for (; t < 5; t += 1)
       s.muscle->step(t, 0.2 * 12, nullptr);
@@ -138,7 +142,7 @@ namespace
   {
     const MPI_Comm comm = MPI_COMM_WORLD;
     Setup          s;
-    set_up(s, 4, 100, state.range(0) == 1, comm);
+    set_up(s, 4, 100, state.range(0), comm);
     dealii::TimerOutput timer(comm, std::cout, dealii::TimerOutput::never, dealii::TimerOutput::wall_times);
     s.solver->set_timer(&timer);
     s.muscle->set_timer(&timer);
@@ -158,7 +162,7 @@ BENCHMARK(BM_CoupledStep)
   ->Args({4, 100, 1})
   ->Iterations(10)
   ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_CoupledTwitch)->Arg(0)->Arg(1)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_CoupledTwitch)->Arg(0)->Arg(1)->Arg(2)->Iterations(1)->Unit(benchmark::kSecond);
 
 int main(int argc, char **argv)
 {

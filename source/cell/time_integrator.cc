@@ -272,6 +272,54 @@ namespace myocem::cell
       }
   }
 
+  std::vector<unsigned> TimeIntegrator::elimination_order(const std::vector<bool> &pattern, const unsigned mi)
+  {
+    // Greedy minimum fill: the next pivot is the remaining state whose
+    // elimination creates the fewest new entries (ties: the fewest
+    // operations, then the lowest index), on the pattern as it fills.
+    // Symmetric permutations keep W's diagonal on the diagonal, so the
+    // elimination still needs no pivoting.
+    std::vector<bool>     nz = pattern;
+    std::vector<bool>     done(mi, false);
+    std::vector<unsigned> order;
+    for (unsigned step = 0; step < mi; ++step)
+      {
+        unsigned      best = mi;
+        unsigned long best_fill = 0, best_work = 0;
+        for (unsigned k = 0; k < mi; ++k)
+          if (!done[k])
+            {
+              unsigned long fill = 0, rows = 0, cols = 0;
+              for (unsigned i = 0; i < mi; ++i)
+                if (!done[i] && i != k && nz[i * mi + k])
+                  {
+                    ++rows;
+                    for (unsigned j = 0; j < mi; ++j)
+                      if (!done[j] && j != k && nz[k * mi + j] && !nz[i * mi + j])
+                        ++fill;
+                  }
+              for (unsigned j = 0; j < mi; ++j)
+                if (!done[j] && j != k && nz[k * mi + j])
+                  ++cols;
+              const unsigned long work = rows * (cols + 1);
+              if (best == mi || fill < best_fill || (fill == best_fill && work < best_work))
+                {
+                  best      = k;
+                  best_fill = fill;
+                  best_work = work;
+                }
+            }
+        done[best] = true;
+        order.push_back(best);
+        for (unsigned i = 0; i < mi; ++i)
+          if (!done[i] && nz[i * mi + best])
+            for (unsigned j = 0; j < mi; ++j)
+              if (!done[j] && nz[best * mi + j])
+                nz[i * mi + j] = true;
+      }
+    return order;
+  }
+
   void TimeIntegrator::plan_factorization()
   {
     const GeneratedModel &m  = model.kernels();
@@ -289,34 +337,47 @@ namespace myocem::cell
           unit_entries.push_back(e);
         nz[e] = nz[e] || e / mi == e % mi;
       }
-    // Doolittle elimination on the pattern: L_ik = W_ik / U_kk, then
-    // W_ij -= L_ik U_kj, creating fill-in where W_ij was zero.
+    // Doolittle elimination on the pattern in the pivot order P (entries
+    // keep their places in the block): L_ik = W_ik / U_kk, then
+    // W_ij -= L_ik U_kj for the rows and columns not yet pivots, creating
+    // fill-in where W_ij was zero. The order makes the fill small: for the
+    // adaptive block of the Shorten models 12 entries instead of 131 in
+    // the generated order, and a quarter of the operations.
+    const std::vector<unsigned> P = elimination_order(nz, mi);
     for (unsigned k = 0; k < mi; ++k)
-      for (unsigned i = k + 1; i < mi; ++i)
-        if (nz[i * mi + k])
-          {
-            factorization.push_back({i * mi + k, k * mi + k, none});
-            for (unsigned j = k + 1; j < mi; ++j)
-              if (nz[k * mi + j])
+      for (unsigned a = k + 1; a < mi; ++a)
+        {
+          const unsigned i = P[a], p = P[k];
+          if (!nz[i * mi + p])
+            continue;
+          factorization.push_back({i * mi + p, p * mi + p, none});
+          for (unsigned b = k + 1; b < mi; ++b)
+            {
+              const unsigned j = P[b];
+              if (!nz[p * mi + j])
+                continue;
+              if (!nz[i * mi + j])
                 {
-                  if (!nz[i * mi + j])
-                    {
-                      nz[i * mi + j] = true;
-                      fill_entries.push_back(i * mi + j);
-                    }
-                  factorization.push_back({i * mi + j, i * mi + k, k * mi + j});
+                  nz[i * mi + j] = true;
+                  fill_entries.push_back(i * mi + j);
                 }
-          }
+              factorization.push_back({i * mi + j, i * mi + p, p * mi + j});
+            }
+        }
+    // Forward substitution in pivot order with the unit lower factor (the
+    // entries (i, j) with j pivoted before i), back substitution in reverse
+    // order with the upper one.
     const unsigned *S = block_states;
-    for (unsigned i = 1; i < mi; ++i)
-      for (unsigned j = 0; j < i; ++j)
-        if (nz[i * mi + j])
-          forward.push_back({S[i], i * mi + j, S[j]});
-    for (unsigned i = mi; i-- > 0;)
+    for (unsigned a = 1; a < mi; ++a)
+      for (unsigned b = 0; b < a; ++b)
+        if (nz[P[a] * mi + P[b]])
+          forward.push_back({S[P[a]], P[a] * mi + P[b], S[P[b]]});
+    for (unsigned a = mi; a-- > 0;)
       {
-        for (unsigned j = i + 1; j < mi; ++j)
-          if (nz[i * mi + j])
-            backward.push_back({S[i], i * mi + j, S[j]});
+        const unsigned i = P[a];
+        for (unsigned b = a + 1; b < mi; ++b)
+          if (nz[i * mi + P[b]])
+            backward.push_back({S[i], i * mi + P[b], S[P[b]]});
         backward.push_back({S[i], i * mi + i, none});
       }
   }

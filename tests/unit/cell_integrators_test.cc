@@ -127,3 +127,134 @@ TEST(CellIntegrators, SemiImplicitSchemeOnShortenIsSecondOrderBeyondTheExplicitL
         }
     }
 }
+
+TEST(CellIntegrators, BlockEliminationOrderAvoidsFill)
+{
+  // An arrowhead: state 0 couples to all others. Pivoting on it first
+  // fills the whole block; the minimum-fill order takes it last.
+  const unsigned    mi = 6;
+  std::vector<bool> arrow(mi * mi, false);
+  for (unsigned i = 0; i < mi; ++i)
+    arrow[i * mi + i] = arrow[i * mi] = arrow[i] = true;
+  const auto fill = [&](const std::vector<unsigned> &order) {
+    std::vector<bool> nz = arrow, done(mi, false);
+    unsigned          created = 0;
+    for (const unsigned p : order)
+      {
+        done[p] = true;
+        for (unsigned i = 0; i < mi; ++i)
+          for (unsigned j = 0; j < mi; ++j)
+            if (!done[i] && !done[j] && nz[i * mi + p] && nz[p * mi + j] && !nz[i * mi + j])
+              {
+                nz[i * mi + j] = true;
+                ++created;
+              }
+      }
+    return created;
+  };
+  const auto order = TimeIntegrator::elimination_order(arrow, mi);
+  ASSERT_EQ(order.size(), mi);
+  EXPECT_EQ(fill({0, 1, 2, 3, 4, 5}), 20u);
+  EXPECT_EQ(fill(order), 0u);
+  // The shipped models' blocks fill little in that order.
+  const CellModel model("shorten_2007_fast_heidlauf2014");
+  for (const auto block : {TimeIntegrator::Block::ordinary, TimeIntegrator::Block::adaptive})
+    {
+      const TimeIntegrator integrator(model, TimeIntegrator::Scheme::semi_implicit, 1, block);
+      EXPECT_LT(integrator.fill_in(), 20u);
+    }
+}
+
+TEST(CellIntegrators, SemiImplicitStepEqualsDenseRosenbrockStep)
+{
+  // The planned sparse elimination (in its pivot order) against ROS2 with
+  // a dense W = I - gamma dt J~ solved by Gaussian elimination with
+  // partial pivoting, from the same kernel outputs, for both blocks of
+  // both extended models, in the middle of a twitch (every state moving).
+  constexpr double gamma = 1.7071067811865475;
+  for (const char *name : {"shorten_2007_fast_heidlauf2014", "shorten_2007_slow_heidlauf2014"})
+    for (const auto which : {TimeIntegrator::Block::ordinary, TimeIntegrator::Block::adaptive})
+      {
+        const CellModel       model(name);
+        const GeneratedModel &m  = model.kernels();
+        const unsigned        ns = m.n_states;
+        CellBatch             batch(1, ns, model.n_inputs());
+        batch.set_all(model.initial_state());
+        batch.input(model.input_index("sarcomere length"), 0) = 2.4;
+        TimeIntegrator integrator(model, TimeIntegrator::Scheme::semi_implicit, 1, which);
+        for (int k = 0; k < 400; ++k) // 2 ms after a 0.5 ms pulse
+          {
+            batch.input(0, 0) = k < 100 ? 150.0 : 0.0;
+            integrator.step(batch, k * 5e-3, 5e-3);
+          }
+        const bool      adaptive = which == TimeIntegrator::Block::adaptive;
+        const unsigned  mi       = adaptive ? m.n_adaptive_implicit : m.n_implicit;
+        const unsigned *S        = adaptive ? m.adaptive_implicit_states : m.implicit_states;
+        const auto      kernel   = adaptive ? m.rhs_and_adaptive_jacobian : m.rhs_and_jacobian;
+        const std::size_t ld     = batch.ld();
+        const double      dt     = 0.05; // ms: a long step, far beyond the explicit limit
+        std::vector<double> y(ns), f(ns * ld), diag(ns * ld), B(mi * mi * ld), f2(ns * ld), ys(ns * ld);
+        for (unsigned k = 0; k < ns; ++k)
+          y[k] = batch.state(k, 0);
+        kernel(1, 0, batch.y(), ld, model.parameters().data(), batch.inputs(), f.data(), diag.data(), B.data());
+        std::vector<double> W(ns * ns, 0.0);
+        for (unsigned k = 0; k < ns; ++k)
+          W[k * ns + k] = 1 - gamma * dt * diag[k * ld];
+        for (unsigned r = 0; r < mi; ++r)
+          {
+            W[S[r] * ns + S[r]] = 1;
+            for (unsigned c = 0; c < mi; ++c)
+              {
+                const double J = (adaptive ? m.adaptive_implicit_pattern : m.implicit_pattern)[r * mi + c] ?
+                                   B[(r * mi + c) * ld] :
+                                   0.0;
+                W[S[r] * ns + S[c]] -= gamma * dt * J;
+              }
+          }
+        const auto dense_solve = [&](std::vector<double> A, std::vector<double> x) {
+          for (unsigned c = 0; c < ns; ++c)
+            {
+              unsigned p = c;
+              for (unsigned r = c + 1; r < ns; ++r)
+                if (std::fabs(A[r * ns + c]) > std::fabs(A[p * ns + c]))
+                  p = r;
+              for (unsigned j = 0; j < ns; ++j)
+                std::swap(A[c * ns + j], A[p * ns + j]);
+              std::swap(x[c], x[p]);
+              for (unsigned r = c + 1; r < ns; ++r)
+                {
+                  const double l = A[r * ns + c] / A[c * ns + c];
+                  for (unsigned j = c; j < ns; ++j)
+                    A[r * ns + j] -= l * A[c * ns + j];
+                  x[r] -= l * x[c];
+                }
+            }
+          for (unsigned r = ns; r-- > 0;)
+            {
+              for (unsigned j = r + 1; j < ns; ++j)
+                x[r] -= A[r * ns + j] * x[j];
+              x[r] /= A[r * ns + r];
+            }
+          return x;
+        };
+        std::vector<double> rhs1(ns);
+        for (unsigned k = 0; k < ns; ++k)
+          rhs1[k] = f[k * ld];
+        const auto k1 = dense_solve(W, rhs1);
+        for (unsigned k = 0; k < ns; ++k)
+          ys[k * ld] = y[k] + dt * k1[k];
+        m.rhs(1, 0, ys.data(), ld, model.parameters().data(), batch.inputs(), f2.data());
+        std::vector<double> rhs2(ns);
+        for (unsigned k = 0; k < ns; ++k)
+          rhs2[k] = f2[k * ld] - 2 * k1[k];
+        const auto k2 = dense_solve(W, rhs2);
+        integrator.step(batch, 2.0, dt);
+        for (unsigned k = 0; k < ns; ++k)
+          {
+            const double expected = y[k] + dt * (1.5 * k1[k] + 0.5 * k2[k]);
+            const double change   = std::fabs(expected - y[k]);
+            EXPECT_NEAR(batch.state(k, 0), expected, 1e-9 * change + 1e-13 * std::fabs(y[k]) + 1e-300)
+              << name << (adaptive ? " adaptive" : " ordinary") << " state " << m.state_names[k];
+          }
+      }
+}

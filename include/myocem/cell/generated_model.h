@@ -12,8 +12,10 @@
 
 #if defined(__GNUC__)
 #  define MYOCEM_RESTRICT __restrict__
+#  define MYOCEM_ALWAYS_INLINE __attribute__((always_inline)) inline
 #else
 #  define MYOCEM_RESTRICT
+#  define MYOCEM_ALWAYS_INLINE inline
 #endif
 
 namespace myocem::cell
@@ -26,9 +28,12 @@ namespace myocem::cell
    * branch-free, so that the compiler vectorizes it inside the kernel's loop:
    * a call of glibc's vector exp makes every live vector register spill.
    * (Written with * and +, which GCC contracts to FMA: std::fma keeps GCC
-   * 12 from if-converting the kernels' selects.)
+   * 12 from if-converting the kernels' selects.) Always inlined: in the
+   * largest kernel (the adaptive block's Jacobian of the extended Shorten
+   * models) GCC's inlining limits otherwise left calls in the loop, which
+   * then ran scalar, at ten times the cost per cell.
    */
-  inline double kernel_exp(double x)
+  MYOCEM_ALWAYS_INLINE double kernel_exp(double x)
   {
     x              = std::fmin(std::fmax(x, -708.0), 709.0);
     const double k = std::nearbyint(x * 1.4426950408889634);

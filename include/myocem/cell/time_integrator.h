@@ -118,6 +118,19 @@ namespace myocem::cell
 
     void plan_factorization();
 
+  public:
+    /// The pivot order of the block's elimination: greedy minimum fill on
+    /// the structural @p pattern (mi x mi, row-major, diagonal set).
+    static std::vector<unsigned> elimination_order(const std::vector<bool> &pattern, unsigned mi);
+
+    /// Operations of the planned factorization and of one solve, and the
+    /// fill-in entries (for the benchmarks and the documentation).
+    std::size_t factorization_operations() const { return factorization.size(); }
+    std::size_t solve_operations() const { return forward.size() + backward.size(); }
+    std::size_t fill_in() const { return fill_entries.size(); }
+
+  private:
+
     /// Solves with the factorized block for the block's rows of the states'
     /// arrays @p v, in place (semi-implicit scheme).
     void solve_block(double *v, std::size_t n_cells, std::size_t stride) const;
