@@ -12,6 +12,11 @@
 
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
 using namespace myocem::cell;
 
 namespace
@@ -168,6 +173,156 @@ namespace
     step_with_error_benchmark(state, TimeIntegrator::Block::adaptive);
   }
 
+  // The lever of lookup tables for the functions of Vm alone (openCARP,
+  // Chaste): in the Shorten models' right-hand side about half of the
+  // arithmetic (26 of 43 exp/log calls) depends on vS or vT alone, and 32
+  // such values feed the rest. A table with linear interpolation replaces
+  // each by two gathers and an FMA. Measured on one function of the
+  // Hodgkin-Huxley form, alpha(V) = a (V - V0) / (1 - exp(-(V - V0) / k))
+  // with a second exp, beta(V) = b exp(-(V - V0) / l), i.e. two exp and a
+  // division, against the same pair from two tables at dV = 0.01 mV.
+  // Counter max_relative_error: the tables' largest error over the range.
+  struct VmRates
+  {
+    static constexpr double v_low = -150, v_high = 100, dv = 0.01; // mV
+    std::vector<double>     alpha, beta;                          // at v_low + i dv
+    static double           alpha_of(const double v)
+    {
+      const double z = v + 40.0;
+      return std::fabs(z) < 1e-7 ? 1.0 : 0.1 * z / (1.0 - myocem::cell::kernel_exp(-0.1 * z));
+    }
+    static double beta_of(const double v) { return 4.0 * myocem::cell::kernel_exp(-(v + 65.0) / 18.0); }
+    VmRates()
+    {
+      const std::size_t n = std::size_t((v_high - v_low) / dv) + 2;
+      for (std::size_t i = 0; i < n; ++i)
+        {
+          alpha.push_back(alpha_of(v_low + i * dv));
+          beta.push_back(beta_of(v_low + i * dv));
+        }
+    }
+  };
+
+  std::vector<double> membrane_potentials(const std::size_t n)
+  {
+    std::vector<double> v(n);
+    for (std::size_t c = 0; c < n; ++c)
+      v[c] = -90.0 + 130.0 * ((c * 2654435761u) % 1000) / 1000.0; // spread over [-90, 40) mV
+    return v;
+  }
+
+  void BM_VmRatesComputed(benchmark::State &state)
+  {
+    const std::size_t   n = state.range(0);
+    const auto          v = membrane_potentials(n);
+    std::vector<double> out(n);
+    for (auto _ : state)
+      {
+        const double *MYOCEM_RESTRICT V = v.data();
+        double *MYOCEM_RESTRICT       o = out.data();
+#pragma omp simd
+        for (std::size_t c = 0; c < n; ++c)
+          {
+            const double z = V[c] + 40.0;
+            o[c] = 0.1 * z / (1.0 - myocem::cell::kernel_exp(-0.1 * z)) + 4.0 * myocem::cell::kernel_exp(-(V[c] + 65.0) / 18.0);
+          }
+        benchmark::ClobberMemory();
+      }
+    set_ns_per_cell_step(state, static_cast<double>(n));
+  }
+
+  void BM_VmRatesFromTables(benchmark::State &state)
+  {
+    const std::size_t   n = state.range(0);
+    const auto          v = membrane_potentials(n);
+    const VmRates       tables;
+    std::vector<double> out(n);
+    for (auto _ : state)
+      {
+        const double *MYOCEM_RESTRICT V = v.data();
+        const double *MYOCEM_RESTRICT A = tables.alpha.data();
+        const double *MYOCEM_RESTRICT B = tables.beta.data();
+        double *MYOCEM_RESTRICT       o = out.data();
+#pragma omp simd
+        for (std::size_t c = 0; c < n; ++c)
+          {
+            const double x = (std::fmin(std::fmax(V[c], VmRates::v_low), VmRates::v_high - VmRates::dv) - VmRates::v_low) *
+                             (1.0 / VmRates::dv);
+            const int    i = static_cast<int>(x);
+            const double f = x - i;
+            o[c] = A[i] + f * (A[i + 1] - A[i]) + B[i] + f * (B[i + 1] - B[i]);
+          }
+        benchmark::ClobberMemory();
+      }
+    set_ns_per_cell_step(state, static_cast<double>(n));
+    double worst = 0;
+    for (double u = -90; u < 40; u += 0.001234)
+      {
+        const double x = (u - VmRates::v_low) / VmRates::dv;
+        const int    i = static_cast<int>(x);
+        const double f = x - i;
+        for (const auto *t : {&tables.alpha, &tables.beta})
+          {
+            const double exact = t == &tables.alpha ? VmRates::alpha_of(u) : VmRates::beta_of(u);
+            const double table = (*t)[i] + f * ((*t)[i + 1] - (*t)[i]);
+            worst              = std::max(worst, std::fabs(table - exact) / std::fabs(exact));
+          }
+      }
+    state.counters["max_relative_error"] = worst;
+  }
+
+  // The lever of a shorter polynomial in the kernels' exp (kernel_exp:
+  // Taylor degree 13 after the reduction to |r| <= ln 2 / 2, 2 ulp): the
+  // same reduction with degree @p degree, its cost per value and its
+  // largest relative error against std::exp (counter max_relative_error).
+  template <int degree>
+  double shorter_exp(double x)
+  {
+    x              = std::fmin(std::fmax(x, -708.0), 709.0);
+    const double k = std::nearbyint(x * 1.4426950408889634);
+    const double r = (x - k * 6.93147180369123816490e-01) - k * 1.90821492927058770002e-10;
+    double       c = 1, p = 0;
+    double       coefficients[degree + 1];
+    for (int i = 0; i <= degree; ++i, c /= i)
+      coefficients[i] = c;
+    for (int i = degree; i >= 0; --i)
+      p = p * r + coefficients[i];
+    const double  shifted = k + (1023.0 + 6755399441055744.0);
+    std::uint64_t bits;
+    std::memcpy(&bits, &shifted, sizeof bits);
+    bits <<= 52;
+    double scale;
+    std::memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
+  }
+
+  template <int degree>
+  void BM_ExpOfDegree(benchmark::State &state)
+  {
+    const std::size_t   n = state.range(0);
+    auto                x = membrane_potentials(n);
+    std::vector<double> out(n);
+    for (double &v : x)
+      v *= 0.1;
+    for (auto _ : state)
+      {
+        const double *MYOCEM_RESTRICT X = x.data();
+        double *MYOCEM_RESTRICT       o = out.data();
+#pragma omp simd
+        for (std::size_t c = 0; c < n; ++c)
+          o[c] = degree == 13 ? myocem::cell::kernel_exp(X[c]) : shorter_exp<degree>(X[c]);
+        benchmark::ClobberMemory();
+      }
+    set_ns_per_cell_step(state, static_cast<double>(n));
+    double worst = 0;
+    for (double u = -30; u < 30; u += 0.000777)
+      {
+        const double e = degree == 13 ? myocem::cell::kernel_exp(u) : shorter_exp<degree>(u);
+        worst          = std::max(worst, std::fabs(e - std::exp(u)) / std::exp(u));
+      }
+    state.counters["max_relative_error"] = worst;
+  }
+
   // The extended model's semi-implicit step through cell::BatchRunner, as
   // the half-sarcomere study runs it: with its retry (every state of every
   // cell checked after each step, the batch copied at each 0.1 ms window's
@@ -262,6 +417,11 @@ BENCHMARK(BM_ExtendedHeunStep)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_ExtendedSemiImplicitStep)->Arg(22)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_StepWithErrorOrdinaryBlock)->Arg(8)->Arg(32)->Arg(128)->Arg(1200);
 BENCHMARK(BM_StepWithErrorAdaptiveBlock)->Arg(8)->Arg(32)->Arg(128)->Arg(1200);
+BENCHMARK(BM_VmRatesComputed)->Arg(1000);
+BENCHMARK(BM_VmRatesFromTables)->Arg(1000);
+BENCHMARK_TEMPLATE(BM_ExpOfDegree, 13)->Arg(1000);
+BENCHMARK_TEMPLATE(BM_ExpOfDegree, 10)->Arg(1000);
+BENCHMARK_TEMPLATE(BM_ExpOfDegree, 8)->Arg(1000);
 BENCHMARK(BM_BatchRunnerSemiImplicitStep)->Arg(22)->Arg(1000);
 BENCHMARK(BM_UncheckedStepLoop)->Arg(22)->Arg(1000);
 BENCHMARK(BM_CellByCellHeunStep)->Arg(1000)->Arg(10000);
