@@ -140,7 +140,8 @@ namespace
   // from one SIMD register to a whole fiber. Counters: the planned
   // factorization's operations and fill-in (each operation is one pass
   // over the batch).
-  void step_with_error_benchmark(benchmark::State &state, const TimeIntegrator::Block block)
+  void step_with_error_benchmark(benchmark::State &state, const TimeIntegrator::Block block,
+                                 const bool planned = false)
   {
     const CellModel   model("shorten_2007_fast_heidlauf2014");
     const std::size_t n     = state.range(0);
@@ -148,6 +149,8 @@ namespace
     for (std::size_t c = 0; c < n; ++c)
       batch.input(model.input_index("sarcomere length"), c) = 2.4;
     TimeIntegrator               integrator(model, TimeIntegrator::Scheme::semi_implicit, n, block);
+    if (planned)
+      integrator.use_planned_elimination();
     TimeIntegrator::ErrorWeights weights;
     weights.absolute.assign(model.n_states(), 1e-6);
     weights.relative = 1e-4;
@@ -171,6 +174,12 @@ namespace
   void BM_StepWithErrorAdaptiveBlock(benchmark::State &state)
   {
     step_with_error_benchmark(state, TimeIntegrator::Block::adaptive);
+  }
+  // The same with the elimination planned at run time (one pass over the
+  // batch per operation) instead of the model's generated one.
+  void BM_StepWithErrorAdaptiveBlockPlanned(benchmark::State &state)
+  {
+    step_with_error_benchmark(state, TimeIntegrator::Block::adaptive, true);
   }
 
   // The lever of lookup tables for the functions of Vm alone (openCARP,
@@ -417,6 +426,7 @@ BENCHMARK(BM_ExtendedHeunStep)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_ExtendedSemiImplicitStep)->Arg(22)->Arg(1000)->Arg(10000);
 BENCHMARK(BM_StepWithErrorOrdinaryBlock)->Arg(8)->Arg(32)->Arg(128)->Arg(1200);
 BENCHMARK(BM_StepWithErrorAdaptiveBlock)->Arg(8)->Arg(32)->Arg(128)->Arg(1200);
+BENCHMARK(BM_StepWithErrorAdaptiveBlockPlanned)->Arg(8)->Arg(32)->Arg(128)->Arg(1200);
 BENCHMARK(BM_VmRatesComputed)->Arg(1000);
 BENCHMARK(BM_VmRatesFromTables)->Arg(1000);
 BENCHMARK_TEMPLATE(BM_ExpOfDegree, 13)->Arg(1000);

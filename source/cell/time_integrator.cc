@@ -82,6 +82,9 @@ namespace myocem::cell
                                              : model.kernels().implicit_pattern)
     , block_kernel(which == Block::adaptive ? model.kernels().rhs_and_adaptive_jacobian
                                             : model.kernels().rhs_and_jacobian)
+    , factor_kernel(which == Block::adaptive ? model.kernels().factorize_adaptive_implicit
+                                             : model.kernels().factorize_implicit)
+    , solve_kernel(which == Block::adaptive ? model.kernels().solve_adaptive_implicit : model.kernels().solve_implicit)
     , ld(((n_cells + 7) / 8) * 8)
     , k1(model.n_states() * ld)
     , k2(model.n_states() * ld)
@@ -192,21 +195,34 @@ namespace myocem::cell
             }
         }
     // Block part: W = I - c J on the block, then its sparse LU in
-    // place (unit lower factor), as planned in the constructor.
-    for (unsigned e : kernel_entries)
+    // place: the model's generated elimination (each cell's block in
+    // registers), else the one planned in the constructor (unit lower
+    // factor; one pass over the batch per operation).
+    if (factor_kernel)
       {
-        double    *We   = B + e * stride;
-        const bool diag = e / mi == e % mi;
+        double *MYOCEM_RESTRICT gdt = dt_update.data();
 #pragma omp simd
         for (std::size_t q = 0; q < n; ++q)
-          We[q] = (diag ? 1.0 : 0.0) - gamma * dt[q] * We[q];
+          gdt[q] = gamma * dt[q];
+        factor_kernel(n, stride, gdt, B);
       }
-    for (unsigned e : unit_entries)
-      std::fill(B + e * stride, B + e * stride + n, 1.0);
-    for (unsigned e : fill_entries)
-      std::fill(B + e * stride, B + e * stride + n, 0.0);
-    for (const Operation &op : factorization)
-      apply(op, B, B, B, n, stride, none);
+    else
+      {
+        for (unsigned e : kernel_entries)
+          {
+            double    *We   = B + e * stride;
+            const bool diag = e / mi == e % mi;
+#pragma omp simd
+            for (std::size_t q = 0; q < n; ++q)
+              We[q] = (diag ? 1.0 : 0.0) - gamma * dt[q] * We[q];
+          }
+        for (unsigned e : unit_entries)
+          std::fill(B + e * stride, B + e * stride + n, 1.0);
+        for (unsigned e : fill_entries)
+          std::fill(B + e * stride, B + e * stride + n, 0.0);
+        for (const Operation &op : factorization)
+          apply(op, B, B, B, n, stride, none);
+      }
     solve_block(a, n, stride); // a = k1
     for (unsigned k = 0; k < m.n_states; ++k)
       {
@@ -247,7 +263,10 @@ namespace myocem::cell
             for (std::size_t q = 0; q < n; ++q)
               {
                 const double e = std::fabs(0.5 * dt[q] * (ak[q] + bk[q])) / (atol + rtol * std::fabs(yk[q]));
-                error[q]       = std::max(error[q], e);
+                // fmax, not std::max: std::max returns a reference, and
+                // GCC 12 then leaves this loop scalar (measured: half of
+                // the error-controlled step's own passes).
+                error[q] = std::fmax(error[q], e);
               }
           }
       }
@@ -386,6 +405,11 @@ namespace myocem::cell
                                    const std::size_t stride) const
   {
     const double *MYOCEM_RESTRICT B = block.data();
+    if (solve_kernel)
+      {
+        solve_kernel(n, stride, B, v);
+        return;
+      }
     // Forward substitution with the unit lower factor, then back
     // substitution with the upper one, on the rows of the block.
     for (const auto *ops : {&forward, &backward})

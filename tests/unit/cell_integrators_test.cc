@@ -165,6 +165,14 @@ TEST(CellIntegrators, BlockEliminationOrderAvoidsFill)
     }
 }
 
+namespace
+{
+  BlockFactorKernel adaptive_or_ordinary_factorization(const GeneratedModel &m, const TimeIntegrator::Block which)
+  {
+    return which == TimeIntegrator::Block::adaptive ? m.factorize_adaptive_implicit : m.factorize_implicit;
+  }
+} // namespace
+
 TEST(CellIntegrators, SemiImplicitStepEqualsDenseRosenbrockStep)
 {
   // The planned sparse elimination (in its pivot order) against ROS2 with
@@ -174,6 +182,7 @@ TEST(CellIntegrators, SemiImplicitStepEqualsDenseRosenbrockStep)
   constexpr double gamma = 1.7071067811865475;
   for (const char *name : {"shorten_2007_fast_heidlauf2014", "shorten_2007_slow_heidlauf2014"})
     for (const auto which : {TimeIntegrator::Block::ordinary, TimeIntegrator::Block::adaptive})
+      for (const bool planned : {false, true})
       {
         const CellModel       model(name);
         const GeneratedModel &m  = model.kernels();
@@ -182,6 +191,9 @@ TEST(CellIntegrators, SemiImplicitStepEqualsDenseRosenbrockStep)
         batch.set_all(model.initial_state());
         batch.input(model.input_index("sarcomere length"), 0) = 2.4;
         TimeIntegrator integrator(model, TimeIntegrator::Scheme::semi_implicit, 1, which);
+        ASSERT_NE(adaptive_or_ordinary_factorization(m, which), nullptr) << "the generated elimination";
+        if (planned) // the elimination planned at run time, as for a model without the generated one
+          integrator.use_planned_elimination();
         for (int k = 0; k < 400; ++k) // 2 ms after a 0.5 ms pulse
           {
             batch.input(0, 0) = k < 100 ? 150.0 : 0.0;
@@ -254,7 +266,8 @@ TEST(CellIntegrators, SemiImplicitStepEqualsDenseRosenbrockStep)
             const double expected = y[k] + dt * (1.5 * k1[k] + 0.5 * k2[k]);
             const double change   = std::fabs(expected - y[k]);
             EXPECT_NEAR(batch.state(k, 0), expected, 1e-9 * change + 1e-13 * std::fabs(y[k]) + 1e-300)
-              << name << (adaptive ? " adaptive" : " ordinary") << " state " << m.state_names[k];
+              << name << (adaptive ? " adaptive" : " ordinary") << (planned ? " planned" : " generated")
+              << " state " << m.state_names[k];
           }
       }
 }

@@ -94,6 +94,16 @@ namespace myocem::cell
                                      std::size_t ld, const double *parameters,
                                      const double *inputs, double *dydt, double *jac_diag,
                                      double *jac_block);
+  /// The LU factorization of a block of W = I - gamma_dt J~ in place:
+  /// jac_block holds the kernel's entries of the block (where its pattern
+  /// is 1) and gets the factors (unit lower factor below the diagonal,
+  /// upper above, the reciprocals of the pivots on it) at the entries that
+  /// the factorization fills. gamma_dt: per cell.
+  using BlockFactorKernel = void (*)(std::size_t n_cells, std::size_t ld, const double *gamma_dt,
+                                     double *jac_block);
+  /// Solves with those factors for the block's rows of the state arrays
+  /// @p v (state k of cell c at v[k * ld + c]), in place.
+  using BlockSolveKernel = void (*)(std::size_t n_cells, std::size_t ld, const double *factors, double *v);
   /// Output 0 is the ionic current I_ion (uA/cm^2), without stimulus.
   using OutputKernel = void (*)(std::size_t n_cells, double t, const double *y, std::size_t ld,
                                 const double *parameters, const double *inputs, double *outputs);
@@ -149,6 +159,14 @@ namespace myocem::cell
     const unsigned      *adaptive_implicit_states;
     const unsigned char *adaptive_implicit_pattern;
     RhsJacobianKernel    rhs_and_adaptive_jacobian;
+
+    /// The eliminations of the two blocks in straight-line code per cell,
+    /// in the pivot order of minimum fill (null for an empty block; the
+    /// integrator then plans the elimination itself).
+    BlockFactorKernel factorize_implicit;
+    BlockSolveKernel  solve_implicit;
+    BlockFactorKernel factorize_adaptive_implicit;
+    BlockSolveKernel  solve_adaptive_implicit;
   };
 
   /// Adds a model to the registry (called by generated code when loaded).

@@ -89,6 +89,8 @@ namespace myocem::cell
     const unsigned      *block_states;
     const unsigned char *block_pattern;
     RhsJacobianKernel    block_kernel;
+    BlockFactorKernel    factor_kernel; ///< the generated elimination, or null: the planned one
+    BlockSolveKernel     solve_kernel;
     std::size_t      ld;
     AlignedArray     k1, k2, jacobian, block, y_stage, dt_cells, dt_update;
 
@@ -128,6 +130,15 @@ namespace myocem::cell
     std::size_t factorization_operations() const { return factorization.size(); }
     std::size_t solve_operations() const { return forward.size() + backward.size(); }
     std::size_t fill_in() const { return fill_entries.size(); }
+
+    /// Uses the elimination planned here (one vectorized pass over the
+    /// batch per operation) instead of the model's generated one, as for a
+    /// model without it: for the tests and benchmarks that compare them.
+    void use_planned_elimination()
+    {
+      factor_kernel = nullptr;
+      solve_kernel  = nullptr;
+    }
 
   private:
 

@@ -13,6 +13,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from block_elimination import block_elimination  # noqa: E402
 import expression as ex  # noqa: E402
 from cellml_model import CellMLError, Model  # noqa: E402
 from cpp_emitter import KernelWriter, System, cpp_number, identifier  # noqa: E402
@@ -214,17 +215,27 @@ def generate(role_path, output_path):
         if c in implicit:
             line = next(n for v, n in roles.adaptive_implicit if role(v, "adaptive implicit state", n) == c)
             raise CellMLError(f"{role_path}:{line}: adaptive implicit state '{c}' is in the implicit block already")
+    # The blocks' eliminations in straight-line code (null if a block is empty).
+    def elimination(name, states, block_pattern):
+        if not states:
+            return "", "nullptr, nullptr"
+        code, _ = block_elimination(name, [model.states.index(c) for c in states], block_pattern)
+        return code, f"&factorize_{name}, &solve_{name}"
+
+    lu_code, lu_fields = elimination("implicit", implicit, pattern)
     if extra_states:
         implicit2 = implicit + extra_states
         block2_code, pattern2 = block_kernel("rhs_and_adaptive_jacobian", implicit2)
+        lu2_code, lu2_fields = elimination("adaptive_implicit", implicit2, pattern2)
         adaptive_arrays = (c_array("const unsigned", "adaptive_implicit_states",
                                    [model.states.index(c) for c in implicit2], str) + "\n" +
                            c_array("const unsigned char", "adaptive_implicit_pattern", pattern2, str))
         adaptive_fields = (f"{len(implicit2)}, adaptive_implicit_states, adaptive_implicit_pattern, "
                            "&rhs_and_adaptive_jacobian")
     else:
-        block2_code = adaptive_arrays = ""
+        block2_code = adaptive_arrays = lu2_code = ""
         adaptive_fields = f"{m}, implicit_states, implicit_pattern, &rhs_and_jacobian"
+        lu2_fields = lu_fields
 
     # Outputs: the ionic current (membrane current without stimulus) first.
     cm_tree = ("var", cm)
@@ -279,6 +290,8 @@ namespace
 
 {block2_code}
 
+{lu_code}
+{lu2_code}
 {out_code}
 
 const myocem::cell::GeneratedModel description{{
@@ -293,7 +306,9 @@ const myocem::cell::GeneratedModel description{{
   {parameters.index(cm)},
   {m}, implicit_states, implicit_pattern,
   &rhs, &rhs_and_diagonal, &rhs_and_jacobian, &outputs,
-  {adaptive_fields}}};
+  {adaptive_fields},
+  {lu_fields},
+  {lu2_fields}}};
 
 const bool registered = myocem::cell::register_generated_model(description);
 }} // namespace
