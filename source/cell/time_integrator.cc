@@ -156,20 +156,39 @@ namespace myocem::cell
   void TimeIntegrator::step_with_error(CellBatch &batch, const double t, const double *dt, const ErrorWeights &weights,
                                        double *error, const double shortest_rejected)
   {
-    if (scheme != Scheme::semi_implicit)
-      throw RunError("error-controlled cell steps need the semi implicit scheme, not " + scheme_name(scheme));
-    rosenbrock(batch, t, dt, &weights, error, shortest_rejected);
+    step_with_error(batch, 0, batch.n_cells(), t, dt, weights, error, shortest_rejected);
   }
 
-  void TimeIntegrator::rosenbrock(CellBatch &batch, const double t, const double *MYOCEM_RESTRICT dt,
+  void TimeIntegrator::step_with_error(CellBatch &batch, const std::size_t first, const std::size_t count,
+                                       const double t, const double *dt, const ErrorWeights &weights, double *error,
+                                       const double shortest_rejected)
+  {
+    if (scheme != Scheme::semi_implicit)
+      throw RunError("error-controlled cell steps need the semi implicit scheme, not " + scheme_name(scheme));
+    if (first + count > batch.n_cells())
+      throw RunError("cells " + std::to_string(first) + " to " + std::to_string(first + count) +
+                     " stepped in a batch of " + std::to_string(batch.n_cells()));
+    rosenbrock(count, batch.ld(), batch.y() + first, batch.inputs() + first, t, dt, &weights, error,
+               shortest_rejected);
+  }
+
+  void TimeIntegrator::rosenbrock(CellBatch &batch, const double t, const double *dt, const ErrorWeights *weights,
+                                  double *error, const double rejecting_above)
+  {
+    rosenbrock(batch.n_cells(), batch.ld(), batch.y(), batch.inputs(), t, dt, weights, error, rejecting_above);
+  }
+
+  void TimeIntegrator::rosenbrock(const std::size_t n, const std::size_t stride, double *MYOCEM_RESTRICT y,
+                                  const double *inputs, const double t, const double *MYOCEM_RESTRICT dt,
                                   const ErrorWeights *weights, double *MYOCEM_RESTRICT error,
                                   const double rejecting_above)
   {
     const GeneratedModel &m      = model.kernels();
-    const std::size_t     n      = batch.n_cells();
-    const std::size_t     stride = batch.ld();
     const double         *p      = model.parameters().data();
-    double *MYOCEM_RESTRICT y    = batch.y();
+    // The scratch arrays are laid out with the batch's stride: it must fit.
+    if (stride > ld)
+      throw RunError("a batch of " + std::to_string(stride) + " cells per state array stepped by an integrator for " +
+                     std::to_string(ld));
     double *MYOCEM_RESTRICT a    = k1.data();
     double *MYOCEM_RESTRICT b    = k2.data();
     // ROS2: W k1 = f(y), W k2 = f(y + dt k1) - 2 k1,
@@ -179,7 +198,7 @@ namespace myocem::cell
     double *MYOCEM_RESTRICT ys    = y_stage.data();
     double *MYOCEM_RESTRICT w     = jacobian.data();
     double *MYOCEM_RESTRICT B     = block.data();
-    block_kernel(n, t, y, stride, p, batch.inputs(), a, w, B);
+    block_kernel(n, t, y, stride, p, inputs, a, w, B);
     // Diagonal part, fused with the first solve: outside the block
     // w <- 1 / (1 - c J_kk) and k1 = w f; the block's rows are solved
     // with the block below.
@@ -232,7 +251,7 @@ namespace myocem::cell
         for (std::size_t q = 0; q < n; ++q)
           ysk[q] = yk[q] + dt[q] * ak[q];
       }
-    m.rhs(n, t, ys, stride, p, batch.inputs(), b); // t unused by the models' right-hand sides
+    m.rhs(n, t, ys, stride, p, inputs, b); // t unused by the models' right-hand sides
     for (unsigned k = 0; k < m.n_states; ++k)
       {
         double       *bk = b + k * stride;

@@ -70,6 +70,9 @@ namespace myocem::fibers
       weights.absolute.push_back(p.tolerance * s);
     selected.reserve(largest);
     released.reserve(largest);
+    order.reserve(largest);
+    gathered_nodes.reserve(largest);
+    runs.reserve(largest);
   }
 
   void MultirateCells::add_fiber(const std::size_t n, const std::vector<unsigned> &stimulated_nodes)
@@ -230,28 +233,50 @@ namespace myocem::fibers
     const std::size_t count = selected.size();
     if (count == 0)
       return;
-    // All nodes fine (a fiber at the start of a twitch): in place.
-    const bool       in_place = count == batch.n_cells();
-    cell::CellBatch &cells    = in_place ? batch : work;
-    if (!in_place)
-      cells.gather(batch, selected.data(), count);
-    const double *V     = cells.y() + vm * cells.ld();
-    double       *worst = worst_errors.data(); // the largest error of each cell over the substeps
+    // Runs of at least min_run neighbouring fine nodes (a wavefront and the
+    // nodes behind it; the whole fiber at the start of a twitch) are stepped
+    // in place; the nodes between are gathered into one batch. Position p
+    // of the per-node scratch arrays is node order[p]: the runs' nodes
+    // first, then the gathered ones.
+    runs.clear();
+    order.clear();
+    gathered_nodes.clear();
+    for (std::size_t j = 0; j < count;)
+      {
+        std::size_t k = j + 1;
+        while (k < count && selected[k] == selected[k - 1] + 1)
+          ++k;
+        if (k - j >= min_run)
+          {
+            runs.push_back({selected[j], static_cast<unsigned>(k - j)});
+            order.insert(order.end(), selected.begin() + j, selected.begin() + k);
+          }
+        else
+          gathered_nodes.insert(gathered_nodes.end(), selected.begin() + j, selected.begin() + k);
+        j = k;
+      }
+    const std::size_t in_runs = order.size(), gathered = gathered_nodes.size();
+    order.insert(order.end(), gathered_nodes.begin(), gathered_nodes.end());
+    if (gathered > 0)
+      work.gather(batch, gathered_nodes.data(), gathered);
+    const double *V     = batch.y() + vm * batch.ld();
+    double       *worst = worst_errors.data(); // the largest error of each node over the substeps
     // The ordinary block is cheaper, but its estimate is limited by the
     // stiff couplings it leaves explicit: every probe_interval-th part the
     // fine nodes step with the adaptive block, whose estimate may raise a
     // node's proposal (the ordinary steps only lower it).
     const bool probe = protocol == nullptr || ++fine_parts[f] % probe_interval == 0;
+    cell::TimeIntegrator &stepper = probe ? integrator : fine_integrator;
     // Whole substeps of at most about dt_0d (a redone owed time after a
     // refined splitting step may be shorter than dt_0d).
     const long   m = std::max(1L, std::lround(duration / dt_0d));
     const double h = m == std::lround(duration / dt_0d) && m * dt_0d == duration ? dt_0d : duration / m;
-    for (std::size_t j = 0; j < count; ++j)
+    for (std::size_t p = 0; p < count; ++p)
       {
-        const unsigned i = selected[j];
-        moved[f][i]      = std::max(std::fabs(V[j] - vm_stepped[f][i]), 0.5 * moved[f][i]);
-        step_sizes[j]    = h;
-        worst[j]         = 0;
+        const unsigned i = order[p];
+        moved[f][i]      = std::max(std::fabs(V[i] - vm_stepped[f][i]), 0.5 * moved[f][i]);
+        step_sizes[p]    = h;
+        worst[p]         = 0;
       }
     for (long k = 0; k < m; ++k)
       {
@@ -259,25 +284,33 @@ namespace myocem::fibers
         if (protocol)
           {
             const double I = protocol->current(ts + 0.5 * h);
-            for (std::size_t j = 0; j < count; ++j)
-              if (stimulated[f][selected[j]])
+            for (std::size_t p = 0; p < count; ++p)
+              if (stimulated[f][order[p]])
                 {
-                  cells.input(0, j)           = I;
-                  batch.input(0, selected[j]) = I;
+                  batch.input(0, order[p]) = I;
+                  if (p >= in_runs)
+                    work.input(0, p - in_runs) = I;
                 }
           }
-        (probe ? integrator : fine_integrator).step_with_error(cells, ts, step_sizes.data(), weights, errors.data());
-        for (std::size_t j = 0; j < count; ++j)
-          worst[j] = std::max(worst[j], errors[j]);
+        std::size_t p0 = 0;
+        for (const auto &[first, length] : runs)
+          {
+            stepper.step_with_error(batch, first, length, ts, step_sizes.data(), weights, errors.data() + p0);
+            p0 += length;
+          }
+        if (gathered > 0)
+          stepper.step_with_error(work, ts, step_sizes.data(), weights, errors.data() + in_runs);
+        for (std::size_t p = 0; p < count; ++p)
+          worst[p] = std::max(worst[p], errors[p]);
       }
     n_cell_steps += count * m;
-    if (!in_place)
-      cells.scatter_states(batch, selected.data());
-    for (std::size_t j = 0; j < count; ++j)
+    if (gathered > 0)
+      work.scatter_states(batch, gathered_nodes.data());
+    for (std::size_t p = 0; p < count; ++p)
       {
-        const unsigned i = selected[j];
-        vm_stepped[f][i] = V[j];
-        proposal[f][i]   = probe ? h * step_factor(worst[j]) : std::min(proposal[f][i], h * step_factor(worst[j]));
+        const unsigned i = order[p];
+        vm_stepped[f][i] = V[i];
+        proposal[f][i]   = probe ? h * step_factor(worst[p]) : std::min(proposal[f][i], h * step_factor(worst[p]));
       }
   }
 

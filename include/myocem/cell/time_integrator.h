@@ -81,6 +81,12 @@ namespace myocem::cell
     /// its state (the step is rejected); the others are advanced.
     void step_with_error(CellBatch &batch, double t, const double *dt, const ErrorWeights &weights, double *error,
                          double shortest_rejected = std::numeric_limits<double>::infinity());
+    /// The same for the cells [@p first, @p first + @p count) of @p batch
+    /// only, in place (dt[q] and error[q] for cell first + q): a run of
+    /// neighbouring cells stepped without copying them out.
+    void step_with_error(CellBatch &batch, std::size_t first, std::size_t count, double t, const double *dt,
+                         const ErrorWeights &weights, double *error,
+                         double shortest_rejected = std::numeric_limits<double>::infinity());
 
   private:
     const CellModel &model;
@@ -99,6 +105,9 @@ namespace myocem::cell
     /// error exceeds 1 with a step longer than @p rejecting_above keeps its state.
     void rosenbrock(CellBatch &batch, double t, const double *dt, const ErrorWeights *weights, double *error,
                     double rejecting_above);
+    /// The same on @p n cells at @p y (state k of cell q at y[k * stride + q]).
+    void rosenbrock(std::size_t n, std::size_t stride, double *y, const double *inputs, double t, const double *dt,
+                    const ErrorWeights *weights, double *error, double rejecting_above);
 
     /**
      * The sparse LU factorization of the implicit block of W, planned once

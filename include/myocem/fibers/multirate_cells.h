@@ -6,6 +6,7 @@
 #include <myocem/cell/stimulus.h>
 #include <myocem/cell/time_integrator.h>
 
+#include <utility>
 #include <vector>
 
 namespace myocem::fibers
@@ -28,7 +29,10 @@ namespace myocem::fibers
    * accepted. After the owed time, H follows the last accepted step's
    * error, between 1/5 and 2 times, rounded down to a power of two.
    * Due coarse nodes of a fiber are gathered into one batch, and so are
-   * the fine ones: the SIMD lanes stay full.
+   * the fine ones outside runs of neighbours (runs of at least min_run
+   * fine nodes, such as a wavefront and the nodes behind it, are stepped
+   * in place, without copying their states out and back): the SIMD lanes
+   * stay full.
    *
    * Two blocks of the Jacobian (TimeIntegrator::Block): the coarse steps
    * treat the model's `adaptive implicit` states implicitly too (for the
@@ -130,7 +134,11 @@ namespace myocem::fibers
     // Scratch, sized once.
     cell::CellBatch     work;
     cell::AlignedArray  step_sizes, errors, worst_errors, remaining, trial, last_accepted, retried;
-    std::vector<unsigned> selected, released, due;
+    std::vector<unsigned> selected, released, due, order, gathered_nodes;
+    /// Runs of neighbouring fine nodes stepped in place: first node, count.
+    std::vector<std::pair<unsigned, unsigned>> runs;
+    /// The shortest run stepped in place (shorter ones are gathered).
+    static constexpr std::size_t min_run = 16;
 
     unsigned long long n_cell_steps = 0, n_rejected = 0;
     double             current_tau  = 0;
