@@ -232,11 +232,14 @@ class ShippedModels(unittest.TestCase):
         self.assertIn("void rhs_and_adaptive_jacobian(", code)
         self.assertIn("adaptive_implicit_states[] = {\n  0,\n  1,\n  2}", code)
         self.assertIn("3, adaptive_implicit_states, adaptive_implicit_pattern, &rhs_and_adaptive_jacobian", code)
+        self.assertIn("&factorize_adaptive_implicit, &solve_adaptive_implicit}", code)
         plain = self.hodgkin_huxley_roles("implicit = membrane/V\n")
         cellml_to_cpp.generate(plain, plain + ".cc")
         code = open(plain + ".cc").read()
         self.assertNotIn("rhs_and_adaptive_jacobian", code)
-        self.assertIn("1, implicit_states, implicit_pattern, &rhs_and_jacobian}", code)
+        # Without an adaptive block its elimination is the ordinary one's.
+        self.assertIn("1, implicit_states, implicit_pattern, &rhs_and_jacobian,\n"
+                      "  &factorize_implicit, &solve_implicit,\n  &factorize_implicit, &solve_implicit}", code)
 
     def test_adaptive_implicit_state_already_implicit(self):
         roles = self.hodgkin_huxley_roles("implicit = membrane/V\nadaptive implicit = membrane/V\n")
@@ -253,3 +256,58 @@ class ShippedModels(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class BlockElimination(unittest.TestCase):
+    """The generated LU of an implicit block, run here in Python on numbers
+    (the C++ is the same statements, one per line)."""
+
+    @staticmethod
+    def run_generated(code, name, W_entries, gamma_dt, v):
+        """Executes the straight-line body of factorize_/solve_ for one cell."""
+        import re
+        factor_body = code[code.index(f"void factorize_{name}"):code.index(f"void solve_{name}")]
+        solve_body = code[code.index(f"void solve_{name}"):]
+        W = dict(W_entries)
+        env = {"g": gamma_dt}
+
+        def run(body, env, arrays):
+            for line in body.splitlines():
+                line = line.strip()
+                if not line.endswith(";") or line.startswith(("for", "#", "void")):
+                    continue
+                line = line.rstrip(";").replace("const double ", "").replace("double ", "")
+                line = re.sub(r"(\w+)\[(\d+) \* ld \+ c\]", lambda m: f"{m.group(1)}[{m.group(2)}]", line)
+                line = line.replace("[c]", "[0]")
+                target, op, expr = re.match(r"(\S+) (=|\*=|-=|\+=) (.*)", line).groups()
+                value = eval(expr, {}, {**env, **arrays})
+                holder, key = (arrays[target[0]], int(target[2:-1])) if "[" in target else (env, target)
+                old = holder[key] if key in holder else 0.0
+                holder[key] = {"=": value, "*=": old * value, "-=": old - value, "+=": old + value}[op]
+
+        arrays = {"W": W, "v": dict(enumerate(v)), "gamma_dt": [gamma_dt]}
+        run(factor_body, env, arrays)
+        run(solve_body, {}, arrays)
+        return [arrays["v"][k] for k in range(len(v))]
+
+    def test_arrowhead_is_eliminated_without_fill_and_solves(self):
+        from block_elimination import block_elimination, elimination_order
+        m = 5
+        pattern = [1 if (i == j or i == 0 or j == 0) else 0 for i in range(m) for j in range(m)]
+        nz = [bool(p) for p in pattern]
+        order = elimination_order(nz, m)
+        self.assertNotEqual(order[0], 0)  # the hub is not the first pivot
+        code, n_ops = block_elimination("t", list(range(m)), pattern)
+        # No fill: a multiplier and one update per leaf, no entry started at zero.
+        self.assertEqual(n_ops, 2 * (m - 1))
+        self.assertNotIn("= 0.0;", code)
+        # J with a dominant diagonal; W = I - g J; solve W x = v and compare.
+        J = {(i, j): (-3.0 - i if i == j else 0.3 + 0.1 * i - 0.05 * j) for i in range(m) for j in range(m)
+             if pattern[i * m + j]}
+        g = 0.7
+        entries = {i * m + j: J[(i, j)] for (i, j) in J}
+        v = [1.0, -2.0, 0.5, 3.0, -1.0]
+        x = self.run_generated(code, "t", entries, g, v)
+        for i in range(m):
+            Wx = sum(((1.0 if i == j else 0.0) - g * J.get((i, j), 0.0)) * x[j] for j in range(m))
+            self.assertAlmostEqual(Wx, v[i], places=12)
