@@ -305,6 +305,40 @@ namespace
     return p * scale;
   }
 
+  // A rational approximation instead: the [4/4] Pade approximant of e^r
+  // after the same reduction, e^r ~ (E + r O) / (E - r O) with E, O even
+  // polynomials in r (truncation about 3e-12 at |r| = ln 2 / 2): eight
+  // operations and a division instead of thirteen FMAs.
+  double pade_exp(double x)
+  {
+    x              = std::fmin(std::fmax(x, -708.0), 709.0);
+    const double k = std::nearbyint(x * 1.4426950408889634);
+    const double r = (x - k * 6.93147180369123816490e-01) - k * 1.90821492927058770002e-10;
+    const double r2 = r * r;
+    const double E  = 1.0 + r2 * (3.0 / 28.0 + r2 * (1.0 / 1680.0));
+    const double O  = r * (0.5 + r2 * (1.0 / 84.0));
+    const double p  = (E + O) / (E - O);
+    const double  shifted = k + (1023.0 + 6755399441055744.0);
+    std::uint64_t bits;
+    std::memcpy(&bits, &shifted, sizeof bits);
+    bits <<= 52;
+    double scale;
+    std::memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
+  }
+
+  /// degree 13: kernel_exp; 0: pade_exp; else shorter_exp<degree>.
+  template <int degree>
+  double exp_variant(const double x)
+  {
+    if constexpr (degree == 13)
+      return myocem::cell::kernel_exp(x);
+    else if constexpr (degree == 0)
+      return pade_exp(x);
+    else
+      return shorter_exp<degree>(x);
+  }
+
   template <int degree>
   void BM_ExpOfDegree(benchmark::State &state)
   {
@@ -319,14 +353,14 @@ namespace
         double *MYOCEM_RESTRICT       o = out.data();
 #pragma omp simd
         for (std::size_t c = 0; c < n; ++c)
-          o[c] = degree == 13 ? myocem::cell::kernel_exp(X[c]) : shorter_exp<degree>(X[c]);
+          o[c] = exp_variant<degree>(X[c]);
         benchmark::ClobberMemory();
       }
     set_ns_per_cell_step(state, static_cast<double>(n));
     double worst = 0;
     for (double u = -30; u < 30; u += 0.000777)
       {
-        const double e = degree == 13 ? myocem::cell::kernel_exp(u) : shorter_exp<degree>(u);
+        const double e = exp_variant<degree>(u);
         worst          = std::max(worst, std::fabs(e - std::exp(u)) / std::exp(u));
       }
     state.counters["max_relative_error"] = worst;
@@ -432,6 +466,7 @@ BENCHMARK(BM_VmRatesFromTables)->Arg(1000);
 BENCHMARK_TEMPLATE(BM_ExpOfDegree, 13)->Arg(1000);
 BENCHMARK_TEMPLATE(BM_ExpOfDegree, 10)->Arg(1000);
 BENCHMARK_TEMPLATE(BM_ExpOfDegree, 8)->Arg(1000);
+BENCHMARK_TEMPLATE(BM_ExpOfDegree, 0)->Arg(1000); // the Pade approximant
 BENCHMARK(BM_BatchRunnerSemiImplicitStep)->Arg(22)->Arg(1000);
 BENCHMARK(BM_UncheckedStepLoop)->Arg(22)->Arg(1000);
 BENCHMARK(BM_CellByCellHeunStep)->Arg(1000)->Arg(10000);
