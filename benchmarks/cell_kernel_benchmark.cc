@@ -13,8 +13,6 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
-#include <cstdint>
-#include <cstring>
 #include <vector>
 
 using namespace myocem::cell;
@@ -296,13 +294,7 @@ namespace
       coefficients[i] = c;
     for (int i = degree; i >= 0; --i)
       p = p * r + coefficients[i];
-    const double  shifted = k + (1023.0 + 6755399441055744.0);
-    std::uint64_t bits;
-    std::memcpy(&bits, &shifted, sizeof bits);
-    bits <<= 52;
-    double scale;
-    std::memcpy(&scale, &bits, sizeof scale);
-    return p * scale;
+    return p * myocem::cell::kernel_pow2(k);
   }
 
   // A rational approximation instead: the [4/4] Pade approximant of e^r
@@ -318,13 +310,7 @@ namespace
     const double E  = 1.0 + r2 * (3.0 / 28.0 + r2 * (1.0 / 1680.0));
     const double O  = r * (0.5 + r2 * (1.0 / 84.0));
     const double p  = (E + O) / (E - O);
-    const double  shifted = k + (1023.0 + 6755399441055744.0);
-    std::uint64_t bits;
-    std::memcpy(&bits, &shifted, sizeof bits);
-    bits <<= 52;
-    double scale;
-    std::memcpy(&scale, &bits, sizeof scale);
-    return p * scale;
+    return p * myocem::cell::kernel_pow2(k);
   }
 
   /// degree 13: kernel_exp; 0: pade_exp; else shorter_exp<degree>.

@@ -20,6 +20,25 @@
 
 namespace myocem::cell
 {
+  /// 2^k for a whole number k in [-1022, 1023], as kernel_exp needs it.
+  MYOCEM_ALWAYS_INLINE double kernel_pow2(const double k)
+  {
+    // 2^k: k + 1023 is put into the low mantissa bits by adding 1.5 * 2^52
+    // (exact, k is a whole number), and the shift by 52 moves it into the
+    // exponent field, dropping the sign, exponent and top mantissa bits of
+    // the sum. Only a bit cast, a 64-bit shift and a multiplication: AVX2
+    // has them, while a double -> int64 conversion needs AVX-512DQ and
+    // without it keeps GCC from vectorizing the whole kernel loop
+    // (measured: 713 instead of about 150 ns per Heun cell-step on AVX2).
+    const double  shifted = k + (1023.0 + 6755399441055744.0);
+    std::uint64_t bits;
+    std::memcpy(&bits, &shifted, sizeof bits);
+    bits <<= 52;
+    double scale;
+    std::memcpy(&scale, &bits, sizeof scale);
+    return scale;
+  }
+
   /**
    * exp for the generated kernels: Cody–Waite reduction x = k ln 2 + r,
    * |r| <= ln 2 / 2, Taylor polynomial of degree 13 for e^r (truncation
@@ -51,20 +70,7 @@ namespace myocem::cell
     p              = p * r + 0.5;
     p              = p * r + 1.0;
     p              = p * r + 1.0;
-    // 2^k: k + 1023 is put into the low mantissa bits by adding 1.5 * 2^52
-    // (exact, k is a whole number), and the shift by 52 moves it into the
-    // exponent field, dropping the sign, exponent and top mantissa bits of
-    // the sum. Only a bit cast, a 64-bit shift and a multiplication: AVX2
-    // has them, while a double -> int64 conversion needs AVX-512DQ and
-    // without it keeps GCC from vectorizing the whole kernel loop
-    // (measured: 713 instead of about 150 ns per Heun cell-step on AVX2).
-    const double  shifted = k + (1023.0 + 6755399441055744.0);
-    std::uint64_t bits;
-    std::memcpy(&bits, &shifted, sizeof bits);
-    bits <<= 52;
-    double scale;
-    std::memcpy(&scale, &bits, sizeof scale);
-    return p * scale;
+    return p * kernel_pow2(k);
   }
 
   /// A state with a role (Vm, Ca1, A1, A2, D2, ...) and its index.
