@@ -166,6 +166,30 @@ TEST(TimeIntegrator, StepWithErrorIsTheSemiImplicitStep)
   EXPECT_EQ(error[1], e[0]);
   for (unsigned k = 0; k < model.n_states(); ++k)
     EXPECT_EQ(c.state(k, 1), d.state(k, 0)) << k;
+  // A range of a batch stepped in place: as if its cells were a batch of
+  // their own, and the cells outside it untouched.
+  {
+    cell::CellBatch whole(4, model.n_states(), model.n_inputs()), part(2, model.n_states(), model.n_inputs());
+    whole.set_all(model.initial_state());
+    part.set_all(model.initial_state());
+    whole.input(0, 1) = part.input(0, 0) = 150; // one stimulated cell in the range
+    double hr[8] = {2e-3, 1e-3}, er[8], ep[8];
+    for (int k = 0; k < 50; ++k)
+      {
+        integrator.step_with_error(whole, 1, 2, k * 2e-3, hr, w, er);
+        integrator.step_with_error(part, k * 2e-3, hr, w, ep);
+      }
+    EXPECT_EQ(er[0], ep[0]);
+    EXPECT_EQ(er[1], ep[1]);
+    for (unsigned k = 0; k < model.n_states(); ++k)
+      {
+        EXPECT_EQ(whole.state(k, 1), part.state(k, 0)) << k;
+        EXPECT_EQ(whole.state(k, 2), part.state(k, 1)) << k;
+        EXPECT_EQ(whole.state(k, 0), model.initial_state()[k]) << k;
+        EXPECT_EQ(whole.state(k, 3), model.initial_state()[k]) << k;
+      }
+    EXPECT_THROW(integrator.step_with_error(whole, 3, 2, 0, hr, w, er), RunError);
+  }
   // A rejected cell (error above 1, step longer than the shortest) keeps its state.
   cell::CellBatch r(1, model.n_states(), model.n_inputs());
   r.set_all(model.initial_state());
