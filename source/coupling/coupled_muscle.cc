@@ -1,6 +1,9 @@
 #include <myocem/base/checkpoint.h>
 #include <myocem/base/input_error.h>
 #include <myocem/coupling/coupled_muscle.h>
+#include <myocem/coupling/fiber_ownership.h>
+#include <myocem/coupling/node_exchange.h>
+#include <myocem/base/memory_bytes.h>
 
 #include <deal.II/base/mpi.h>
 #include <deal.II/base/timer.h>
@@ -8,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <optional>
 #include <sstream>
 
@@ -36,9 +40,11 @@ namespace myocem::coupling
     for (const auto *m : {&type_2_model, &type_1_model})
       for (const char *needed : {"gamma"})
         m->output_index(needed); // InputError naming the model if it has no active stress
-    groups = fibers::make_fiber_groups(all, type_2_model, type_1_model, fiber_parameters, stimulus,
-                                       dealii::Utilities::MPI::this_mpi_process(comm),
-                                       dealii::Utilities::MPI::n_mpi_processes(comm));
+    const unsigned rank  = dealii::Utilities::MPI::this_mpi_process(comm);
+    const auto     owner = parameters.fiber_distribution == FiberDistribution::subdomain ?
+                             fiber_owners_by_subdomain(all, solver.get_triangulation(), comm) :
+                             fibers::fiber_owners_in_blocks(all.size(), dealii::Utilities::MPI::n_mpi_processes(comm));
+    groups = fibers::make_fiber_groups(all, type_2_model, type_1_model, fiber_parameters, stimulus, owner, rank);
     std::vector<std::size_t> global_first(all.size() + 1, 0);
     for (std::size_t f = 0; f < all.size(); ++f)
       global_first[f + 1] = global_first[f] + all[f].nodes.size();
@@ -75,9 +81,23 @@ namespace myocem::coupling
         }
     points = std::make_unique<mechanics::MaterialPoints>(solver, reference);
     homogenization = std::make_unique<FiberToTissue>(all, solver.quadrature_points(), parameters.n_nearest_fibers);
-    node_gamma.assign(total_nodes, 0.0);
-    node_slope.assign(total_nodes, 0.0);
-    node_increment.assign(total_nodes, 0.0);
+    // The nodes this rank's quadrature points need come from their owners.
+    std::map<std::size_t, std::size_t> local_first; // global first node of a local fiber -> its first material point
+    for (const auto &lf : local)
+      local_first[lf.global_first] = lf.first;
+    const auto fiber_of = [&](const std::size_t node) {
+      return std::size_t(std::upper_bound(global_first.begin(), global_first.end(), node) - global_first.begin()) - 1;
+    };
+    exchange = std::make_unique<NodeExchange>(
+      homogenization->needed_nodes(), [&](const std::size_t node) { return owner[fiber_of(node)]; },
+      [&](const std::size_t node) {
+        const std::size_t first = global_first[fiber_of(node)];
+        return local_first.at(first) + (node - first);
+      },
+      comm);
+    node_gamma.assign(reference.size(), 0.0);
+    node_slope.assign(reference.size(), 0.0);
+    node_increment.assign(reference.size(), 0.0);
   }
 
   void CoupledMuscle::initialize()
@@ -191,8 +211,8 @@ namespace myocem::coupling
           s1d.outputs(lf.index, t_end, scratch);
           for (std::size_t i = 0; i < n; ++i)
             {
-              node_gamma[lf.global_first + i]     = scratch[gamma * ld + i];
-              node_increment[lf.global_first + i] = lf.increment[i];
+              node_gamma[lf.first + i]     = scratch[gamma * ld + i];
+              node_increment[lf.first + i] = lf.increment[i];
             }
           // d gamma / d lambda within the step: x1, x2 and l_S moved by a
           // small stretch, gamma evaluated, the states put back.
@@ -209,18 +229,17 @@ namespace myocem::coupling
               cells.state(x1, i) -= 0.5 * dl;
               cells.state(x2, i) -= 0.5 * dl;
               cells.input(length, i) -= dl;
-              node_slope[lf.global_first + i] = (scratch[gamma * ld + i] - node_gamma[lf.global_first + i]) / perturbation;
-              if (parameters.clip_negative_gamma && node_gamma[lf.global_first + i] < 0)
-                node_gamma[lf.global_first + i] = node_slope[lf.global_first + i] = 0;
+              node_slope[lf.first + i] = (scratch[gamma * ld + i] - node_gamma[lf.first + i]) / perturbation;
+              if (parameters.clip_negative_gamma && node_gamma[lf.first + i] < 0)
+                node_gamma[lf.first + i] = node_slope[lf.first + i] = 0;
             }
         }
       check_finite(t_end);
-      // Each node has one owner: the sums over the ranks are exact.
-      for (auto *v : {&node_gamma, &node_slope, &node_increment})
-        MPI_Allreduce(MPI_IN_PLACE, v->data(), v->size(), MPI_DOUBLE, MPI_SUM, comm);
-      homogenization->apply(node_gamma, q_gamma);
-      homogenization->apply(node_slope, q_slope);
-      homogenization->apply(node_increment, q_increment);
+      // The nodes near this rank's quadrature points, from their owners.
+      exchange->exchange({&node_gamma, &node_slope, &node_increment}, {&needed_gamma, &needed_slope, &needed_increment});
+      homogenization->apply(needed_gamma, q_gamma);
+      homogenization->apply(needed_slope, q_slope);
+      homogenization->apply(needed_increment, q_increment);
       for (std::size_t q = 0; q < q_increment.size(); ++q)
         q_increment[q] += q_lambda[q]; // the predicted lambda_f at the end of the step
       solver.set_active_stress_at_points(q_gamma, q_slope, q_increment, parameters.clip_negative_gamma);
@@ -316,6 +335,30 @@ namespace myocem::coupling
     return {dealii::Utilities::MPI::max(s0, comm), dealii::Utilities::MPI::max(s1, comm)};
   }
 
+  double CoupledMuscle::max_rank_fiber_bytes() const
+  {
+    std::size_t bytes = sizeof(*this) + homogenization->memory_consumption() + exchange->memory_consumption();
+    for (const auto &g : groups)
+      bytes += bytes_of(g.global) + g.solver->memory_consumption();
+    for (const auto &lf : local)
+      bytes += sizeof(lf) + bytes_of(lf.a0) + bytes_of(lf.lambda) + bytes_of(lf.increment) + bytes_of(lf.x);
+    for (const auto *v : {&node_gamma, &node_slope, &node_increment, &needed_gamma, &needed_slope, &needed_increment,
+                          &q_gamma, &q_slope, &q_increment, &q_lambda, &scratch})
+      bytes += bytes_of(*v);
+    return dealii::Utilities::MPI::max(double(bytes), comm);
+  }
+
+  double CoupledMuscle::max_rank_exchange_bytes_per_step() const
+  {
+    const double bytes = sizeof(double) * (3.0 * exchange->n_sent() + 12.0 * points->n_evaluated_for_others());
+    return dealii::Utilities::MPI::max(bytes, comm);
+  }
+
+  std::size_t CoupledMuscle::max_rank_fibers() const
+  {
+    return dealii::Utilities::MPI::max(local.size(), comm);
+  }
+
   double CoupledMuscle::cell_steps() const
   {
     double steps = 0;
@@ -333,7 +376,7 @@ namespace myocem::coupling
     for (const auto &lf : local)
       for (std::size_t i = 0; i < lf.lambda.size() && bad == std::numeric_limits<unsigned long long>::max(); ++i)
         {
-          const bool bad_gamma = !std::isfinite(node_gamma[lf.global_first + i]);
+          const bool bad_gamma = !std::isfinite(node_gamma[lf.first + i]);
           if (bad_gamma || !std::isfinite(lf.group->solver->membrane_potential(lf.index, i)))
             {
               bad      = lf.global_first + i;

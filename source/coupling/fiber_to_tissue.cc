@@ -100,6 +100,27 @@ namespace myocem::coupling
           }
         row_start.push_back(columns.size());
       }
+    // Columns renumbered to the needed nodes alone; the products keep their order.
+    nodes = columns;
+    std::sort(nodes.begin(), nodes.end());
+    nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+    for (auto &c : columns)
+      c = std::lower_bound(nodes.begin(), nodes.end(), c) - nodes.begin();
+  }
+
+  void FiberToTissue::apply_to_all_nodes(const std::vector<double> &node_values,
+                                         std::vector<double>       &point_values) const
+  {
+    std::vector<double> needed(nodes.size());
+    for (std::size_t k = 0; k < nodes.size(); ++k)
+      needed[k] = node_values[nodes[k]];
+    apply(needed, point_values);
+  }
+
+  std::size_t FiberToTissue::memory_consumption() const
+  {
+    return sizeof(*this) + sizeof(std::size_t) * (row_start.capacity() + columns.capacity() + nodes.capacity()) +
+           sizeof(double) * weights.capacity();
   }
 
   void FiberToTissue::apply(const std::vector<double> &node_values, std::vector<double> &point_values) const

@@ -370,14 +370,31 @@ namespace myocem::fibers
                                             const cell::Stimulus &stimulus, const unsigned rank,
                                             const unsigned n_ranks)
   {
-    const std::size_t       begin = all.size() * rank / n_ranks, end = all.size() * (rank + 1) / n_ranks;
+    return make_fiber_groups(all, type_2_model, type_1_model, parameters, stimulus,
+                             fiber_owners_in_blocks(all.size(), n_ranks), rank);
+  }
+
+  std::vector<unsigned> fiber_owners_in_blocks(const std::size_t n_fibers, const unsigned n_ranks)
+  {
+    std::vector<unsigned> owner(n_fibers);
+    for (unsigned r = 0; r < n_ranks; ++r)
+      for (std::size_t f = n_fibers * r / n_ranks; f < n_fibers * (r + 1) / n_ranks; ++f)
+        owner[f] = r;
+    return owner;
+  }
+
+  std::vector<FiberGroup> make_fiber_groups(const std::vector<Fiber> &all, const cell::CellModel &type_2_model,
+                                            const cell::CellModel &type_1_model, const FiberParameters &parameters,
+                                            const cell::Stimulus &stimulus, const std::vector<unsigned> &owner,
+                                            const unsigned rank)
+  {
     std::vector<FiberGroup> groups;
     for (unsigned type : {1u, 2u})
       {
         FiberGroup         g{type == 1 ? &type_1_model : &type_2_model, {}, nullptr};
         std::vector<Fiber> mine;
-        for (std::size_t f = begin; f < end; ++f)
-          if (all[f].type == type)
+        for (std::size_t f = 0; f < all.size(); ++f)
+          if (owner[f] == rank && all[f].type == type)
             {
               g.global.push_back(f);
               mine.push_back(all[f]);

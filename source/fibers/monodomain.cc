@@ -1,5 +1,6 @@
 #include <myocem/base/checkpoint.h>
 #include <myocem/base/input_error.h>
+#include <myocem/base/memory_bytes.h>
 #include <myocem/fibers/monodomain.h>
 
 #include <algorithm>
@@ -314,6 +315,25 @@ namespace myocem::fibers
     for (std::size_t f = 0; f < batches.size(); ++f)
       multirate->synchronize(f, *batches[f], t, parameters.dt_0d);
     time_0d += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+
+  std::size_t MonodomainSolver::memory_consumption() const
+  {
+    std::size_t bytes = sizeof(*this) + bytes_of(fibers);
+    for (const auto &f : fibers)
+      bytes += bytes_of(f.nodes);
+    for (const auto &b : batches)
+      bytes += b->memory_consumption();
+    if (integrator)
+      bytes += integrator->memory_consumption();
+    if (multirate)
+      bytes += multirate->memory_consumption();
+    bytes += bytes_of(reference_lengths) + bytes_of(element_lengths) + bytes_of(stimulated_nodes) +
+             bytes_of(activation) + bytes_of(diffusion_systems) + bytes_of(rhs) + bytes_of(previous_vm);
+    for (const auto &d : diffusion_systems)
+      for (const auto *v : {&d.lengths, &d.centre, &d.left, &d.right, &d.multiplier, &d.upper, &d.diagonal})
+        bytes += bytes_of(*v);
+    return bytes;
   }
 
   unsigned long long MonodomainSolver::cell_steps() const

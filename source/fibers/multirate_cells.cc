@@ -1,4 +1,5 @@
 #include <myocem/base/input_error.h>
+#include <myocem/base/memory_bytes.h>
 #include <myocem/fibers/multirate_cells.h>
 
 #include <algorithm>
@@ -46,6 +47,20 @@ namespace myocem::fibers
       if (scale[s] < 1e-8 * unit_scale[m.state_units[s]] || scale[s] < 1e-12)
         scale[s] = std::max(unit_scale[m.state_units[s]], 1e-12);
     return scale;
+  }
+
+  std::size_t MultirateCells::memory_consumption() const
+  {
+    std::size_t bytes = sizeof(*this) + integrator.memory_consumption() + fine_integrator.memory_consumption() +
+                        work.memory_consumption();
+    for (const auto *v : {&coarse_step, &owed, &vm_stepped, &proposal, &moved})
+      bytes += bytes_of(*v);
+    bytes += bytes_of(stimulated) + bytes_of(fine_parts) + bytes_of(weights.absolute);
+    for (const auto *a : {&step_sizes, &errors, &worst_errors, &remaining, &trial, &last_accepted, &retried})
+      bytes += sizeof(double) * a->size();
+    for (const auto *v : {&selected, &released, &due, &order, &gathered_nodes})
+      bytes += bytes_of(*v);
+    return bytes + bytes_of(runs);
   }
 
   MultirateCells::MultirateCells(const cell::CellModel &m, const Parameters &p, const std::size_t largest)

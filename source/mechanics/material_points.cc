@@ -4,6 +4,7 @@
 #include <deal.II/base/mpi.h>
 #include <deal.II/matrix_free/fe_point_evaluation.h>
 
+#include <algorithm>
 #include <sstream>
 
 namespace myocem::mechanics
@@ -30,6 +31,19 @@ namespace myocem::mechanics
             }
         throw RunError(message.str() + "; fibers and mesh must cover the same muscle");
       }
+    // Who evaluates which point: every rank answers with its own number.
+    const double        rank = Utilities::MPI::this_mpi_process(solver.get_triangulation().get_communicator());
+    std::size_t         evaluated_here = 0;
+    std::vector<double> evaluated_by, buffer;
+    cache.evaluate_and_process<double>(evaluated_by, buffer,
+                                       [&](const ArrayView<double> &values, const auto &cell_data) {
+                                         evaluated_here = cell_data.reference_point_values.size();
+                                         for (auto &v : values)
+                                           v = rank;
+                                       });
+    const std::size_t own = std::count(evaluated_by.begin(), evaluated_by.end(), rank);
+    n_for_others          = evaluated_here - own;
+    n_elsewhere           = n_points - own;
   }
 
   std::vector<MaterialPoints::Kinematics> MaterialPoints::evaluate() const

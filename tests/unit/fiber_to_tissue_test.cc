@@ -47,7 +47,7 @@ TEST(FiberToTissue, ConstantFieldIsReproducedEverywhere)
   const auto                  points = cell_centres(48, 8, 8); // 384 cells of which none contains a fiber node at its centre
   const coupling::FiberToTissue op(all, points);
   std::vector<double>         out;
-  op.apply(std::vector<double>(op.n_nodes(), 0.7), out);
+  op.apply_to_all_nodes(std::vector<double>(op.n_nodes(), 0.7), out);
   ASSERT_EQ(out.size(), points.size());
   for (const double v : out)
     EXPECT_NEAR(v, 0.7, 1e-14);
@@ -60,7 +60,7 @@ TEST(FiberToTissue, ValuesOnAFiberAreItsOwn)
   const std::vector<dealii::Point<3>> points{{3.05, 1.5, 1.5}, {7.0, 1.5, 1.5}};
   const coupling::FiberToTissue       op(all, points);
   std::vector<double>                 out;
-  op.apply(node_field(all, [](std::size_t f, double s) { return f == 3 ? s : -1.0; }), out);
+  op.apply_to_all_nodes(node_field(all, [](std::size_t f, double s) { return f == 3 ? s : -1.0; }), out);
   EXPECT_NEAR(out[0], 3.05, 1e-6);
   EXPECT_NEAR(out[1], 7.0, 1e-6);
 }
@@ -71,7 +71,7 @@ TEST(FiberToTissue, CentreOfFourFibersIsTheirMean)
   const std::vector<dealii::Point<3>> points{{5.0, 1.0, 1.0}};
   const coupling::FiberToTissue       op(all, points);
   std::vector<double>                 out;
-  op.apply(node_field(all, [](std::size_t f, double) { return double(f); }), out);
+  op.apply_to_all_nodes(node_field(all, [](std::size_t f, double) { return double(f); }), out);
   EXPECT_NEAR(out[0], 1.5, 1e-12); // (0 + 1 + 2 + 3) / 4
 }
 
@@ -86,12 +86,12 @@ TEST(FiberToTissue, IndependentOfTheMesh)
   fine.push_back(probe);
   const auto field = node_field(all, [](std::size_t f, double s) { return std::sin(s) + 0.1 * f; });
   std::vector<double> a, b;
-  coupling::FiberToTissue(all, coarse).apply(field, a);
-  coupling::FiberToTissue(all, fine).apply(field, b);
+  coupling::FiberToTissue(all, coarse).apply_to_all_nodes(field, a);
+  coupling::FiberToTissue(all, fine).apply_to_all_nodes(field, b);
   EXPECT_DOUBLE_EQ(a.back(), b.back());
   const auto ones = std::vector<double>(all.size() * all[0].nodes.size(), 1.0);
   std::vector<double> c;
-  coupling::FiberToTissue(all, fine).apply(ones, c);
+  coupling::FiberToTissue(all, fine).apply_to_all_nodes(ones, c);
   for (const double v : c)
     EXPECT_GT(v, 0.999);
 }
@@ -110,7 +110,7 @@ TEST(FiberToTissue, SeriesFibersContributeWhereTheyLie)
   std::vector<double>                 values, out;
   for (const auto &f : all)
     values.insert(values.end(), f.nodes.size(), f.compartment == 0 ? 1.0 : 0.0);
-  op.apply(values, out);
+  op.apply_to_all_nodes(values, out);
   EXPECT_NEAR(out[0], 1.0, 1e-12);
   EXPECT_NEAR(out[1], 0.0, 1e-12);
 }

@@ -70,6 +70,12 @@ namespace myocem::cell
     /// Copies the states and inputs of cell @p from to cell @p to.
     void move_cell(std::size_t from, std::size_t to);
 
+    /// Bytes of the states and inputs (for the memory count of a run).
+    std::size_t memory_consumption() const
+    {
+      return sizeof(*this) + sizeof(double) * (y_data.size() + input_data.size());
+    }
+
   private:
     std::size_t  n;
     std::size_t  room;

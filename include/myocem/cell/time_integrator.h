@@ -88,6 +88,15 @@ namespace myocem::cell
                          const ErrorWeights &weights, double *error,
                          double shortest_rejected = std::numeric_limits<double>::infinity());
 
+    /// Bytes of the scratch arrays (sized once for the largest batch).
+    std::size_t memory_consumption() const
+    {
+      std::size_t n = 0;
+      for (const AlignedArray *a : {&k1, &k2, &jacobian, &block, &y_stage, &dt_cells, &dt_update})
+        n += a->size();
+      return sizeof(*this) + sizeof(double) * n;
+    }
+
   private:
     const CellModel &model;
     Scheme           scheme;

@@ -1,7 +1,9 @@
 #ifndef MYOCEM_COUPLING_COUPLED_MUSCLE_H
 #define MYOCEM_COUPLING_COUPLED_MUSCLE_H
 
+#include <myocem/coupling/fiber_ownership.h>
 #include <myocem/coupling/fiber_to_tissue.h>
+#include <myocem/coupling/node_exchange.h>
 #include <myocem/fibers/fiber_parameters.h>
 #include <myocem/io/vtu_writer.h>
 #include <myocem/mechanics/material_points.h>
@@ -49,9 +51,14 @@ namespace myocem::coupling
    * attachment rates during step 1. The coupling residual of a step is max
    * |actual - predicted increment of lambda_f| over the nodes.
    *
-   * Fibers are distributed as whole fibers over the ranks, the 3D mesh by
-   * p4est; the gamma of all nodes is summed over the ranks (each node has
-   * one owner, so the sum is exact and independent of the rank count).
+   * Fibers are distributed as whole fibers over the ranks, by default each
+   * to the rank whose 3D subdomain holds its middle node; the 3D mesh by
+   * p4est. A rank's quadrature points get gamma from the few fiber nodes
+   * near them (FiberToTissue), sent point-to-point by the ranks that own
+   * those nodes (NodeExchange); the kinematics go the other way through
+   * RemotePointEvaluation. No rank holds a field over all fiber nodes, and
+   * the arithmetic of every node and point does not depend on the rank
+   * count.
    */
   class CoupledMuscle
   {
@@ -75,6 +82,7 @@ namespace myocem::coupling
       /// solutions extrapolated linearly in time (u and p), which is closer
       /// when gamma changes smoothly: fewer Newton iterations.
       bool extrapolate_body = false;
+      FiberDistribution fiber_distribution = FiberDistribution::subdomain;
     };
 
     CoupledMuscle(mechanics::QuasiStaticSolver &solver, const std::vector<fibers::Fiber> &all_fibers,
@@ -159,6 +167,19 @@ namespace myocem::coupling
     double      cell_steps() const;
     std::size_t n_fiber_nodes() const { return total_nodes; }
 
+    /// The largest rank's bytes of fiber data (cells, 1D systems, fiber
+    /// kinematics) and fiber-tissue transfer data (the homogenization, the
+    /// node and point fields, the exchange pattern and buffers), counted
+    /// from the arrays it holds. Collective.
+    double max_rank_fiber_bytes() const;
+    /// The largest rank's bytes sent to other ranks per mechanics step in
+    /// the transfers: gamma, its sensitivity and the increment (3 numbers
+    /// per node) and the kinematics (12 numbers per fiber node evaluated
+    /// for another rank), payload only. Collective.
+    double max_rank_exchange_bytes_per_step() const;
+    /// The largest number of fibers on one rank. Collective.
+    std::size_t max_rank_fibers() const;
+
   private:
     struct LocalFiber
     {
@@ -195,8 +216,12 @@ namespace myocem::coupling
     std::vector<LocalFiber>                        local;
     std::unique_ptr<mechanics::MaterialPoints>     points;
     std::unique_ptr<FiberToTissue>                 homogenization;
+    std::unique_ptr<NodeExchange>                  exchange;
     std::size_t                                    total_nodes = 0;
-    std::vector<double> node_gamma, node_slope, node_increment, q_gamma, q_slope, q_increment, q_lambda, scratch;
+    /// This rank's nodes (in the order of its material points), and the
+    /// nodes its quadrature points need (FiberToTissue::needed_nodes()).
+    std::vector<double> node_gamma, node_slope, node_increment, needed_gamma, needed_slope, needed_increment;
+    std::vector<double> q_gamma, q_slope, q_increment, q_lambda, scratch;
     /// Stretch perturbation of the sensitivity of gamma.
     static constexpr double perturbation = 1e-6;
     double                                         last_residual = 0;

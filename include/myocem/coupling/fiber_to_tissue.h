@@ -29,7 +29,11 @@ namespace myocem::coupling
    * fibers, outside it extends the outermost fibers' values.
    *
    * Built once from the reference geometry; apply() is a sparse product.
-   * Node values are indexed globally: fiber after fiber, in the order given.
+   * Nodes are numbered globally, fiber after fiber in the order given; a
+   * rank's points need only the few nodes of the fibers near them
+   * (needed_nodes()), and apply() takes the values of those alone, so that
+   * no rank holds a field over all nodes of the muscle (NodeExchange brings
+   * them from their owners).
    */
   class FiberToTissue
   {
@@ -37,16 +41,24 @@ namespace myocem::coupling
     FiberToTissue(const std::vector<fibers::Fiber> &fibers, const std::vector<dealii::Point<3>> &points,
                   unsigned n_nearest = 4, double eps_cm = 1e-4);
 
-    /// Values at the points from values at all fiber nodes (global order).
-    void apply(const std::vector<double> &node_values, std::vector<double> &point_values) const;
+    /// Values at the points from the values at the needed nodes, in the
+    /// order of needed_nodes().
+    void apply(const std::vector<double> &needed_values, std::vector<double> &point_values) const;
+    /// The same from values at all fiber nodes (global order): for tests
+    /// and small problems.
+    void apply_to_all_nodes(const std::vector<double> &node_values, std::vector<double> &point_values) const;
 
-    std::size_t n_nodes() const { return total_nodes; }
-    std::size_t n_points() const { return row_start.size() - 1; }
+    /// The global numbers of the nodes that the points interpolate from, ascending.
+    const std::vector<std::size_t> &needed_nodes() const { return nodes; }
+    std::size_t                     n_nodes() const { return total_nodes; }
+    std::size_t                     n_points() const { return row_start.size() - 1; }
+    std::size_t                     memory_consumption() const;
 
   private:
     std::vector<std::size_t> row_start;
-    std::vector<std::size_t> columns;
+    std::vector<std::size_t> columns; ///< positions in nodes
     std::vector<double>      weights;
+    std::vector<std::size_t> nodes;
     std::size_t              total_nodes = 0;
   };
   /// a0(X): the unit tangent of the fiber segment nearest to X in the

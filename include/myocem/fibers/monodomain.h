@@ -122,6 +122,8 @@ namespace myocem::fibers
     /// Cell steps taken so far, summed over the nodes (a node's fine,
     /// coarse and redone steps each count one): the 0D work.
     unsigned long long cell_steps() const;
+    /// Bytes of this solver's fibers, cells, 1D systems and scratch.
+    std::size_t memory_consumption() const;
 
     /// Where a fiber's states stopped being finite.
     struct Failure

@@ -82,6 +82,9 @@ namespace myocem::fibers
     /// @p largest_fiber nodes.
     MultirateCells(const cell::CellModel &model, const Parameters &p, std::size_t largest_fiber);
 
+    /// Bytes of the per-node control data and the scratch.
+    std::size_t memory_consumption() const;
+
     /// Adds the next fiber: its node count and the nodes under the stimulus.
     void add_fiber(std::size_t n_nodes, const std::vector<unsigned> &stimulated);
 

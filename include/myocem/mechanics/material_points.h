@@ -36,12 +36,18 @@ namespace myocem::mechanics
     std::vector<Kinematics> evaluate() const;
 
     std::size_t size() const { return n_points; }
+    /// Points of other ranks whose kinematics this rank evaluates, and this
+    /// rank's points evaluated elsewhere (each evaluate() sends 12 numbers
+    /// per point: u and Grad u).
+    std::size_t n_evaluated_for_others() const { return n_for_others; }
+    std::size_t n_evaluated_elsewhere() const { return n_elsewhere; }
 
   private:
     const QuasiStaticSolver                    &solver;
     dealii::MappingQ1<3>                        mapping;
     dealii::Utilities::MPI::RemotePointEvaluation<3> cache;
     std::size_t                                 n_points;
+    std::size_t                                 n_for_others = 0, n_elsewhere = 0;
   };
 
   /// The fiber stretch lambda_f = |F a0| for the referential direction a0 (unit).

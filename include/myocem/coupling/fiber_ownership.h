@@ -1,0 +1,33 @@
+#ifndef MYOCEM_COUPLING_FIBER_OWNERSHIP_H
+#define MYOCEM_COUPLING_FIBER_OWNERSHIP_H
+
+#include <myocem/fibers/fiber_parameters.h>
+
+#include <deal.II/distributed/tria.h>
+
+#include <mpi.h>
+
+#include <vector>
+
+namespace myocem::coupling
+{
+  /// How the fibers are dealt out over the ranks.
+  enum class FiberDistribution
+  {
+    /// Contiguous blocks of the global fiber numbering, wherever they lie.
+    blocks,
+    /// Each fiber to the rank that owns the 3D cell holding its middle node
+    /// (the lowest such rank for a node on a subdomain face): its
+    /// kinematics and its gamma then mostly stay on that rank.
+    subdomain
+  };
+
+  /// The owning rank of each fiber by FiberDistribution::subdomain; a fiber
+  /// whose middle node no rank holds keeps its block owner (the material
+  /// points then report it outside the body). Collective.
+  std::vector<unsigned> fiber_owners_by_subdomain(const std::vector<fibers::Fiber>                      &all,
+                                                  const dealii::parallel::distributed::Triangulation<3> &mesh,
+                                                  MPI_Comm                                               comm);
+} // namespace myocem::coupling
+
+#endif

@@ -1,0 +1,74 @@
+#include <myocem/coupling/fiber_ownership.h>
+
+#include <deal.II/base/geometry_info.h>
+#include <deal.II/base/mpi.h>
+#include <deal.II/boost_adaptors/bounding_box.h>
+#include <deal.II/boost_adaptors/point.h>
+#include <deal.II/fe/mapping_q1.h>
+#include <deal.II/grid/grid_tools_cache.h>
+
+#include <boost/geometry/index/rtree.hpp>
+
+#include <limits>
+
+namespace myocem::coupling
+{
+  namespace
+  {
+    /// Finds points in the locally owned cells of a mesh (reference configuration).
+    class OwnedCellLocator
+    {
+    public:
+      explicit OwnedCellLocator(const dealii::parallel::distributed::Triangulation<3> &mesh)
+        : cache(mesh, mapping)
+      {}
+
+      bool contains(const dealii::Point<3> &p) const
+      {
+        namespace bgi = boost::geometry::index;
+        const auto &tree = cache.get_locally_owned_cell_bounding_boxes_rtree();
+        for (auto it = tree.qbegin(bgi::intersects(p)); it != tree.qend(); ++it)
+          {
+            const auto &cell = it->second;
+            try
+              {
+                const auto unit = mapping.transform_real_to_unit_cell(cell, p);
+                if (dealii::GeometryInfo<3>::is_inside_unit_cell(unit, 1e-10))
+                  return true;
+              }
+            catch (const typename dealii::Mapping<3>::ExcTransformationFailed &)
+              {
+              }
+          }
+        return false;
+      }
+
+    private:
+      dealii::MappingQ1<3>    mapping;
+      dealii::GridTools::Cache<3> cache;
+    };
+  } // namespace
+
+  std::vector<unsigned> fiber_owners_by_subdomain(const std::vector<fibers::Fiber>                      &all,
+                                                  const dealii::parallel::distributed::Triangulation<3> &mesh,
+                                                  const MPI_Comm                                         comm)
+  {
+    const unsigned         rank = dealii::Utilities::MPI::this_mpi_process(comm);
+    const unsigned         none = std::numeric_limits<unsigned>::max();
+    const OwnedCellLocator locator(mesh);
+    std::vector<unsigned>  claim(all.size(), none);
+    for (std::size_t f = 0; f < all.size(); ++f)
+      {
+        const auto &x = all[f].nodes[all[f].nodes.size() / 2];
+        if (locator.contains(dealii::Point<3>(x[0], x[1], x[2])))
+          claim[f] = rank;
+      }
+    // One number per fiber, once at setup.
+    MPI_Allreduce(MPI_IN_PLACE, claim.data(), int(claim.size()), MPI_UNSIGNED, MPI_MIN, comm);
+    const auto blocks = fibers::fiber_owners_in_blocks(all.size(), dealii::Utilities::MPI::n_mpi_processes(comm));
+    for (std::size_t f = 0; f < all.size(); ++f)
+      if (claim[f] == none)
+        claim[f] = blocks[f];
+    return claim;
+  }
+} // namespace myocem::coupling
