@@ -25,8 +25,21 @@ if(EXISTS ${REFERENCE}.numdiff)
   string(STRIP "${text}" text)
   separate_arguments(options UNIX_COMMAND "${text}")
 endif()
+# The per-rank costs (max_rank_*) depend on the rank count and on the
+# layout of every class that holds fiber data; tests/scaling checks them.
+# Both files are compared without them.
+foreach(name reference output)
+  if(name STREQUAL reference)
+    file(STRINGS ${REFERENCE}.summary.json lines)
+  else()
+    file(STRINGS ${OUTPUT}/summary.json lines)
+  endif()
+  list(FILTER lines EXCLUDE REGEX "\"max_rank_")
+  string(REPLACE ";" "\n" text "${lines}")
+  file(WRITE ${OUTPUT}/compared_${name}.json "${text}\n")
+endforeach()
 execute_process(COMMAND ${NUMDIFF} -q -s " \t\n,:[]{}" ${options}
-                        ${REFERENCE}.summary.json ${OUTPUT}/summary.json
+                        ${OUTPUT}/compared_reference.json ${OUTPUT}/compared_output.json
                 RESULT_VARIABLE status)
 if(NOT status EQUAL 0)
   execute_process(COMMAND ${NUMDIFF} -s " \t\n,:[]{}" ${options}

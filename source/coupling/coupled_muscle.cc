@@ -95,9 +95,12 @@ namespace myocem::coupling
         return local_first.at(first) + (node - first);
       },
       comm);
-    node_gamma.assign(reference.size(), 0.0);
-    node_slope.assign(reference.size(), 0.0);
-    node_increment.assign(reference.size(), 0.0);
+    for (auto *v : {&node_gamma, &node_slope, &node_increment})
+      v->assign(reference.size(), 0.0);
+    for (auto *v : {&needed_gamma, &needed_slope, &needed_increment})
+      v->assign(exchange->n_needed(), 0.0);
+    for (auto *v : {&q_gamma, &q_slope, &q_increment})
+      v->assign(homogenization->n_points(), 0.0);
   }
 
   void CoupledMuscle::initialize()

@@ -46,8 +46,14 @@ namespace myocem::coupling
           peer.positions.push_back(local_index(g));
         targets.push_back(std::move(peer));
       }
+    // Sized for the three fields of the coupling, so that the memory count
+    // holds from the start.
     send_buffers.resize(targets.size());
+    for (std::size_t t = 0; t < targets.size(); ++t)
+      send_buffers[t].reserve(3 * targets[t].positions.size());
     receive_buffers.resize(sources.size());
+    for (std::size_t s = 0; s < sources.size(); ++s)
+      receive_buffers[s].reserve(3 * sources[s].positions.size());
   }
 
   void NodeExchange::exchange(std::initializer_list<const std::vector<double> *> local,

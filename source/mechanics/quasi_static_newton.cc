@@ -67,6 +67,7 @@ namespace myocem::mechanics
   void QuasiStaticSolver::solve_linear(TrilinosWrappers::MPI::Vector &x, const TrilinosWrappers::MPI::Vector &b)
   {
     const auto timing = scope(timer, "solve");
+    ++linear_solves;
     if (parameters.linear_solver == LinearSolver::direct)
       {
         direct->solve(x, b);

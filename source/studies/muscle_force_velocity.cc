@@ -166,6 +166,7 @@ namespace myocem::studies
     for (std::size_t i = 0; i < fractions.size(); ++i)
       if (fractions[i] < 0)
         lengthening = std::isnan(lengthening) ? forces[i] : std::max(lengthening, forces[i]);
+    const ParallelCosts costs = parallel_costs(prepared);
     if (!context.is_root())
       return;
     io::TimeseriesWriter csv(context.output->file("force_velocity.csv"),
@@ -192,5 +193,6 @@ namespace myocem::studies
     out.add("max_lengthening_force_ratio", lengthening);
     out.add("velocity_fractions", fractions);
     out.add("force_ratios", forces);
+    add_parallel_summary(out, costs);
   }
 } // namespace myocem::studies

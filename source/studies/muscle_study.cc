@@ -478,6 +478,7 @@ namespace myocem::studies
         out.add("end_time_ms", r.end_time);
         out.add("newton_iterations_per_step", double(r.newton_iterations) / std::max(1u, r.steps));
         out.add("step_halvings", double(r.step_halvings));
+        add_parallel_summary(out, r.parallel);
         fiber_parameters.add_motor_unit_summary(out);
         if (laplace_fibers)
           {
@@ -523,6 +524,31 @@ namespace myocem::studies
     // last good state of a time course that failed; null: the prestretch
     // failed, and the passive stress is null too).
     out.add("end_time_ms", reached);
+    // The costs of the last stretch run.
+    add_parallel_summary(out, results.back().parallel);
+  }
+
+  MuscleStudy::ParallelCosts MuscleStudy::parallel_costs(const Prepared &p)
+  {
+    ParallelCosts c;
+    c.max_rank_fiber_bytes             = p.muscle->max_rank_fiber_bytes();
+    c.max_rank_exchange_bytes_per_step = p.muscle->max_rank_exchange_bytes_per_step();
+    c.max_rank_fibers                  = p.muscle->max_rank_fibers();
+    c.n_dofs                           = p.solver->n_dofs();
+    const unsigned solves              = p.solver->n_linear_solves();
+    c.linear_iterations_per_solve      = solves > 0 ? double(p.solver->n_linear_iterations()) / solves : 0.0;
+    return c;
+  }
+
+  void MuscleStudy::add_parallel_summary(io::SummaryWriter &out, const ParallelCosts &c)
+  {
+    out.add("dofs_3d", double(c.n_dofs));
+    out.add("linear_iterations_per_solve", c.linear_iterations_per_solve);
+    // These depend on the rank count by definition: the regression tests
+    // compare them only where a reference of their own rank count has them.
+    out.add("max_rank_fibers", double(c.max_rank_fibers));
+    out.add("max_rank_fiber_bytes", c.max_rank_fiber_bytes);
+    out.add("max_rank_exchange_bytes_per_step", c.max_rank_exchange_bytes_per_step);
   }
 
   MYOCEM_REGISTER_STUDY(MuscleStudy, "muscle",

@@ -41,6 +41,7 @@ namespace myocem::studies
     result.passive       = prepared.passive;
     result.end_time      = 0;
     result.end_area      = solver.cross_section();
+    result.parallel      = parallel_costs(prepared); // again at the end, with the solver's iterations
 
     const std::vector<std::string> columns{"time_ms", "nominal_stress_N_per_cm2", "end_displacement_cm",
                                            "min_sarcomere_length_um", "max_sarcomere_length_um",
@@ -267,6 +268,7 @@ namespace myocem::studies
     result.velocity          = muscle.conduction_velocity();
     result.max_volume_change = solver.max_volume_change();
     result.step_halvings     = muscle.step_halvings();
+    result.parallel          = parallel_costs(prepared);
     const auto [cells_s, diffusion_s] = muscle.fiber_seconds();
     const double cell_steps           = muscle.cell_steps();
     if (context.log && write_output)

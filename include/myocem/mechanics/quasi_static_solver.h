@@ -198,6 +198,8 @@ namespace myocem::mechanics
     unsigned n_factorizations() const { return factorizations; }
     /// GMRES iterations so far (iterative linear solver).
     unsigned n_linear_iterations() const { return linear_iterations; }
+    /// Linear solves so far (one per Newton iteration).
+    unsigned n_linear_solves() const { return linear_solves; }
 
     /// The displacement-pressure state and the end-face condition, in
     /// memory (to branch a run). The next solve after a restore factorizes
@@ -299,7 +301,7 @@ namespace myocem::mechanics
     std::unique_ptr<SparseDirectSolver>             direct; ///< kept with its analysis of the pattern
     std::unique_ptr<BlockPreconditioner>            preconditioner;
     bool                                            factorized     = false;
-    unsigned                                        factorizations = 0, linear_iterations = 0;
+    unsigned                                        factorizations = 0, linear_iterations = 0, linear_solves = 0;
     dealii::TimerOutput                            *timer          = nullptr;
   };
 } // namespace myocem::mechanics

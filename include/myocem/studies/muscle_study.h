@@ -46,11 +46,25 @@ namespace myocem::studies
     void        run(const RunContext &context) override;
 
   private:
+    struct Prepared;
+    /// What a run costs each rank (doc/scaling.md): the largest rank's
+    /// bytes of fiber and transfer data and bytes sent per mechanics step,
+    /// and the mean Krylov iterations per linear solve (0: direct solver).
+    struct ParallelCosts
+    {
+      double max_rank_fiber_bytes = 0, max_rank_exchange_bytes_per_step = 0, linear_iterations_per_solve = 0;
+      std::size_t n_dofs = 0, max_rank_fibers = 0;
+    };
+    /// Collective.
+    static ParallelCosts parallel_costs(const Prepared &prepared);
+    static void          add_parallel_summary(io::SummaryWriter &out, const ParallelCosts &costs);
+
     struct Result
     {
       double passive = 0, peak = 0, peak_time = 0, integral = 0, min_ls = 0, max_ls = 0, velocity = 0;
       double max_residual = 0, max_volume_change = 0, end_time = 0, end_area = 0; // end_area: cm^2
       unsigned steps = 0, newton_iterations = 0, step_halvings = 0;
+      ParallelCosts parallel;
     };
     /// The time course of one stretch into @p result, which holds what was
     /// measured also when the run stops with an exception: the passive
