@@ -84,6 +84,11 @@ namespace myocem::studies
                       "false: `Geometry/Fiber direction`.");
     prm.declare_entry("Nearest fibers", "4", dealii::Patterns::Integer(1),
                       "Fibers whose gamma is interpolated (inverse squared distance) to each 3D point.");
+    prm.declare_entry("Fiber distribution", "subdomain", dealii::Patterns::Selection("subdomain|blocks"),
+                      "How the fibers are dealt out over the MPI ranks: subdomain, each fiber to the rank "
+                      "whose 3D subdomain holds its middle node (its kinematics and gamma then mostly stay "
+                      "on that rank); blocks, contiguous blocks of the fiber numbering wherever they lie. "
+                      "The results do not depend on it, nor on the rank count (doc/scaling.md).");
     prm.declare_entry("Negative active stress", "keep", dealii::Patterns::Selection("keep|zero"),
                       "keep: the tissue gets gamma of eq. 6 as computed, negative where B falls below "
                       "B(0,0) (fast shortening; near the end of filament overlap, where Phi'(l_S) (B - "
@@ -173,6 +178,8 @@ namespace myocem::studies
     max_step_halvings     = prm.get_integer("Maximum step halvings");
     clip_negative_gamma   = prm.get("Negative active stress") == "zero";
     extrapolate_body      = prm.get("Mechanics predictor") == "extrapolation";
+    fiber_distribution    = prm.get("Fiber distribution") == "blocks" ? coupling::FiberDistribution::blocks :
+                                                                         coupling::FiberDistribution::subdomain;
     checkpoint_interval   = prm.get_double("Checkpoint interval");
     // Laplace fibers: a0 comes from their potential (set in trace_laplace_fibers).
     direction_from_fibers = prm.get_bool("Fiber direction from fibers") && !laplace_fibers;
@@ -352,6 +359,7 @@ namespace myocem::studies
     cp.max_step_halvings = max_step_halvings;
     cp.clip_negative_gamma = clip_negative_gamma;
     cp.extrapolate_body    = extrapolate_body;
+    cp.fiber_distribution  = fiber_distribution;
     p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2,
                                                          *p.type_1, fiber_parameters, stimulus, cp, context.comm);
     p.muscle->set_timer(timer);

@@ -101,6 +101,7 @@ namespace myocem::studies
     double   max_increment = 0.05, dt_3d = 1, end_time = 200, velocity = 0, velocity_start = 0;
     double   output_interval = 0, calibration_frequency = 100, calibration_time = 400;
     bool     clip_negative_gamma = false, extrapolate_body = false;
+    coupling::FiberDistribution fiber_distribution = coupling::FiberDistribution::subdomain;
     bool     stop_at_zero_overlap = false, force_velocity = false, direction_from_fibers = true;
     double   activation_time = 300, velocity_window = 10, vmax_guess = 2;
     std::vector<double> velocity_fractions;
