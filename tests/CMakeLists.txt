@@ -149,6 +149,12 @@ foreach(ranks 1 2)
       ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/fibers-mpi-${ranks} ${ranks})
   set_tests_properties(checkpoint/fiber_restart.mpi-${ranks} PROPERTIES LABELS checkpoint PROCESSORS ${ranks} TIMEOUT 600)
 endforeach()
+# Weak scaling (prm/scaling/weak_N.prm on 1, 2, 4, 8 ranks): the per-rank
+# memory and communication stay bounded as the muscle grows.
+add_test(NAME scaling/weak_per_rank_costs
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scaling/weak_scaling_test.sh $<TARGET_FILE:myocem-bin>
+    ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scaling ${MPIEXEC_EXECUTABLE})
+set_tests_properties(scaling/weak_per_rank_costs PROPERTIES LABELS scaling PROCESSORS 2 TIMEOUT 600)
 # The same for the sequences (force-length, force-velocity), on one rank:
 # the per-rank files and the manifest are those tested above.
 add_test(NAME checkpoint/sequence_restart

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The weak-scaling family prm/scaling/weak_N.prm on N = 1, 2, 4, 8 ranks
+# (oversubscribed): the per-rank costs that summary.json reports must not
+# grow with the muscle. Every rank holds 16 fibers; its bytes of fiber and
+# transfer data stay within 25 % from 1 to 8 ranks; it sends nothing on one
+# rank, and from 4 to 8 ranks (every rank with its two neighbouring slabs, or
+# at most that many) the bytes sent per step stay within 25 %.
+#   weak_scaling_test.sh MYOCEM SOURCE_DIR WORK_DIR MPIEXEC
+set -euo pipefail
+myocem=$1 source_dir=$2 work=$3 mpiexec=$4
+rm -rf "$work" && mkdir -p "$work"
+for n in 1 2 4 8; do
+  "$mpiexec" --allow-run-as-root --oversubscribe -np $n "$myocem" "$source_dir/prm/scaling/weak_$n.prm" \
+    -o "$work/weak_$n" > "$work/weak_$n.log" 2>&1 || { cat "$work/weak_$n.log"; exit 1; }
+done
+python3 - "$work" <<'PY'
+import json, sys
+work = sys.argv[1]
+s = {n: json.load(open(f"{work}/weak_{n}/summary.json")) for n in (1, 2, 4, 8)}
+for n, v in s.items():
+    print(f"{n} ranks: {v['max_rank_fibers']:.0f} fibers, {v['max_rank_fiber_bytes']:.0f} B of fiber data, "
+          f"{v['max_rank_exchange_bytes_per_step']:.0f} B sent per step, {v['dofs_3d']:.0f} dofs")
+failed = []
+if any(v["max_rank_fibers"] != 16 for v in s.values()):
+    failed.append("a rank holds other than 16 fibers")
+b = [v["max_rank_fiber_bytes"] for v in s.values()]
+if max(b) > 1.25 * min(b):
+    failed.append("the fiber bytes per rank grow with the muscle")
+e = {n: v["max_rank_exchange_bytes_per_step"] for n, v in s.items()}
+if e[1] != 0:
+    failed.append("one rank sends bytes")
+if not (0 < e[2] <= e[4]) or max(e[4], e[8]) > 1.25 * min(e[4], e[8]):
+    failed.append("the bytes sent per step grow with the muscle")
+if failed:
+    sys.exit("weak_scaling_test: " + "; ".join(failed))
+PY
