@@ -10,8 +10,12 @@
 //   build/bin/mechanics_load_step_benchmark
 //   mpirun -np 2 build/bin/mechanics_load_step_benchmark
 //
-// Arguments: cells along x (24: 12.5 k dofs, 48: 88 k dofs; the y and z
-// counts are a sixth), linear solver (0 direct, 1 iterative).
+//  - PeakActivation: from the prestretched state to gamma = 1 at the centre.
+//
+// Arguments: cells along x (24: 12.5 k dofs, 48: 88 k dofs, 78: 339 k dofs;
+// the y and z counts are a sixth), linear solver (0 direct, 1 iterative).
+// The counter linear_iterations_per_solve is the GMRES iterations per
+// Newton iteration (0: direct).
 #include <myocem/mechanics/material.h>
 #include <myocem/mechanics/quasi_static_solver.h>
 
@@ -59,6 +63,8 @@ namespace
       state.counters[section + " s"] = seconds;
     state.counters["dofs"]           = solver.n_dofs();
     state.counters["factorizations"] = solver.n_factorizations();
+    state.counters["linear_iterations_per_solve"] =
+      solver.n_linear_solves() > 0 ? double(solver.n_linear_iterations()) / solver.n_linear_solves() : 0.0;
   }
 
   void BM_Prestretch(benchmark::State &state)
@@ -96,10 +102,45 @@ namespace
     state.counters["newton_iterations_per_step"] = double(iterations) / steps;
     report(timer, state, solver);
   }
+  /// Peak activation: from the prestretched state, gamma rising to 1 at the
+  /// centre and falling linearly to 0 at the ends (a uniform gamma keeps the
+  /// homogeneous state in equilibrium: no Newton step), reached in load
+  /// steps of 0.25. The centre shortens against the stretched ends; the
+  /// anisotropic terms are then at their stiffest.
+  void BM_PeakActivation(benchmark::State &state)
+  {
+    const TransverselyIsotropicMuscle material;
+    for (auto _ : state)
+      {
+        state.PauseTiming();
+        QuasiStaticSolver solver(material, cuboid(state));
+        solver.solve_stretch(1.2);
+        dealii::TimerOutput timer(MPI_COMM_WORLD, std::cout, dealii::TimerOutput::never,
+                                  dealii::TimerOutput::wall_times);
+        solver.set_timer(&timer);
+        const unsigned passive_solves = solver.n_linear_solves(), passive_iterations = solver.n_linear_iterations();
+        state.ResumeTiming();
+        unsigned iterations = 0;
+        for (const double gamma : {0.25, 0.5, 0.75, 1.0})
+          {
+            solver.set_active_stress(
+              [gamma](const dealii::Point<3> &x) { return gamma * (1 - std::fabs(x[0] - 6.0) / 6.0); });
+            iterations += solver.solve_stretch(1.2);
+          }
+        state.counters["newton_iterations"] = iterations;
+        report(timer, state, solver);
+        const unsigned solves = solver.n_linear_solves() - passive_solves;
+        state.counters["linear_iterations_per_solve"] =
+          solves > 0 ? double(solver.n_linear_iterations() - passive_iterations) / solves : 0.0;
+      }
+  }
 } // namespace
 
 BENCHMARK(BM_Prestretch)->Args({24, 0})->Args({24, 1})->Args({48, 1})->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(BM_TwitchStep)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Iterations(20)->Unit(benchmark::kMillisecond);
+// 24: 12.5 k dofs, 48: 88 k, 78: 339 k.
+BENCHMARK(BM_PeakActivation)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({78, 0})->Args({78, 1})
+  ->Iterations(1)->Unit(benchmark::kSecond);
 
 int main(int argc, char **argv)
 {

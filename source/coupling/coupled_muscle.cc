@@ -634,6 +634,8 @@ namespace myocem::coupling
     std::vector<double> vm, gamma, length, fiber_number, motor_unit, values;
     for (const auto &lf : local)
       {
+        if (lf.group->global[lf.index] % std::max(1u, parameters.fiber_output_stride) != 0)
+          continue;
         const auto &s1d = *lf.group->solver;
         s1d.outputs(lf.index, t, values);
         const std::size_t ld = s1d.cells(lf.index).ld();

@@ -7,7 +7,11 @@
 #include <deal.II/fe/mapping_q1.h>
 #include <deal.II/grid/grid_tools_cache.h>
 
+#include <deal.II/numerics/rtree.h>
+
 #include <boost/geometry/index/rtree.hpp>
+
+#include <memory>
 
 #include <limits>
 
@@ -48,6 +52,23 @@ namespace myocem::coupling
       dealii::GridTools::Cache<3> cache;
     };
   } // namespace
+
+  std::function<double(const dealii::Triangulation<3>::cell_iterator &)>
+  fiber_node_work(const std::vector<fibers::Fiber> &all, const double work_per_node)
+  {
+    std::vector<dealii::Point<3>> nodes;
+    for (const auto &f : all)
+      for (const auto &x : f.nodes)
+        nodes.emplace_back(x[0], x[1], x[2]);
+    const auto tree = std::make_shared<decltype(dealii::pack_rtree(nodes))>(dealii::pack_rtree(nodes));
+    return [tree, work_per_node](const dealii::Triangulation<3>::cell_iterator &cell) {
+      namespace bgi = boost::geometry::index;
+      std::size_t n = 0;
+      for (auto it = tree->qbegin(bgi::intersects(cell->bounding_box())); it != tree->qend(); ++it)
+        n += cell->point_inside(*it);
+      return work_per_node * double(n);
+    };
+  }
 
   std::vector<unsigned> fiber_owners_by_subdomain(const std::vector<fibers::Fiber>                      &all,
                                                   const dealii::parallel::distributed::Triangulation<3> &mesh,

@@ -52,13 +52,8 @@ namespace myocem::mechanics
       }
     else
       {
-        std::vector<std::vector<bool>> modes;
-        std::vector<bool>              mask{true, true, true, false};
-        DoFTools::extract_constant_modes(dof_handler, ComponentMask(mask), modes);
-        for (auto &mode : modes) // the owned u dofs come first among the owned dofs
-          mode.resize(owned_u.n_elements());
-        preconditioner = std::make_unique<BlockPreconditioner>(tangent_uu, modes, owned_u, owned_p, n_u,
-                                                               lumped_pressure_mass, comm);
+        preconditioner = std::make_unique<BlockPreconditioner>(tangent, tangent_uu, rigid_body_modes, owned, owned_u,
+                                                               owned_p, n_u, lumped_pressure_mass, comm);
       }
     factorized = true;
     ++factorizations;

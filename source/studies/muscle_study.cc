@@ -89,6 +89,14 @@ namespace myocem::studies
                       "whose 3D subdomain holds its middle node (its kinematics and gamma then mostly stay "
                       "on that rank); blocks, contiguous blocks of the fiber numbering wherever they lie. "
                       "The results do not depend on it, nor on the rank count (doc/scaling.md).");
+    prm.declare_entry("Fiber output stride", "1", dealii::Patterns::Integer(1),
+                      "fibers.pvd holds every n-th fiber of the muscle (by its number), n this value: the "
+                      "output of a large muscle. 1: all fibers.");
+    prm.declare_entry("Partition work of a fiber node", "0.03", dealii::Patterns::Double(0),
+                      "The work of a fiber node (its cell model and cable over a mechanics step) against "
+                      "that of a 3D cell, for the p4est partition of the mesh: each cell weighs 1 plus this "
+                      "times the fiber nodes inside it, so that the 3D and the fiber work balance together "
+                      "(0.03: the measured costs of doc/scaling.md). 0: every cell weighs the same.");
     prm.declare_entry("Negative active stress", "keep", dealii::Patterns::Selection("keep|zero"),
                       "keep: the tissue gets gamma of eq. 6 as computed, negative where B falls below "
                       "B(0,0) (fast shortening; near the end of filament overlap, where Phi'(l_S) (B - "
@@ -178,6 +186,8 @@ namespace myocem::studies
     max_step_halvings     = prm.get_integer("Maximum step halvings");
     clip_negative_gamma   = prm.get("Negative active stress") == "zero";
     extrapolate_body      = prm.get("Mechanics predictor") == "extrapolation";
+    node_partition_work   = prm.get_double("Partition work of a fiber node");
+    fiber_output_stride   = prm.get_integer("Fiber output stride");
     fiber_distribution    = prm.get("Fiber distribution") == "blocks" ? coupling::FiberDistribution::blocks :
                                                                          coupling::FiberDistribution::subdomain;
     checkpoint_interval   = prm.get_double("Checkpoint interval");
@@ -337,6 +347,8 @@ namespace myocem::studies
     const auto fibers = fiber_parameters.make_fibers();
     if (direction_from_fibers)
       g.fiber_direction = coupling::nearest_fiber_direction(fibers);
+    if (node_partition_work > 0 && dealii::Utilities::MPI::n_mpi_processes(context.comm) > 1)
+      g.extra_cell_work = coupling::fiber_node_work(fibers, node_partition_work);
     p.solver = std::make_unique<mechanics::QuasiStaticSolver>(*material, g, context.comm);
     p.L0     = p.solver->specimen_length();
     const int steps = std::max(1, int(std::ceil(std::fabs(stretch - 1) / max_increment - 1e-9)));
@@ -360,6 +372,7 @@ namespace myocem::studies
     cp.clip_negative_gamma = clip_negative_gamma;
     cp.extrapolate_body    = extrapolate_body;
     cp.fiber_distribution  = fiber_distribution;
+    cp.fiber_output_stride = fiber_output_stride;
     p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2,
                                                          *p.type_1, fiber_parameters, stimulus, cp, context.comm);
     p.muscle->set_timer(timer);

@@ -1,7 +1,11 @@
 // The homogenization of fiber values onto 3D points: a partition of unity,
 // exact on the fibers, independent of the point set (the 3D mesh).
+#include <myocem/coupling/fiber_ownership.h>
 #include <myocem/coupling/fiber_to_tissue.h>
 #include <myocem/fibers/fiber_set.h>
+
+#include <deal.II/distributed/tria.h>
+#include <deal.II/grid/grid_generator.h>
 
 #include <gtest/gtest.h>
 
@@ -130,4 +134,25 @@ TEST(FiberToTissue, FiberDirectionIsTheNearestFibersTangent)
   EXPECT_NEAR(d1[0], 1.0, 1e-12);
   EXPECT_NEAR(d2[0], std::sqrt(0.5), 1e-12);
   EXPECT_NEAR(d2[1], std::sqrt(0.5), 1e-12);
+}
+
+TEST(FiberOwnership, NodeWorkCountsTheFiberNodesOfACell)
+{
+  // Four cells along x of 1 cm; a fiber along the axis with nodes every
+  // 0.25 cm from 0.125 to 3.875 cm (16 nodes, 4 in each cell), and a short
+  // one in the last cell only (3 nodes).
+  dealii::parallel::distributed::Triangulation<3> mesh(MPI_COMM_WORLD);
+  dealii::GridGenerator::subdivided_hyper_rectangle(mesh, {4, 1, 1}, dealii::Point<3>(0, 0, 0),
+                                                    dealii::Point<3>(4, 1, 1));
+  std::vector<fibers::Fiber> all(2);
+  for (int i = 0; i < 16; ++i)
+    all[0].nodes.push_back({0.125 + 0.25 * i, 0.5, 0.5});
+  for (int i = 0; i < 3; ++i)
+    all[1].nodes.push_back({3.2 + 0.2 * i, 0.3, 0.6});
+  const auto work = coupling::fiber_node_work(all, 0.5);
+  for (const auto &cell : mesh.active_cell_iterators())
+    EXPECT_DOUBLE_EQ(work(cell), 0.5 * (cell->center()[0] > 3 ? 7 : 4));
+  // On one rank every fiber's middle node is in this rank's cells.
+  const auto owner = coupling::fiber_owners_by_subdomain(all, mesh, MPI_COMM_WORLD);
+  EXPECT_EQ(owner, std::vector<unsigned>({0, 0}));
 }

@@ -83,6 +83,9 @@ namespace myocem::coupling
       /// when gamma changes smoothly: fewer Newton iterations.
       bool extrapolate_body = false;
       FiberDistribution fiber_distribution = FiberDistribution::subdomain;
+      /// fiber_output() writes the fibers whose global number is a multiple
+      /// of this (1: all of them): the output of a large muscle.
+      unsigned fiber_output_stride = 1;
     };
 
     CoupledMuscle(mechanics::QuasiStaticSolver &solver, const std::vector<fibers::Fiber> &all_fibers,
@@ -142,7 +145,8 @@ namespace myocem::coupling
     /// times; NaN if none fired. Collective.
     double conduction_velocity() const;
 
-    /// The fibers of this rank on the deformed body with Vm, gamma, l_S.
+    /// The fibers of this rank on the deformed body with Vm, gamma, l_S
+    /// (every Parameters::fiber_output_stride-th fiber of the muscle).
     io::PolylineData fiber_output(double t) const;
 
     /// An observer of the fibers inside the 3D steps (the EMG): step() calls

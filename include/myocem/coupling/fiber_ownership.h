@@ -7,6 +7,7 @@
 
 #include <mpi.h>
 
+#include <functional>
 #include <vector>
 
 namespace myocem::coupling
@@ -28,6 +29,13 @@ namespace myocem::coupling
   std::vector<unsigned> fiber_owners_by_subdomain(const std::vector<fibers::Fiber>                      &all,
                                                   const dealii::parallel::distributed::Triangulation<3> &mesh,
                                                   MPI_Comm                                               comm);
+  /// The extra work of a 3D cell for the partition (QuasiStaticSolver::
+  /// Parameters::extra_cell_work): @p work_per_node times the number of
+  /// fiber nodes inside it, a node's cell model and cable step against the
+  /// cell's 3D work per mechanics step. Holds the nodes of all fibers until
+  /// the solver has partitioned its mesh.
+  std::function<double(const dealii::Triangulation<3>::cell_iterator &)>
+  fiber_node_work(const std::vector<fibers::Fiber> &all, double work_per_node);
 } // namespace myocem::coupling
 
 #endif

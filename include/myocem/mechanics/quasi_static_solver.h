@@ -90,6 +90,10 @@ namespace myocem::mechanics
       unsigned    cells_x = 4, cells_y = 2, cells_z = 2;
       unsigned    global_refinements = 0; ///< of a mesh file
       unsigned    start_face = 0, end_face = 1, symmetry_face_y = 2, symmetry_face_z = 4; ///< boundary ids
+      /// Extra work of a cell for the p4est partition, in units of a cell's
+      /// own 3D work (e.g. the fiber nodes it holds); empty: every cell
+      /// weighs the same.
+      std::function<double(const dealii::Triangulation<3>::cell_iterator &)> extra_cell_work;
       /// a0(X), normalized by the solver; constant (1, 0, 0) if empty.
       std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)> fiber_direction;
       /// a0 per hexahedron of the mesh file (its `$ElementData`); if set, it
@@ -256,6 +260,7 @@ namespace myocem::mechanics
     /// Assembles the residual (always) and the tangent.
     void   assemble(bool with_matrix);
     void   assemble_pressure_mass();
+    void   set_rigid_body_modes();
     double residual_norm() const { return residual.l2_norm(); }
     void   factorize();
     void   solve_linear(dealii::TrilinosWrappers::MPI::Vector &x, const dealii::TrilinosWrappers::MPI::Vector &b);
@@ -282,6 +287,8 @@ namespace myocem::mechanics
     dealii::TrilinosWrappers::SparseMatrix          tangent, tangent_uu;
     dealii::TrilinosWrappers::MPI::Vector           solution, ghosted, residual, unconstrained_residual;
     std::vector<double>                             lumped_pressure_mass; ///< owned p dofs, scaled 1/μ
+    /// The 6 rigid-body motions at the owned u dofs: AMG's near null space.
+    std::vector<std::vector<double>>                rigid_body_modes;
     std::vector<std::pair<dealii::types::global_dof_index, double>> axial_dofs; ///< owned u_x dofs, reference x
     std::vector<dealii::Point<3>>                   q_points;
     std::vector<dealii::Tensor<1, 3>>               q_fiber_direction;

@@ -102,6 +102,8 @@ namespace myocem::studies
     double   output_interval = 0, calibration_frequency = 100, calibration_time = 400;
     bool     clip_negative_gamma = false, extrapolate_body = false;
     coupling::FiberDistribution fiber_distribution = coupling::FiberDistribution::subdomain;
+    double                      node_partition_work = 0.03; ///< per fiber node, against a 3D cell
+    unsigned                    fiber_output_stride = 1;
     bool     stop_at_zero_overlap = false, force_velocity = false, direction_from_fibers = true;
     double   activation_time = 300, velocity_window = 10, vmax_guess = 2;
     std::vector<double> velocity_fractions;
