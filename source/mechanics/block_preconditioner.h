@@ -12,7 +12,6 @@
 #include <Epetra_MultiVector.h>
 #include <Teuchos_ParameterList.hpp>
 
-#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -55,10 +54,8 @@ namespace myocem::mechanics
       TrilinosWrappers::PreconditionAMG::AdditionalData data;
       data.elliptic              = true;
       data.higher_order_elements = true;
-      data.smoother_sweeps       = std::getenv("MYOCEM_AMG_SWEEPS") ? std::atoi(std::getenv("MYOCEM_AMG_SWEEPS")) : 2;
-      data.aggregation_threshold = std::getenv("MYOCEM_AMG_THRESHOLD") ? std::atof(std::getenv("MYOCEM_AMG_THRESHOLD")) : 0.02;
-      if (std::getenv("MYOCEM_AMG_WCYCLE"))
-        data.w_cycle = true;
+      data.smoother_sweeps       = 2;
+      data.aggregation_threshold = 0.02;
       Teuchos::ParameterList              list;
       std::unique_ptr<Epetra_MultiVector> unused;
       data.set_parameters(list, unused, K);
@@ -72,19 +69,8 @@ namespace myocem::mechanics
       list.set("null space: type", "pre-computed");
       list.set("null space: dimension", modes->NumVectors());
       list.set("null space: vectors", modes->Values());
-      if (!std::getenv("MYOCEM_TRANSLATIONS_ONLY"))
-        amg.initialize(K, list);
-      else
-        {
-          list.set("null space: dimension", 3);
-          amg.initialize(K, list);
-        }
-      if (const char *s = std::getenv("MYOCEM_SCHUR_SIGN"))
-        schur_sign = std::atof(s);
-      triangular = !std::getenv("MYOCEM_BLOCK_DIAGONAL");
+      amg.initialize(K, list);
     }
-    double schur_sign = -1;
-    bool triangular = true;
 
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
     {
@@ -92,15 +78,12 @@ namespace myocem::mechanics
       std::size_t k = 0;
       for (const auto i : owned_p)
         {
-          const double z = schur_sign * src(n_u + i) / scaled_mass[k++];
+          const double z = -src(n_u + i) / scaled_mass[k++];
           dst(n_u + i)           = z;
           pressure_only(n_u + i) = z;
         }
       pressure_only.compress(VectorOperation::insert);
-      if (triangular)
-        tangent.vmult(coupling, pressure_only); // B^T z_p in the u rows
-      else
-        coupling = 0;
+      tangent.vmult(coupling, pressure_only); // B^T z_p in the u rows
       for (const auto i : owned_u)
         src_u(i) = src(i) - coupling(i);
       src_u.compress(VectorOperation::insert);

@@ -125,8 +125,10 @@ namespace myocem::mechanics
                       "(doc/performance.md).");
     prm.declare_entry("Maximum Newton iterations", "30", Patterns::Integer(1), "Per load step.");
     prm.declare_entry("Linear solver", "direct", Patterns::Selection("direct|iterative"),
-                      "direct: sparse LU (Amesos), best up to some 10^5 dofs; iterative: GMRES with AMG on the "
-                      "displacement block and the pressure mass matrix scaled by 1/mu.");
+                      "direct: sparse LU (Amesos), best up to some 10^5 dofs; iterative: GMRES with a block "
+                      "upper-triangular preconditioner, an AMG V-cycle (rigid-body modes as near null space) "
+                      "on the displacement block and the pressure mass matrix over mu for the Schur "
+                      "complement (iteration counts in doc/scaling.md).");
     prm.declare_entry("Direct solver package", "Amesos_Mumps", Patterns::Selection("Amesos_Mumps|Amesos_Klu"),
                       "Amesos_Mumps: distributed multifrontal LU (3x faster than KLU here on one rank); "
                       "Amesos_Klu: serial LU on rank 0.");

@@ -58,9 +58,10 @@ namespace myocem::mechanics
    * backtracking line search on |R|, and either
    *  - a sparse direct solve (Amesos: KLU, or MUMPS in parallel), the
    *    factorization kept while it still reduces |R| tenfold per iteration;
-   *  - or GMRES with a block-diagonal preconditioner: AMG on the displacement
-   *    block and the lumped pressure mass matrix scaled by 1/μ (the Schur
-   *    complement of an incompressible solid is spectrally close to −M_p/μ).
+   *  - or GMRES with a block upper-triangular preconditioner: AMG on the
+   *    displacement block (the rigid-body modes as near null space) and the
+   *    lumped pressure mass matrix scaled by 1/μ for the Schur complement (of
+   *    an incompressible solid spectrally close to −M_p/μ).
    * The pressure block of the tangent is zero, so step-44's condensation and
    * CG do not apply.
    *
