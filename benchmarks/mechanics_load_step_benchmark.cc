@@ -136,7 +136,8 @@ namespace
   }
 } // namespace
 
-BENCHMARK(BM_Prestretch)->Args({24, 0})->Args({24, 1})->Args({48, 1})->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_Prestretch)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({78, 0})->Args({78, 1})
+  ->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(BM_TwitchStep)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Iterations(20)->Unit(benchmark::kMillisecond);
 // 24: 12.5 k dofs, 48: 88 k, 78: 339 k.
 BENCHMARK(BM_PeakActivation)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({78, 0})->Args({78, 1})
