@@ -189,7 +189,13 @@ namespace myocem::mechanics
               *log << "  (" << it << " Newton iterations)" << std::endl;
             return it;
           }
-        if (!factorized || !reuse || reduction > parameters.refactorization_threshold)
+        // The iterative solver renews the tangent and its preconditioner at
+        // every iteration: each modified-Newton iteration would cost a whole
+        // GMRES solve, for an AMG setup saved that costs a tenth of one (at
+        // peak activation, 12.5 k dofs: 47 Newton iterations and 43 s with
+        // reuse, 23 and 27 s without; doc/scaling.md).
+        const bool renew = parameters.linear_solver == LinearSolver::iterative;
+        if (!factorized || !reuse || renew || reduction > parameters.refactorization_threshold)
           {
             assemble(true);
             factorize();
