@@ -13,7 +13,9 @@
 
 #include <memory>
 
+#include <algorithm>
 #include <limits>
+#include <numeric>
 
 namespace myocem::coupling
 {
@@ -86,10 +88,29 @@ namespace myocem::coupling
       }
     // One number per fiber, once at setup.
     MPI_Allreduce(MPI_IN_PLACE, claim.data(), int(claim.size()), MPI_UNSIGNED, MPI_MIN, comm);
-    const auto blocks = fibers::fiber_owners_in_blocks(all.size(), dealii::Utilities::MPI::n_mpi_processes(comm));
+    const unsigned n_ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
+    const auto     blocks  = fibers::fiber_owners_in_blocks(all.size(), n_ranks);
     for (std::size_t f = 0; f < all.size(); ++f)
       if (claim[f] == none)
         claim[f] = blocks[f];
-    return claim;
+    // Balanced: the fibers in the order of their claims (each rank's in
+    // their global order), dealt out in blocks of equal node counts. Where
+    // the subdomains hold equal shares every fiber stays with its claim; a
+    // rank whose subdomain holds more passes its last fibers on to the next.
+    std::vector<std::size_t> order(all.size());
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return claim[a] < claim[b]; });
+    double total = 0;
+    for (const auto &f : all)
+      total += f.nodes.size();
+    std::vector<unsigned> owner(all.size());
+    double                before = 0;
+    for (const auto f : order)
+      {
+        const double middle = before + 0.5 * all[f].nodes.size();
+        owner[f]            = std::min(n_ranks - 1, unsigned(middle / std::max(total, 1.0) * n_ranks));
+        before += all[f].nodes.size();
+      }
+    return owner;
   }
 } // namespace myocem::coupling

@@ -87,7 +87,8 @@ namespace myocem::studies
     prm.declare_entry("Fiber distribution", "subdomain", dealii::Patterns::Selection("subdomain|blocks"),
                       "How the fibers are dealt out over the MPI ranks: subdomain, each fiber to the rank "
                       "whose 3D subdomain holds its middle node (its kinematics and gamma then mostly stay "
-                      "on that rank); blocks, contiguous blocks of the fiber numbering wherever they lie. "
+                      "on that rank), balanced to equal node counts per rank; blocks, contiguous blocks of "
+                      "the fiber numbering wherever they lie. "
                       "The results do not depend on it, nor on the rank count (doc/scaling.md).");
     prm.declare_entry("Fiber output stride", "1", dealii::Patterns::Integer(1),
                       "fibers.pvd holds every n-th fiber of the muscle (by its number), n this value: the "

@@ -18,8 +18,11 @@ namespace myocem::coupling
     /// Contiguous blocks of the global fiber numbering, wherever they lie.
     blocks,
     /// Each fiber to the rank that owns the 3D cell holding its middle node
-    /// (the lowest such rank for a node on a subdomain face): its
-    /// kinematics and its gamma then mostly stay on that rank.
+    /// (the lowest such rank for a node on a subdomain face), balanced: in
+    /// the order of these claims the fibers are dealt out in blocks of
+    /// equal node counts, so a rank whose subdomain holds more than its
+    /// share passes its last fibers on to the next rank. Its kinematics and
+    /// its gamma then mostly stay on that rank.
     subdomain
   };
 
