@@ -12,7 +12,7 @@
 //
 //  - PeakActivation: from the prestretched state to gamma = 1 at the centre.
 //
-// Arguments: cells along x (24: 12.5 k dofs, 48: 88 k dofs, 78: 339 k dofs;
+// Arguments: cells along x (24: 12.5 k dofs, 48: 88 k dofs, 78: 359 k dofs;
 // the y and z counts are a sixth), linear solver (0 direct, 1 iterative).
 // The counter linear_iterations_per_solve is the GMRES iterations per
 // Newton iteration (0: direct).
@@ -139,7 +139,7 @@ namespace
 BENCHMARK(BM_Prestretch)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({78, 0})->Args({78, 1})
   ->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(BM_TwitchStep)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Iterations(20)->Unit(benchmark::kMillisecond);
-// 24: 12.5 k dofs, 48: 88 k, 78: 339 k.
+// 24: 12.5 k dofs, 48: 88 k, 78: 359 k.
 BENCHMARK(BM_PeakActivation)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({78, 0})->Args({78, 1})
   ->Iterations(1)->Unit(benchmark::kSecond);
 

@@ -1,9 +1,9 @@
 #include <myocem/base/checkpoint.h>
 #include <myocem/base/input_error.h>
+#include <myocem/base/memory_bytes.h>
 #include <myocem/coupling/coupled_muscle.h>
 #include <myocem/coupling/fiber_ownership.h>
 #include <myocem/coupling/node_exchange.h>
-#include <myocem/base/memory_bytes.h>
 
 #include <deal.II/base/mpi.h>
 #include <deal.II/base/timer.h>

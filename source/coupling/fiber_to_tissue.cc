@@ -1,3 +1,4 @@
+#include <myocem/base/memory_bytes.h>
 #include <myocem/coupling/fiber_to_tissue.h>
 
 #include <algorithm>
@@ -119,8 +120,7 @@ namespace myocem::coupling
 
   std::size_t FiberToTissue::memory_consumption() const
   {
-    return sizeof(*this) + sizeof(std::size_t) * (row_start.capacity() + columns.capacity() + nodes.capacity()) +
-           sizeof(double) * weights.capacity();
+    return sizeof(*this) + bytes_of(row_start) + bytes_of(columns) + bytes_of(nodes) + bytes_of(weights);
   }
 
   void FiberToTissue::apply(const std::vector<double> &node_values, std::vector<double> &point_values) const

@@ -1,3 +1,4 @@
+#include <myocem/base/memory_bytes.h>
 #include <myocem/coupling/node_exchange.h>
 
 #include <deal.II/base/mpi.h>
@@ -50,10 +51,10 @@ namespace myocem::coupling
     // holds from the start.
     send_buffers.resize(targets.size());
     for (std::size_t t = 0; t < targets.size(); ++t)
-      send_buffers[t].reserve(3 * targets[t].positions.size());
+      send_buffers[t].resize(3 * targets[t].positions.size());
     receive_buffers.resize(sources.size());
     for (std::size_t s = 0; s < sources.size(); ++s)
-      receive_buffers[s].reserve(3 * sources[s].positions.size());
+      receive_buffers[s].resize(3 * sources[s].positions.size());
   }
 
   void NodeExchange::exchange(std::initializer_list<const std::vector<double> *> local,
@@ -74,10 +75,11 @@ namespace myocem::coupling
     for (std::size_t t = 0; t < targets.size(); ++t)
       {
         auto &buffer = send_buffers[t];
-        buffer.clear();
+        buffer.resize(n_fields * targets[t].positions.size());
+        std::size_t k = 0;
         for (const auto *field : local)
           for (const auto i : targets[t].positions)
-            buffer.push_back((*field)[i]);
+            buffer[k++] = (*field)[i];
         requests.emplace_back();
         MPI_Isend(buffer.data(), int(buffer.size()), MPI_DOUBLE, int(targets[t].rank), exchange_tag, comm,
                   &requests.back());
@@ -115,13 +117,11 @@ namespace myocem::coupling
 
   std::size_t NodeExchange::memory_consumption() const
   {
-    std::size_t bytes = sizeof(*this) + sizeof(std::size_t) * (self_local.capacity() + self_needed.capacity());
+    std::size_t bytes = sizeof(*this) + bytes_of(self_local) + bytes_of(self_needed) + bytes_of(send_buffers) +
+                        bytes_of(receive_buffers);
     for (const auto *peers : {&targets, &sources})
       for (const auto &p : *peers)
-        bytes += sizeof(Peer) + sizeof(std::size_t) * p.positions.capacity();
-    for (const auto *buffers : {&send_buffers, &receive_buffers})
-      for (const auto &b : *buffers)
-        bytes += sizeof(b) + sizeof(double) * b.capacity();
+        bytes += sizeof(Peer) + bytes_of(p.positions);
     return bytes;
   }
 } // namespace myocem::coupling

@@ -17,12 +17,14 @@ namespace myocem
     {};
   } // namespace internal
 
-  /// Bytes a vector holds: itself and its allocated elements, nested
-  /// vectors included (for the memory counts that runs report).
+  /// Bytes a vector holds: itself and its elements, nested vectors
+  /// included (for the memory counts that runs report). Counted by size,
+  /// not capacity, so that a run restarted from a checkpoint (whose
+  /// vectors are allocated anew) reports what the uninterrupted one does.
   template <typename T>
   std::size_t bytes_of(const std::vector<T> &v)
   {
-    std::size_t bytes = sizeof(v) + sizeof(T) * v.capacity();
+    std::size_t bytes = sizeof(v) + sizeof(T) * v.size();
     if constexpr (internal::IsVector<T>::value)
       for (const auto &e : v)
         bytes += bytes_of(e) - sizeof(e);
