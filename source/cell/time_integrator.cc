@@ -148,7 +148,7 @@ namespace myocem::cell
 
         case Scheme::semi_implicit:
           std::fill(dt_cells.data(), dt_cells.data() + n, dt);
-          rosenbrock(batch, t, dt_cells.data(), nullptr, nullptr, 0);
+          rosenbrock(batch.n_cells(), batch.ld(), batch.y(), batch.inputs(), t, dt_cells.data(), nullptr, nullptr, 0);
           break;
       }
   }
@@ -170,12 +170,6 @@ namespace myocem::cell
                      " stepped in a batch of " + std::to_string(batch.n_cells()));
     rosenbrock(count, batch.ld(), batch.y() + first, batch.inputs() + first, t, dt, &weights, error,
                shortest_rejected);
-  }
-
-  void TimeIntegrator::rosenbrock(CellBatch &batch, const double t, const double *dt, const ErrorWeights *weights,
-                                  double *error, const double rejecting_above)
-  {
-    rosenbrock(batch.n_cells(), batch.ld(), batch.y(), batch.inputs(), t, dt, weights, error, rejecting_above);
   }
 
   void TimeIntegrator::rosenbrock(const std::size_t n, const std::size_t stride, double *MYOCEM_RESTRICT y,

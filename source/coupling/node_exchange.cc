@@ -55,6 +55,7 @@ namespace myocem::coupling
     receive_buffers.resize(sources.size());
     for (std::size_t s = 0; s < sources.size(); ++s)
       receive_buffers[s].resize(3 * sources[s].positions.size());
+    pending.reserve(targets.size() + sources.size());
   }
 
   void NodeExchange::exchange(std::initializer_list<const std::vector<double> *> local,
@@ -63,14 +64,13 @@ namespace myocem::coupling
     const std::size_t n_fields = local.size();
     for (auto *out : needed)
       out->resize(n_needed_nodes);
-    std::vector<MPI_Request> requests;
-    requests.reserve(targets.size() + sources.size());
+    pending.clear();
     for (std::size_t s = 0; s < sources.size(); ++s)
       {
         receive_buffers[s].resize(n_fields * sources[s].positions.size());
-        requests.emplace_back();
+        pending.emplace_back();
         MPI_Irecv(receive_buffers[s].data(), int(receive_buffers[s].size()), MPI_DOUBLE, int(sources[s].rank),
-                  exchange_tag, comm, &requests.back());
+                  exchange_tag, comm, &pending.back());
       }
     for (std::size_t t = 0; t < targets.size(); ++t)
       {
@@ -80,9 +80,9 @@ namespace myocem::coupling
         for (const auto *field : local)
           for (const auto i : targets[t].positions)
             buffer[k++] = (*field)[i];
-        requests.emplace_back();
+        pending.emplace_back();
         MPI_Isend(buffer.data(), int(buffer.size()), MPI_DOUBLE, int(targets[t].rank), exchange_tag, comm,
-                  &requests.back());
+                  &pending.back());
       }
     {
       auto in = local.begin();
@@ -93,7 +93,7 @@ namespace myocem::coupling
           ++in;
         }
     }
-    MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
+    MPI_Waitall(int(pending.size()), pending.data(), MPI_STATUSES_IGNORE);
     for (std::size_t s = 0; s < sources.size(); ++s)
       {
         const auto       &p = sources[s].positions;

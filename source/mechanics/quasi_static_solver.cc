@@ -407,26 +407,42 @@ namespace myocem::mechanics
         sparsity_uu.compress();
         tangent_uu.reinit(sparsity_uu);
         assemble_pressure_mass();
-        set_rigid_body_modes();
       }
 
     // Reference x of the owned dofs of u_x (the predictor), the owned u_x
     // dofs of the end face, its area, and the quadrature points.
     // (From the Q2 element's support points: DoFTools' support-point map
-    // needs them for every component, and P1 has none.)
+    // needs them for every component, and P1 has none.) For the iterative
+    // solver, from the same points: the six rigid-body motions at the owned
+    // u dofs, AMG's near null space (3 translations and the rotations about
+    // the axes through the origin, omega x X).
     {
       const auto           &unit = fe.base_element(0).get_unit_support_points();
       const MappingQ1<3>    mapping;
       std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell());
       std::map<types::global_dof_index, double> x_of;
+      const bool with_modes = parameters.linear_solver == LinearSolver::iterative;
+      rigid_body_modes.assign(with_modes ? 6 : 0, std::vector<double>(owned_u.n_elements(), 0.0));
       for (const auto &cell : dof_handler.active_cell_iterators())
         if (cell->is_locally_owned())
           {
             cell->get_dof_indices(indices);
             for (unsigned i = 0; i < indices.size(); ++i)
-              if (fe.system_to_component_index(i).first == 0 && owned.is_element(indices[i]))
-                x_of[indices[i]] =
-                  mapping.transform_unit_to_real_cell(cell, unit[fe.system_to_base_index(i).second])[0];
+              {
+                const unsigned c = fe.system_to_component_index(i).first;
+                if (c >= 3 || !owned.is_element(indices[i]))
+                  continue;
+                const Point<3> X = mapping.transform_unit_to_real_cell(cell, unit[fe.system_to_base_index(i).second]);
+                if (c == 0)
+                  x_of[indices[i]] = X[0];
+                if (!with_modes)
+                  continue;
+                const auto k           = owned_u.index_within_set(indices[i]);
+                rigid_body_modes[c][k] = 1;
+                rigid_body_modes[3][k] = c == 1 ? -X[2] : c == 2 ? X[1] : 0.0; // about x: (e_x x X)_c
+                rigid_body_modes[4][k] = c == 0 ? X[2] : c == 2 ? -X[0] : 0.0; // about y
+                rigid_body_modes[5][k] = c == 0 ? -X[1] : c == 1 ? X[0] : 0.0; // about z
+              }
           }
       axial_dofs.assign(x_of.begin(), x_of.end());
     }
@@ -500,35 +516,6 @@ namespace myocem::mechanics
     solution.compress(VectorOperation::insert);
     make_constraints(0, false);
     update_ghosts();
-  }
-
-  void QuasiStaticSolver::set_rigid_body_modes()
-  {
-    // The six rigid-body motions at the support points of the owned u dofs
-    // (Q2 has them; the pressure element may not): 3 translations and the
-    // rotations about the axes through the origin, omega x X.
-    const auto                          &unit = fe.base_element(0).get_unit_support_points();
-    const MappingQ1<3>                   mapping;
-    std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell());
-    rigid_body_modes.assign(6, std::vector<double>(owned_u.n_elements(), 0.0));
-    for (const auto &cell : dof_handler.active_cell_iterators())
-      if (cell->is_locally_owned())
-        {
-          cell->get_dof_indices(indices);
-          for (unsigned i = 0; i < indices.size(); ++i)
-            {
-              const unsigned c = fe.system_to_component_index(i).first;
-              if (c >= 3 || !owned_u.is_element(indices[i]))
-                continue;
-              const Point<3> X = mapping.transform_unit_to_real_cell(cell, unit[fe.system_to_base_index(i).second]);
-              const auto     k = owned_u.index_within_set(indices[i]);
-              rigid_body_modes[c][k] = 1;
-              // omega = e_r: (e_r x X)_c
-              rigid_body_modes[3][k] = c == 1 ? -X[2] : c == 2 ? X[1] : 0.0; // about x
-              rigid_body_modes[4][k] = c == 0 ? X[2] : c == 2 ? -X[0] : 0.0; // about y
-              rigid_body_modes[5][k] = c == 0 ? -X[1] : c == 1 ? X[0] : 0.0; // about z
-            }
-        }
   }
 
   void QuasiStaticSolver::make_constraints(const double end_displacement, const bool free_end)

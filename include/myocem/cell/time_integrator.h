@@ -109,12 +109,10 @@ namespace myocem::cell
     std::size_t      ld;
     AlignedArray     k1, k2, jacobian, block, y_stage, dt_cells, dt_update;
 
-    /// ROS2 with a step per cell; the error estimate into @p error if not null.
+    /// ROS2 with a step per cell on @p n cells at @p y (state k of cell q at
+    /// y[k * stride + q]); the error estimate into @p error if not null.
     /// With @p error: the estimate weighted by @p weights, and a cell whose
     /// error exceeds 1 with a step longer than @p rejecting_above keeps its state.
-    void rosenbrock(CellBatch &batch, double t, const double *dt, const ErrorWeights *weights, double *error,
-                    double rejecting_above);
-    /// The same on @p n cells at @p y (state k of cell q at y[k * stride + q]).
     void rosenbrock(std::size_t n, std::size_t stride, double *y, const double *inputs, double t, const double *dt,
                     const ErrorWeights *weights, double *error, double rejecting_above);
 

@@ -56,6 +56,7 @@ namespace myocem::coupling
     std::vector<Peer>        targets, sources;
     std::vector<std::size_t> self_local, self_needed; ///< this rank's own nodes among the needed ones
     mutable std::vector<std::vector<double>> send_buffers, receive_buffers;
+    mutable std::vector<MPI_Request>         pending; ///< the requests of one exchange, sized once
   };
 } // namespace myocem::coupling
 

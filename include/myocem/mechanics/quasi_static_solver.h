@@ -261,7 +261,6 @@ namespace myocem::mechanics
     /// Assembles the residual (always) and the tangent.
     void   assemble(bool with_matrix);
     void   assemble_pressure_mass();
-    void   set_rigid_body_modes();
     double residual_norm() const { return residual.l2_norm(); }
     void   factorize();
     void   solve_linear(dealii::TrilinosWrappers::MPI::Vector &x, const dealii::TrilinosWrappers::MPI::Vector &b);
