@@ -115,6 +115,18 @@ else()
   message(WARNING "pvbatch or Xvfb not found: the ParaView test is left out (scripts/install-dependencies.sh installs them)")
 endif()
 
+# HDF5/XDMF output read back by ParaView's XDMF reader (pvpython, from
+# the paraview packages): the values of the VTU output, and after a restart.
+find_program(PVPYTHON pvpython)
+if(PVPYTHON)
+  add_test(NAME paraview/xdmf_output
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/paraview/xdmf_output_test.sh $<TARGET_FILE:myocem-bin>
+      ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/paraview-xdmf)
+  set_tests_properties(paraview/xdmf_output PROPERTIES LABELS paraview PROCESSORS 2 TIMEOUT 600)
+else()
+  message(WARNING "pvpython not found: the XDMF output test is left out (scripts/install-dependencies.sh installs it)")
+endif()
+
 # A real muscle from a surface: scripts/mesh-from-surface with Debian's gmsh
 # (installed by scripts/install-dependencies.sh), both MSH formats, simulated.
 find_program(GMSH gmsh)

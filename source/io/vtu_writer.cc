@@ -1,25 +1,64 @@
 #include <myocem/base/output_directory.h>
+#include <myocem/io/hdf5_writer.h>
 #include <myocem/io/vtu_writer.h>
 
 #include <deal.II/base/mpi.h>
 
 #include <cstdio>
 #include <sstream>
+#include <stdexcept>
 
 namespace myocem::io
 {
-  PolylineSeries::PolylineSeries(std::string dir, std::string n, MPI_Comm c)
+  SeriesFormat series_format(const std::string &name)
+  {
+    if (name == "vtu")
+      return SeriesFormat::vtu;
+    if (name == "hdf5")
+      return SeriesFormat::hdf5;
+    throw std::invalid_argument("unknown output format " + name);
+  }
+
+  PolylineSeries::PolylineSeries(std::string dir, std::string n, MPI_Comm c, const SeriesFormat f)
     : directory(std::move(dir))
     , name(std::move(n))
     , comm(c)
+    , format(f)
   {}
 
   void PolylineSeries::write(const double time_ms, const PolylineData &data)
   {
+    char stem[64];
+    std::snprintf(stem, sizeof(stem), "%s_%05zu", name.c_str(), steps.size());
+    if (format == SeriesFormat::hdf5)
+      write_hdf5(stem, time_ms, data);
+    else
+      write_vtu(stem, time_ms, data);
+  }
+
+  void PolylineSeries::write_hdf5(const char *stem, const double time_ms, const PolylineData &data)
+  {
+    // Each entry keeps the global sizes of its step ("FILE:NODES:CELLS"), so
+    // that the XDMF list can be rebuilt after a restart from a checkpoint.
+    const std::string  h5   = std::string(stem) + ".h5";
+    const Hdf5StepSize size = io::write_hdf5(data, directory + "/" + h5, comm);
+    steps.emplace_back(time_ms, h5 + ":" + std::to_string(size.nodes) + ":" + std::to_string(size.cells));
+    if (dealii::Utilities::MPI::this_mpi_process(comm) != 0)
+      return;
+    std::string grids;
+    for (const auto &[t, entry] : steps)
+      {
+        const std::size_t a = entry.find(':'), b = entry.rfind(':');
+        grids += xdmf_grid(data, entry.substr(0, a), t,
+                           {std::stoull(entry.substr(a + 1, b - a - 1)), std::stoull(entry.substr(b + 1))});
+      }
+    write_file_atomically(directory + "/" + name + ".xdmf", xdmf_file(grids));
+  }
+
+  void PolylineSeries::write_vtu(const char *stem, const double time_ms, const PolylineData &data)
+  {
     const unsigned    rank  = dealii::Utilities::MPI::this_mpi_process(comm);
     const unsigned    ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
-    char              stem[64];
-    std::snprintf(stem, sizeof(stem), "%s_%05zu", name.c_str(), steps.size());
     std::ostringstream vtu;
     vtu.precision(10);
     vtu << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" "

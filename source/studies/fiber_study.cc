@@ -128,6 +128,10 @@ namespace myocem::studies
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "1", dealii::Patterns::Double(0),
                       "Simulated time between outputs of fibers.pvd and rows of timeseries.csv, ms; 0: no VTU.");
+    prm.declare_entry("Output format", "vtu", dealii::Patterns::Selection("vtu|hdf5"),
+                      "vtu: a piece per rank and output (fibers.pvd); hdf5: one parallel HDF5 file per output "
+                      "that all ranks write together, listed in fibers.xdmf (ParaView: XDMF reader), for large "
+                      "runs. HDF5 stores the values in single precision.");
     prm.leave_subsection();
   }
 
@@ -151,6 +155,7 @@ namespace myocem::studies
     fiber_parameters.prepare_motor_units(end_time_ms, file);
     prm.enter_subsection("Output");
     output_interval_ms = prm.get_double("Output interval");
+    output_format      = io::series_format(prm.get("Output format"));
     prm.leave_subsection();
 
     const auto check = [&](bool ok, const std::string &entry, const std::string &what) {
@@ -339,7 +344,7 @@ namespace myocem::studies
     Outputs    out{fibers::make_fiber_groups(all, model, model_type_1, fiber_parameters, stimulus, rank, ranks),
                    {},
                    {"time_ms", "Vm_probe_1_mV", "Vm_probe_2_mV"},
-                   io::PolylineSeries(context.output->path(), "fibers", comm)};
+                   io::PolylineSeries(context.output->path(), "fibers", comm, output_format)};
     for (auto &g : out.groups)
       g.solver->set_stretch(diffusion_on_deformed ? stretch : 1.0);
     if (context.is_root() && !context.restart)

@@ -47,7 +47,8 @@ namespace myocem::studies
                                            "min_sarcomere_length_um", "max_sarcomere_length_um",
                                            "coupling_residual", "newton_iterations"};
     io::TimeseriesWriter csv;
-    io::PolylineSeries fibers_vtu(context.output->path(), "fibers", comm), body_vtu(context.output->path(), "body", comm);
+    io::PolylineSeries fibers_vtu(context.output->path(), "fibers", comm, output_format),
+      body_vtu(context.output->path(), "body", comm, output_format);
     // The fibers and the body at t; the regular outputs only with an output
     // interval, the last good state of a failed run always.
     const auto write_vtu = [&](const double t) {

@@ -22,16 +22,33 @@ namespace myocem::io
     unsigned vtk_cell_type = 4; ///< 4 polyline, 12 hexahedron
   };
 
+  /// How a series is stored: vtu, a piece per rank and step (NAME.pvd);
+  /// hdf5, one file per step that all ranks write together (NAME.xdmf).
+  enum class SeriesFormat
+  {
+    vtu,
+    hdf5
+  };
+
+  /// The format named @p name ("vtu" or "hdf5", a parameter's value).
+  SeriesFormat series_format(const std::string &name);
+
   /**
-   * A time series of VTU files: every rank writes its piece NAME_STEP.RANK.vtu,
-   * rank 0 the NAME_STEP.pvtu that joins them and NAME.pvd that lists all
-   * steps with their times (rewritten atomically after each step, so that an
-   * interrupted run leaves a readable series).
+   * A time series for ParaView, in one of two formats:
+   * - vtu: every rank writes its piece NAME_STEP.RANK.vtu, rank 0 the
+   *   NAME_STEP.pvtu that joins them and NAME.pvd that lists all steps with
+   *   their times;
+   * - hdf5: all ranks write NAME_STEP.h5 together (parallel HDF5, deal.II's
+   *   writer), rank 0 the NAME.xdmf that lists all steps: one file per step
+   *   whatever the rank count, for large runs.
+   * The list is rewritten atomically after each step, so that an interrupted
+   * run leaves a readable series.
    */
   class PolylineSeries
   {
   public:
-    PolylineSeries(std::string directory, std::string name, MPI_Comm comm);
+    PolylineSeries(std::string directory, std::string name, MPI_Comm comm,
+                   SeriesFormat format = SeriesFormat::vtu);
     void write(double time_ms, const PolylineData &data);
 
     /// The (time, file) entries of the .pvd, for a checkpoint; a restart
@@ -40,8 +57,12 @@ namespace myocem::io
     void restore_entries(const std::vector<std::pair<double, std::string>> &e) { steps = e; }
 
   private:
+    void write_vtu(const char *stem, double time_ms, const PolylineData &data);
+    void write_hdf5(const char *stem, double time_ms, const PolylineData &data);
+
     std::string                                    directory, name;
     MPI_Comm                                       comm;
+    SeriesFormat                                   format;
     std::vector<std::pair<double, std::string>>    steps;
   };
 } // namespace myocem::io

@@ -70,6 +70,7 @@ namespace myocem::studies
     cell::Stimulus                         stimulus;
     fibers::FiberParameters                fiber_parameters;
     double                                 stretch = 1, end_time_ms = 0, output_interval_ms = 0;
+    io::SeriesFormat                       output_format = io::SeriesFormat::vtu;
     double                                 checkpoint_interval_ms = 0;
     unsigned                               max_step_halvings = 3;
     bool                                   diffusion_on_deformed = true;

@@ -6,6 +6,7 @@
 #include <myocem/coupling/coupled_muscle.h>
 #include <myocem/emg/emg_recorder.h>
 #include <myocem/fibers/fiber_parameters.h>
+#include <myocem/io/vtu_writer.h>
 #include <myocem/mechanics/material.h>
 #include <myocem/mechanics/quasi_static_solver.h>
 #include <myocem/studies/study.h>
@@ -104,6 +105,7 @@ namespace myocem::studies
     coupling::FiberDistribution fiber_distribution = coupling::FiberDistribution::subdomain;
     double                      node_partition_work = 0.03; ///< per fiber node, against a 3D cell
     unsigned                    fiber_output_stride = 1;
+    io::SeriesFormat            output_format       = io::SeriesFormat::vtu;
     bool     stop_at_zero_overlap = false, force_velocity = false, direction_from_fibers = true;
     double   activation_time = 300, velocity_window = 10, vmax_guess = 2;
     std::vector<double> velocity_fractions;
