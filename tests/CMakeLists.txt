@@ -75,6 +75,15 @@ foreach(prm ${error_prms})
   set_tests_properties(input_error/${name} PROPERTIES LABELS input_error)
 endforeach()
 
+# A parallel run with ranks that would own no 3D cell is refused before it
+# hangs (6 cells on 8 ranks).
+add_test(NAME input_error/fewer_cells_than_ranks.mpi-8
+  COMMAND ${CMAKE_COMMAND}
+    -DMYOCEM=$<TARGET_FILE:myocem-bin> -DPRM=${CMAKE_CURRENT_SOURCE_DIR}/input_errors/parallel/fewer_cells_than_ranks.prm
+    -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/input_errors/fewer_cells_than_ranks -DRANKS=8 -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+    -P ${CMAKE_SOURCE_DIR}/cmake/run_input_error_test.cmake)
+set_tests_properties(input_error/fewer_cells_than_ranks.mpi-8 PROPERTIES LABELS input_error PROCESSORS 2 TIMEOUT 300)
+
 add_test(NAME user_model/import_cellml
   COMMAND ${CMAKE_COMMAND} -DMYOCEM=$<TARGET_FILE:myocem-bin> -DSOURCE=${CMAKE_SOURCE_DIR}
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/user_model -P ${CMAKE_SOURCE_DIR}/cmake/run_user_model_test.cmake)

@@ -208,7 +208,18 @@ namespace myocem
     io::SummaryWriter summary;
     RunContext        context{comm, &output, &file, log, &summary};
     context.restart = cl.restart;
-    study->run(context);
+    try
+      {
+        study->run(context);
+      }
+    catch (const InputError &)
+      {
+        // Input that only the run could judge (it is refused on every rank
+        // alike): no output is left of it, as of input refused before.
+        if (root && !cl.restart)
+          output.discard();
+        throw;
+      }
 
     int status = 0;
     if (root)

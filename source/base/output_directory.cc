@@ -43,6 +43,12 @@ namespace myocem
       throw InputError("Output directory '" + dir + "' cannot be created: " + ec.message());
   }
 
+  void OutputDirectory::discard() const
+  {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+
   void OutputDirectory::prepare_restart(const std::string &used_parameters) const
   {
     const std::string used = file("used_parameters.prm");

@@ -338,6 +338,16 @@ namespace myocem::mechanics
         connection.disconnect();
         parameters.extra_cell_work = nullptr; // and what it holds (the fiber nodes of the muscle)
       }
+    // A rank without a cell of the 3D mesh makes the solver's collective
+    // calls mismatch and the run hang (seen: 6 cells on 8 ranks), so it is
+    // refused here, on every rank alike.
+    const unsigned idle_ranks = Utilities::MPI::sum(triangulation.n_locally_owned_active_cells() == 0 ? 1u : 0u, comm);
+    if (idle_ranks > 0)
+      throw InputError("Geometry: the 3D mesh has " + std::to_string(triangulation.n_global_active_cells()) +
+                       " cells, and " + std::to_string(idle_ranks) + " of the " +
+                       std::to_string(Utilities::MPI::n_mpi_processes(comm)) +
+                       " MPI ranks would own none of them; run on fewer ranks, or give the mesh more cells "
+                       "('Cells' of a box, 'Cells along' of a fusiform muscle, a finer mesh file)");
     // Extent along x and the ids that the boundary conditions need.
     x_min = std::numeric_limits<double>::max();
     x_max = -x_min;

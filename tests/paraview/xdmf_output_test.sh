@@ -6,6 +6,7 @@
 #   xdmf_output_test.sh MYOCEM SOURCE_DIR WORK_DIR
 set -uo pipefail
 myocem=$1 source_dir=$2 work=$3 ranks=2
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 # mpirun in containers that run as root
 rm -rf "$work" && mkdir -p "$work"
 source "$source_dir/tests/checkpoint/helpers.sh"
 hdf5() { sed 's/^\(  set Output interval = .*\)$/\1\n  set Output format = hdf5/' "$1"; }

@@ -36,6 +36,13 @@ namespace myocem
     /// checkpoint; nothing is removed. Throws InputError otherwise.
     void prepare_restart(const std::string &used_parameters) const;
 
+    /// Removes the directory that prepare() made, with what the run wrote
+    /// into it: for input refused after the run began (e.g. a mesh with
+    /// fewer cells than MPI ranks), which leaves no half-written output.
+    /// The directory holds nothing else: prepare() refuses one that holds
+    /// files other than a run's. Call on one MPI rank only.
+    void discard() const;
+
   private:
     std::string dir;
   };
