@@ -148,11 +148,13 @@ namespace myocem::coupling
             lf.lambda[i]             = lambda;
             lf.x[i]                  = point(fiber.nodes[i]) + k.u;
           }
-        // The action potential travels on the deformed fiber.
+        // The action potential travels on the deformed fiber (unless the
+        // paper-compatibility switch keeps the reference lengths it started with).
         std::vector<double> h(lf.x.size() - 1);
         for (std::size_t e = 0; e < h.size(); ++e)
           h[e] = lf.x[e + 1].distance(lf.x[e]);
-        solver_1d.set_element_lengths(lf.index, h);
+        if (!parameters.diffusion_on_reference)
+          solver_1d.set_element_lengths(lf.index, h);
         // The deformed distance between the probes once both have fired.
         const auto &ta = solver_1d.activation_times(lf.index);
         if (lf.probe_distance < 0 && !std::isnan(ta[lf.probe_a]) && !std::isnan(ta[lf.probe_b]))

@@ -135,6 +135,15 @@ namespace myocem::studies
                       "Tetanus of the single-cell calibration of B(fs_max, 0), Hz.");
     prm.declare_entry("Calibration time", "400", dealii::Patterns::Double(0), "Its length, ms.");
     prm.leave_subsection();
+    prm.enter_subsection("Paper compatibility");
+    prm.declare_entry("Diffusion geometry", "deformed", dealii::Patterns::Selection("deformed|reference"),
+                      "Choices of the paper's own implementation (doc/paper_comparison.md), off by default. "
+                      "deformed: the action potential travels along the deformed fibers, as the model "
+                      "section states; reference: in reference coordinates, as on the undeformed fiber "
+                      "mesh. At lambda = 1.2 the spatial conduction velocity is then 1.2 times the resting "
+                      "one (the paper's 2.186 m/s is 1.2 x 1.82); with deformed diffusion it stays at the "
+                      "resting value. The velocity is reported in deformed length either way.");
+    prm.leave_subsection();
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "0", dealii::Patterns::Double(0),
                       "Simulated time between VTU outputs (body.pvd, fibers.pvd), ms; 0: none.");
@@ -209,6 +218,9 @@ namespace myocem::studies
     calibration_time      = prm.get_double("Calibration time");
     prm.leave_subsection();
     fiber_parameters.prepare_motor_units(end_time, file);
+    prm.enter_subsection("Paper compatibility");
+    diffusion_on_reference = prm.get("Diffusion geometry") == "reference";
+    prm.leave_subsection();
     prm.enter_subsection("Output");
     output_interval = prm.get_double("Output interval");
     output_format   = io::series_format(prm.get("Output format"));
@@ -379,6 +391,7 @@ namespace myocem::studies
     cp.extrapolate_body    = extrapolate_body;
     cp.fiber_distribution  = fiber_distribution;
     cp.fiber_output_stride = fiber_output_stride;
+    cp.diffusion_on_reference = diffusion_on_reference;
     p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2,
                                                          *p.type_1, fiber_parameters, stimulus, cp, context.comm);
     p.muscle->set_timer(timer);

@@ -86,6 +86,12 @@ namespace myocem::coupling
       /// fiber_output() writes the fibers whose global number is a multiple
       /// of this (1: all of them): the output of a large muscle.
       unsigned fiber_output_stride = 1;
+      /// true: the action potential travels in reference coordinates (the
+      /// fiber's undeformed element lengths), as a cable solved on the
+      /// undeformed fiber mesh would; false, the default: on the deformed
+      /// fiber, as the model section describes. The conduction velocity is
+      /// reported in deformed length either way.
+      bool diffusion_on_reference = false;
     };
 
     CoupledMuscle(mechanics::QuasiStaticSolver &solver, const std::vector<fibers::Fiber> &all_fibers,

@@ -106,6 +106,7 @@ namespace myocem::studies
     double                      node_partition_work = 0.03; ///< per fiber node, against a 3D cell
     unsigned                    fiber_output_stride = 1;
     io::SeriesFormat            output_format       = io::SeriesFormat::vtu;
+    bool                        diffusion_on_reference = false; ///< Paper compatibility/Diffusion geometry
     bool     stop_at_zero_overlap = false, force_velocity = false, direction_from_fibers = true;
     double   activation_time = 300, velocity_window = 10, vmax_guess = 2;
     std::vector<double> velocity_fractions;
