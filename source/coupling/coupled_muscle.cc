@@ -609,24 +609,32 @@ namespace myocem::coupling
     sample          = interval_ms > 0 ? std::move(f) : nullptr;
   }
 
+  std::vector<std::pair<std::size_t, std::vector<dealii::Point<3>>>> CoupledMuscle::local_fibers() const
+  {
+    std::vector<std::pair<std::size_t, std::vector<dealii::Point<3>>>> fibers;
+    for (const auto &lf : local)
+      {
+        fibers.emplace_back(lf.group->global[lf.index], std::vector<dealii::Point<3>>());
+        for (const auto &x : lf.group->solver->fiber(lf.index).nodes)
+          fibers.back().second.push_back(point(x));
+      }
+    return fibers;
+  }
+
   std::vector<double> CoupledMuscle::membrane_potentials() const
   {
-    std::vector<double> vm(total_nodes, 0.0);
+    std::vector<double> vm;
     for (const auto &lf : local)
       for (std::size_t i = 0; i < lf.x.size(); ++i)
-        vm[lf.global_first + i] = lf.group->solver->membrane_potential(lf.index, i);
-    MPI_Allreduce(MPI_IN_PLACE, vm.data(), int(vm.size()), MPI_DOUBLE, MPI_SUM, comm);
+        vm.push_back(lf.group->solver->membrane_potential(lf.index, i));
     return vm;
   }
 
-  std::vector<double> CoupledMuscle::deformed_positions() const
+  std::vector<dealii::Point<3>> CoupledMuscle::deformed_positions() const
   {
-    std::vector<double> x(3 * total_nodes, 0.0);
+    std::vector<dealii::Point<3>> x;
     for (const auto &lf : local)
-      for (std::size_t i = 0; i < lf.x.size(); ++i)
-        for (unsigned d = 0; d < 3; ++d)
-          x[3 * (lf.global_first + i) + d] = lf.x[i][d];
-    MPI_Allreduce(MPI_IN_PLACE, x.data(), int(x.size()), MPI_DOUBLE, MPI_SUM, comm);
+      x.insert(x.end(), lf.x.begin(), lf.x.end());
     return x;
   }
 

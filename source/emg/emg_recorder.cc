@@ -114,7 +114,74 @@ namespace myocem::emg
                "EMG/Skin output interval", "must be 0 or a whole multiple of `EMG/Output interval`");
   }
 
-  void EmgRecorder::start(const std::vector<std::vector<dealii::Point<3>>> &fibers, const double fiber_conductivity,
+  namespace
+  {
+    /// The sizes of every rank's part, for MPI_Allgatherv.
+    std::pair<std::vector<int>, std::vector<int>> gather_layout(const int local, const MPI_Comm comm)
+    {
+      const int        ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
+      std::vector<int> counts(ranks), displacements(ranks, 0);
+      MPI_Allgather(&local, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+      for (int r = 1; r < ranks; ++r)
+        displacements[r] = displacements[r - 1] + counts[r - 1];
+      return {counts, displacements};
+    }
+  } // namespace
+
+  void EmgRecorder::gather_bidomain_sources(const std::vector<SourceFiber> &fibers)
+  {
+    // Every rank's fibers in the order of their numbers: the same list of
+    // source points on every rank, whatever the distribution of the fibers.
+    std::vector<unsigned long> numbers, sizes;
+    std::vector<double>        coordinates;
+    for (const auto &f : fibers)
+      {
+        numbers.push_back(f.number);
+        sizes.push_back(f.nodes.size());
+        for (const auto &x : f.nodes)
+          coordinates.insert(coordinates.end(), {x[0], x[1], x[2]});
+      }
+    const auto [fiber_counts, fiber_displacements] = gather_layout(int(numbers.size()), comm);
+    const int                  n_fibers = fiber_displacements.back() + fiber_counts.back();
+    std::vector<unsigned long> all_numbers(n_fibers), all_sizes(n_fibers);
+    MPI_Allgatherv(numbers.data(), int(numbers.size()), MPI_UNSIGNED_LONG, all_numbers.data(), fiber_counts.data(),
+                   fiber_displacements.data(), MPI_UNSIGNED_LONG, comm);
+    MPI_Allgatherv(sizes.data(), int(sizes.size()), MPI_UNSIGNED_LONG, all_sizes.data(), fiber_counts.data(),
+                   fiber_displacements.data(), MPI_UNSIGNED_LONG, comm);
+    std::tie(vm_counts, vm_displacements) = gather_layout(int(coordinates.size() / 3), comm);
+    auto [xyz_counts, xyz_displacements]  = gather_layout(int(coordinates.size()), comm);
+    std::vector<double> all_coordinates(3 * std::size_t(vm_displacements.back() + vm_counts.back()));
+    MPI_Allgatherv(coordinates.data(), int(coordinates.size()), MPI_DOUBLE, all_coordinates.data(), xyz_counts.data(),
+                   xyz_displacements.data(), MPI_DOUBLE, comm);
+    // Where each gathered node goes in the order of the fiber numbers.
+    std::vector<std::size_t> by_number(n_fibers);
+    for (int f = 0; f < n_fibers; ++f)
+      by_number[f] = f;
+    std::sort(by_number.begin(), by_number.end(),
+              [&](const std::size_t a, const std::size_t b) { return all_numbers[a] < all_numbers[b]; });
+    std::vector<std::size_t> gathered_first(n_fibers + 1, 0), ordered_first(n_fibers, 0);
+    for (int f = 0; f < n_fibers; ++f)
+      gathered_first[f + 1] = gathered_first[f] + all_sizes[f];
+    std::size_t next = 0;
+    for (const std::size_t f : by_number)
+      {
+        ordered_first[f] = next;
+        next += all_sizes[f];
+      }
+    gathered_position.assign(gathered_first.back(), 0);
+    std::vector<dealii::Point<3>> points(gathered_first.back());
+    for (int f = 0; f < n_fibers; ++f)
+      for (std::size_t i = 0; i < all_sizes[f]; ++i)
+        {
+          const std::size_t k = gathered_first[f] + i, to = ordered_first[f] + i;
+          gathered_position[k] = to;
+          points[to]           = dealii::Point<3>(all_coordinates[3 * k], all_coordinates[3 * k + 1],
+                                                  all_coordinates[3 * k + 2]);
+        }
+    conductor->set_bidomain_sources(points);
+  }
+
+  void EmgRecorder::start(const std::vector<SourceFiber> &fibers, const double fiber_conductivity,
                           const std::string &dir, const MPI_Comm c, std::ostream *log)
   {
     comm      = c;
@@ -130,11 +197,12 @@ namespace myocem::emg
     double total_length = 0;
     for (const auto &f : fibers)
       {
-        nodes.insert(nodes.end(), f.begin(), f.end());
+        nodes.insert(nodes.end(), f.nodes.begin(), f.nodes.end());
         offsets.push_back(nodes.size());
-        for (std::size_t k = 0; k + 1 < f.size(); ++k)
-          total_length += f[k + 1].distance(f[k]);
+        for (std::size_t k = 0; k + 1 < f.nodes.size(); ++k)
+          total_length += f.nodes[k + 1].distance(f.nodes[k]);
       }
+    total_length = dealii::Utilities::MPI::sum(total_length, comm); // of all fibers of the muscle
     // Each fiber stands for the muscle's cross-section divided among the
     // fibers: the volume of the muscle per length of fiber.
     // Each fiber stands for a cross-section A_f: given, or the muscle's
@@ -143,7 +211,10 @@ namespace myocem::emg
     conductance       = cross_section > 0 ? sigma.intracellular_along * cross_section :
                                             bulk_sigma_volume / std::max(total_length, 1e-300);
     total_reference_length = total_length;
-    conductor->set_source_points(nodes);
+    if (source == SourceModel::line_sources)
+      conductor->set_line_sources(nodes);
+    else
+      gather_bidomain_sources(fibers);
     conductor->set_probe_points(layout.points(box, fat_cm));
     peak_to_peak_min.assign(layout.channel_names().size(), std::numeric_limits<double>::infinity());
     peak_to_peak_max.assign(layout.channel_names().size(), -std::numeric_limits<double>::infinity());
@@ -176,7 +247,7 @@ namespace myocem::emg
   }
 
   void EmgRecorder::record(const double t, const std::vector<double> &vm, const bool skin,
-                           const std::vector<double> *positions)
+                           const std::vector<dealii::Point<3>> *positions)
   {
     dealii::Timer timer;
     if (source == SourceModel::line_sources)
@@ -184,14 +255,13 @@ namespace myocem::emg
         if (positions)
           {
             // The tissue is incompressible: the volume each fiber stands for
-            // stays, spread over its current length.
-            moved_nodes.resize(nodes.size());
-            double length = 0;
-            for (std::size_t k = 0; k < nodes.size(); ++k)
-              moved_nodes[k] = dealii::Point<3>((*positions)[3 * k], (*positions)[3 * k + 1], (*positions)[3 * k + 2]);
+            // stays, spread over its current length (of all fibers).
+            const auto &moved_nodes = *positions;
+            double      length      = 0;
             for (std::size_t f = 0; f + 1 < offsets.size(); ++f)
               for (std::size_t k = offsets[f]; k + 1 < offsets[f + 1]; ++k)
                 length += moved_nodes[k + 1].distance(moved_nodes[k]);
+            length = dealii::Utilities::MPI::sum(length, comm);
             // A given cross-section shrinks as the fibers lengthen.
             const double g = cross_section > 0 ? conductance * total_reference_length / std::max(length, 1e-300) :
                                                  bulk_sigma_volume / std::max(length, 1e-300);
@@ -202,7 +272,15 @@ namespace myocem::emg
         conductor->solve_line_sources(current);
       }
     else
-      conductor->solve_bidomain(vm);
+      {
+        // Vm of every node of the muscle, in the order of the fiber numbers.
+        std::vector<double> gathered(gathered_position.size()), ordered(gathered_position.size());
+        MPI_Allgatherv(vm.data(), int(vm.size()), MPI_DOUBLE, gathered.data(), vm_counts.data(),
+                       vm_displacements.data(), MPI_DOUBLE, comm);
+        for (std::size_t k = 0; k < gathered.size(); ++k)
+          ordered[gathered_position[k]] = gathered[k];
+        conductor->solve_bidomain(ordered);
+      }
     const auto phi = conductor->probe_values();
     solve_seconds += timer.wall_time();
     ++solves;

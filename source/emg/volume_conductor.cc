@@ -289,11 +289,33 @@ namespace myocem::emg
     return found;
   }
 
-  void VolumeConductor::set_source_points(const std::vector<dealii::Point<3>> &points)
+  void VolumeConductor::set_line_sources(const std::vector<dealii::Point<3>> &points)
   {
-    sources = locate(points, "source point");
-    // For the bidomain source: the source point nearest to each of this
-    // rank's vertices (every source point is known on every rank).
+    // Each point to one cell only (a node on a face between cells adds its
+    // current once), found on whichever rank owns that cell.
+    line_sources = std::make_unique<dealii::Utilities::MPI::RemotePointEvaluation<3>>(1e-8, true);
+    line_sources->reinit(points, dofs.get_triangulation(), dealii::MappingQ1<3>());
+    std::size_t missing = points.size();
+    for (std::size_t i = 0; i < points.size() && missing == points.size(); ++i)
+      if (!line_sources->point_found(i))
+        missing = i;
+    // Every rank throws, so that none waits in a collective call.
+    const bool somewhere = dealii::Utilities::MPI::max(missing < points.size() ? 1 : 0, comm) > 0;
+    if (missing < points.size())
+      {
+        std::ostringstream message;
+        message << "source point " << missing << " of this rank at (" << points[missing]
+                << ") cm lies outside the volume conductor";
+        throw RunError(message.str());
+      }
+    if (somewhere)
+      throw RunError("a source point of another rank lies outside the volume conductor");
+  }
+
+  void VolumeConductor::set_bidomain_sources(const std::vector<dealii::Point<3>> &points)
+  {
+    // The source point nearest to each of this rank's vertices (every
+    // source point is known on every rank).
     nearest_source.clear();
     if (points.empty())
       return;
@@ -314,17 +336,28 @@ namespace myocem::emg
 
   void VolumeConductor::solve_line_sources(const std::vector<double> &current_uA)
   {
-    rhs                = 0;
-    const unsigned n   = fe.n_dofs_per_cell();
+    rhs              = 0;
+    const unsigned n = fe.n_dofs_per_cell();
     dealii::Vector<double>                       local(n);
     std::vector<dealii::types::global_dof_index> indices(n);
-    for (const auto &s : sources)
-      {
-        for (unsigned j = 0; j < n; ++j)
-          local[j] = current_uA[s.index] * fe.shape_value(j, s.reference);
-        s.cell->get_dof_indices(indices);
-        constraints.distribute_local_to_global(local, indices, rhs);
-      }
+    std::vector<double>                          buffer;
+    // On the owner of each cell: the currents of the points in it, from
+    // whichever rank's fibers they come.
+    const auto add_currents = [&](const dealii::ArrayView<const double>                               &currents,
+                                  const dealii::Utilities::MPI::RemotePointEvaluation<3>::CellData &cells) {
+      for (unsigned c = 0; c < cells.cells.size(); ++c)
+        {
+          const dealii::DoFHandler<3>::active_cell_iterator cell(&dofs.get_triangulation(), cells.cells[c].first,
+                                                                 cells.cells[c].second, &dofs);
+          local = 0;
+          for (unsigned q = cells.reference_point_ptrs[c]; q < cells.reference_point_ptrs[c + 1]; ++q)
+            for (unsigned j = 0; j < n; ++j)
+              local[j] += currents[q] * fe.shape_value(j, cells.reference_point_values[q]);
+          cell->get_dof_indices(indices);
+          constraints.distribute_local_to_global(local, indices, rhs);
+        }
+    };
+    line_sources->process_and_evaluate<double>(current_uA, buffer, add_currents);
     rhs.compress(dealii::VectorOperation::add);
     solve();
   }

@@ -362,32 +362,29 @@ namespace myocem::studies
           first            = g.solver.get();
           std::tie(p1, p2) = fiber_parameters.probe_nodes(first->fiber(0));
         }
-    // The EMG sees every node of every fiber: Vm gathered in the global
-    // numbering of the nodes, the fibers drawn stretched along x.
-    std::vector<std::size_t> node_offset{0};
-    for (const auto &f : all)
-      node_offset.push_back(node_offset.back() + f.nodes.size());
+    // The EMG sees this rank's fibers, drawn stretched along x, and Vm at
+    // their nodes, fiber after fiber in the order of the groups.
     const long emg_every  = emg.enabled() ? std::lround(emg.output_interval() / dt) : 0;
     const long skin_every = emg.enabled() ? std::lround(emg.skin_output_interval() / dt) : 0;
     const auto record_emg = [&](const long k) {
-      std::vector<double> vm(node_offset.back(), 0.0);
+      std::vector<double> vm;
       for (const auto &g : out.groups)
         for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
           for (std::size_t i = 0; i < g.solver->fiber(f).nodes.size(); ++i)
-            vm[node_offset[g.global[f]] + i] = g.solver->membrane_potential(f, i);
-      MPI_Allreduce(MPI_IN_PLACE, vm.data(), int(vm.size()), MPI_DOUBLE, MPI_SUM, comm);
+            vm.push_back(g.solver->membrane_potential(f, i));
       emg.record(k * dt, vm, skin_every > 0 && k % skin_every == 0);
     };
     if (emg.enabled())
       {
-        std::vector<std::vector<dealii::Point<3>>> geometry;
-        for (const auto &f : all)
-          {
-            geometry.emplace_back();
-            for (const auto &x : f.nodes)
-              geometry.back().emplace_back(x[0] * stretch, x[1], x[2]);
-          }
-        emg.start(geometry, fiber_parameters.monodomain.conductivity, context.output->path(), comm, context.log);
+        std::vector<emg::SourceFiber> sources;
+        for (const auto &g : out.groups)
+          for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
+            {
+              sources.push_back({g.global[f], {}});
+              for (const auto &x : g.solver->fiber(f).nodes)
+                sources.back().nodes.emplace_back(x[0] * stretch, x[1], x[2]);
+            }
+        emg.start(sources, fiber_parameters.monodomain.conductivity, context.output->path(), comm, context.log);
         record_emg(0);
       }
     const auto sample = [&](const double t) {

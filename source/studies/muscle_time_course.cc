@@ -7,6 +7,7 @@
 #include <myocem/base/output_directory.h>
 #include <myocem/base/peak_tracker.h>
 #include <myocem/base/progress_reporter.h>
+#include <myocem/emg/emg_recorder.h>
 #include <myocem/io/timeseries_writer.h>
 #include <myocem/mechanics/material_points.h>
 #include <myocem/io/vtu_writer.h>
@@ -15,6 +16,7 @@
 #include <deal.II/base/timer.h>
 
 #include <map>
+#include <tuple>
 #include <memory>
 
 #include <algorithm>
@@ -128,14 +130,14 @@ namespace myocem::studies
     // the conductor of the step's start; a deformed conductor then moves to
     // the new body.
     const bool                                                   with_emg = emg.enabled() && write_output;
-    std::map<long, std::pair<double, std::vector<std::vector<double>>>> pending;
+    // Each sample: Vm at this rank's fiber nodes, and their positions.
+    std::map<long, std::tuple<double, std::vector<double>, std::vector<dealii::Point<3>>>> pending;
     std::unique_ptr<mechanics::MaterialPoints>                   conductor_points;
     const long skin_every = with_emg ? std::lround(emg.skin_output_interval() / emg.output_interval()) : 0;
     const auto take_sample = [&](const double t) {
-      std::vector<std::vector<double>> data{muscle.membrane_potentials()};
-      if (emg.deformed())
-        data.push_back(muscle.deformed_positions());
-      pending[std::lround(t / emg.output_interval())] = {t, std::move(data)};
+      pending[std::lround(t / emg.output_interval())] = {
+        t, muscle.membrane_potentials(),
+        emg.deformed() ? muscle.deformed_positions() : std::vector<dealii::Point<3>>()};
     };
     // The deformed conductor moved to the body's current displacement.
     const auto follow_body = [&]() {
@@ -149,8 +151,8 @@ namespace myocem::studies
     const auto record_pending = [&](const long steps_done) {
       const auto timing = dealii::TimerOutput::Scope(timer, "EMG");
       for (const auto &[index, sample] : pending)
-        emg.record(sample.first, sample.second[0], skin_every > 0 && index % skin_every == 0,
-                   emg.deformed() ? &sample.second[1] : nullptr);
+        emg.record(std::get<0>(sample), std::get<1>(sample), skin_every > 0 && index % skin_every == 0,
+                   emg.deformed() ? &std::get<2>(sample) : nullptr);
       pending.clear();
       if (emg.deformed() && steps_done % update_every == 0)
         follow_body();
@@ -158,14 +160,10 @@ namespace myocem::studies
     if (with_emg)
       {
         const auto timing = dealii::TimerOutput::Scope(timer, "EMG");
-        std::vector<std::vector<dealii::Point<3>>> reference;
-        for (const auto &f : fiber_parameters.make_fibers())
-          {
-            reference.emplace_back();
-            for (const auto &x : f.nodes)
-              reference.back().emplace_back(x[0], x[1], x[2]);
-          }
-        emg.start(reference, fiber_parameters.monodomain.conductivity, context.output->path(), comm, context.log);
+        std::vector<emg::SourceFiber> sources;
+        for (auto &[number, nodes] : muscle.local_fibers())
+          sources.push_back({number, std::move(nodes)});
+        emg.start(sources, fiber_parameters.monodomain.conductivity, context.output->path(), comm, context.log);
         if (emg.deformed())
           {
             conductor_points = std::make_unique<mechanics::MaterialPoints>(solver, emg.deformation_points());

@@ -105,7 +105,7 @@ namespace
     sigma.extracellular_across = st;
     myocem::emg::VolumeConductor conductor(tria, sigma, dealii::Tensor<1, 3>({1., 0., 0.}),
                                            Point<3>(-extent_x, -extent, -extent), 1e-10);
-    conductor.set_source_points(fiber.nodes);
+    conductor.set_line_sources(fiber.nodes);
     conductor.set_probe_points(electrodes);
     conductor.solve_line_sources(fiber.current);
     const auto values = conductor.probe_values();

@@ -160,12 +160,14 @@ namespace myocem::coupling
     /// interval_ms, with every cell at that time. A step that is retried
     /// calls it again for the same times. Collective.
     void set_sample_callback(double interval_ms, std::function<void(double t)> f);
-    /// Vm (mV) at every node of every fiber in the global numbering of the
-    /// nodes, on every rank. Collective.
+    /// This rank's fibers: their numbers in the muscle and their reference
+    /// nodes (cm), in the order of membrane_potentials() and deformed_positions().
+    std::vector<std::pair<std::size_t, std::vector<dealii::Point<3>>>> local_fibers() const;
+    /// Vm (mV) at the nodes of this rank's fibers, fiber after fiber.
     std::vector<double> membrane_potentials() const;
-    /// Deformed positions (cm) of every node of every fiber, x y z per node,
-    /// on every rank (those of the end of the last 3D step). Collective.
-    std::vector<double> deformed_positions() const;
+    /// Deformed positions (cm) of the nodes of this rank's fibers, fiber
+    /// after fiber (those of the end of the last 3D step).
+    std::vector<dealii::Point<3>> deformed_positions() const;
 
     void set_timer(dealii::TimerOutput *t) { timer = t; }
     /// The TimerOutput section "fibers (0D + 1D)" split by the fiber

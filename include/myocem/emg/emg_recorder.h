@@ -50,6 +50,14 @@ namespace myocem::emg
   void transmembrane_currents(const std::vector<std::size_t> &offsets, const std::vector<dealii::Point<3>> &nodes,
                               const std::vector<double> &vm_mV, double conductance, std::vector<double> &current_uA);
 
+  /// A fiber of this rank as the EMG sees it: its number in the muscle and
+  /// its nodes (cm) in the conductor's frame.
+  struct SourceFiber
+  {
+    std::size_t                   number = 0;
+    std::vector<dealii::Point<3>> nodes;
+  };
+
   /**
    * Surface EMG of a fiber or muscle study (subsection "EMG"): every
    * `Output interval` the extracellular potential of the fibers in the
@@ -71,19 +79,20 @@ namespace myocem::emg
     double output_interval() const { return interval_ms; } ///< ms
     double skin_output_interval() const { return skin_interval_ms; } ///< ms
 
-    /// Builds the conductor and locates the fibers' nodes (all fibers, in
-    /// the global numbering, in cm) and the electrodes in it; opens emg.csv
-    /// in @p directory. @p fiber_conductivity: sigma of the monodomain,
-    /// mS/cm. Collective.
-    void start(const std::vector<std::vector<dealii::Point<3>>> &fibers, double fiber_conductivity,
-               const std::string &directory, MPI_Comm comm, std::ostream *log);
-    /// phi_e for @p vm_mV, Vm of every node of every fiber (the same on
-    /// every rank), at time @p t_ms: a row of emg.csv, and a step of
-    /// emg_skin.pvd if @p skin. @p positions (x y z per node, cm): the
-    /// fibers' current nodes, for the axial currents; nullptr: those of
-    /// start(). Collective.
+    /// Builds the conductor and locates this rank's @p fibers and the
+    /// electrodes in it; opens emg.csv in @p directory. Line sources need
+    /// no rank to know the fibers of the others; the bidomain source
+    /// gathers every fiber's nodes (and at each sample Vm) on every rank.
+    /// @p fiber_conductivity: sigma of the monodomain, mS/cm. Collective.
+    void start(const std::vector<SourceFiber> &fibers, double fiber_conductivity, const std::string &directory,
+               MPI_Comm comm, std::ostream *log);
+    /// phi_e for @p vm_mV, Vm of this rank's fiber nodes (in the order of
+    /// start()'s fibers), at time @p t_ms: a row of emg.csv, and a step of
+    /// emg_skin.pvd if @p skin. @p positions: the current positions of the
+    /// same nodes (cm), for the axial currents; nullptr: those of start().
+    /// Collective.
     void record(double t_ms, const std::vector<double> &vm_mV, bool skin,
-                const std::vector<double> *positions = nullptr);
+                const std::vector<dealii::Point<3>> *positions = nullptr);
 
     /// `Geometry = deformed`: the conductor follows the body.
     bool deformed() const { return on_deformed; }
@@ -102,6 +111,8 @@ namespace myocem::emg
 
   private:
     io::PolylineData skin_output() const;
+    /// The bidomain source: every rank's fiber nodes to every rank.
+    void gather_bidomain_sources(const std::vector<SourceFiber> &fibers);
 
     // Parameters
     double             interval_ms = 0, skin_interval_ms = 1;
@@ -123,7 +134,8 @@ namespace myocem::emg
     double                                                           conductance = 0; ///< mS cm
     double                                                           bulk_sigma_volume = 0; ///< sigma_i,bulk V, mS cm^2
     double                                                           total_reference_length = 0; ///< cm
-    std::vector<dealii::Point<3>>                                    moved_nodes;
+    std::vector<int>                                                 vm_counts, vm_displacements; ///< bidomain gather
+    std::vector<std::size_t>                                         gathered_position; ///< bidomain gather
     std::vector<double>                                              current;
     io::TimeseriesWriter                                             csv;
     std::unique_ptr<io::PolylineSeries>                              skin_series;

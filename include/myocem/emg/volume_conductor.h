@@ -1,6 +1,7 @@
 #ifndef MYOCEM_EMG_VOLUME_CONDUCTOR_H
 #define MYOCEM_EMG_VOLUME_CONDUCTOR_H
 
+#include <deal.II/base/mpi_remote_point_evaluation.h>
 #include <deal.II/base/point.h>
 #include <deal.II/base/tensor.h>
 #include <deal.II/distributed/tria.h>
@@ -80,15 +81,22 @@ namespace myocem::emg
                     double relative_tolerance);
     ~VolumeConductor();
 
-    /// Locates the source points (the same list on every rank) in the mesh;
-    /// throws RunError naming the first one outside it. Collective.
-    void set_source_points(const std::vector<dealii::Point<3>> &points);
+    /// Locates this rank's line-source points (the nodes of its own fibers)
+    /// in the mesh, wherever the cells holding them are owned (deal.II's
+    /// RemotePointEvaluation): no rank needs the points of the others.
+    /// Throws RunError naming the first point outside the mesh. Collective.
+    void set_line_sources(const std::vector<dealii::Point<3>> &points);
+    /// The source points of the bidomain source, the same list on every
+    /// rank (every fiber node of the muscle): each vertex of this rank takes
+    /// Vm of the nearest one. Collective.
+    void set_bidomain_sources(const std::vector<dealii::Point<3>> &points);
     /// Locates the probe points, at which probe_values() evaluates phi_e. Collective.
     void set_probe_points(const std::vector<dealii::Point<3>> &points);
 
-    /// phi_e for point currents @p current_uA at the source points. Collective.
+    /// phi_e for point currents @p current_uA at this rank's line-source
+    /// points (set_line_sources()); they go to the owners of their cells. Collective.
     void solve_line_sources(const std::vector<double> &current_uA);
-    /// phi_e for the membrane potential @p vm_mV at the source points. Collective.
+    /// phi_e for the membrane potential @p vm_mV at the bidomain source points. Collective.
     void solve_bidomain(const std::vector<double> &vm_mV);
 
     /// phi_e at the probe points, on every rank (mV). Collective.
@@ -147,7 +155,9 @@ namespace myocem::emg
     dealii::TrilinosWrappers::MPI::Vector     displacement; ///< with ghosts; empty: undeformed
     std::vector<dealii::Point<3>>             vertices;     ///< this rank's own vertices
     std::vector<std::array<dealii::types::global_dof_index, 3>> vertex_dofs;
-    std::vector<Located>                      sources, probes;
+    std::vector<Located>                      probes;
+    /// Where this rank's line-source points lie, and in whose cells.
+    std::unique_ptr<dealii::Utilities::MPI::RemotePointEvaluation<3>> line_sources;
     /// (vertex dof of this rank, the source point nearest to it)
     std::vector<std::pair<dealii::types::global_dof_index, unsigned int>> nearest_source;
     std::size_t                               probe_count = 0;
