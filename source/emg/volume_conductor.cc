@@ -10,6 +10,7 @@
 #include <deal.II/fe/mapping_q1.h>
 #include <deal.II/fe/mapping_q1_eulerian.h>
 #include <deal.II/numerics/rtree.h>
+#include <deal.II/numerics/vector_tools_evaluate.h>
 #include <deal.II/lac/solver_cg.h>
 #include <deal.II/lac/solver_control.h>
 #include <deal.II/lac/trilinos_sparsity_pattern.h>
@@ -229,87 +230,33 @@ namespace myocem::emg
     amg.initialize(system, data);
   }
 
-  std::vector<VolumeConductor::Located> VolumeConductor::locate(const std::vector<dealii::Point<3>> &points,
-                                                                const char *what) const
-  {
-    const unsigned rank  = dealii::Utilities::MPI::this_mpi_process(comm);
-    const unsigned ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
-    // This rank's cells in an R-tree of their bounding boxes: each point is
-    // looked for only among the cells whose box holds it.
-    const dealii::GridTools::Cache<3> cache(dofs.get_triangulation());
-    const auto                       &tree = cache.get_locally_owned_cell_bounding_boxes_rtree();
-    const dealii::MappingQ1<3>        mapping;
-    std::vector<Located>              found;
-    std::vector<unsigned>             owner(points.size(), ranks);
-    const double eps = 1e-10 * dealii::GridTools::diameter(dofs.get_triangulation());
-    std::vector<std::pair<dealii::BoundingBox<3>, typename dealii::Triangulation<3>::active_cell_iterator>> hits;
-    for (std::size_t i = 0; i < points.size(); ++i)
-      {
-        // A small box around the point: points on the outer surface (fiber
-        // ends, electrodes) stay inside despite rounding.
-        hits.clear();
-        dealii::Point<3> lo = points[i], hi = points[i];
-        for (unsigned d = 0; d < 3; ++d)
-          {
-            lo[d] -= eps;
-            hi[d] += eps;
-          }
-        tree.query(boost::geometry::index::intersects(dealii::BoundingBox<3>({lo, hi})), std::back_inserter(hits));
-        for (const auto &[box, cell] : hits)
-          {
-            dealii::Point<3> reference;
-            try
-              {
-                reference = mapping.transform_real_to_unit_cell(cell, points[i]);
-              }
-            catch (const typename dealii::Mapping<3>::ExcTransformationFailed &)
-              {
-                continue;
-              }
-            if (!dealii::GeometryInfo<3>::is_inside_unit_cell(reference, 1e-8))
-              continue;
-            owner[i] = rank;
-            found.push_back({i, typename dealii::DoFHandler<3>::active_cell_iterator(&dofs.get_triangulation(),
-                                                                                     cell->level(), cell->index(),
-                                                                                     &dofs),
-                             dealii::GeometryInfo<3>::project_to_unit_cell(reference)});
-            break;
-          }
-      }
-    MPI_Allreduce(MPI_IN_PLACE, owner.data(), int(owner.size()), MPI_UNSIGNED, MPI_MIN, comm);
-    for (std::size_t i = 0; i < points.size(); ++i)
-      if (owner[i] == ranks)
-        {
-          std::ostringstream message;
-          message << what << ' ' << i << " at (" << points[i] << ") cm lies outside the volume conductor";
-          throw RunError(message.str());
-        }
-    found.erase(std::remove_if(found.begin(), found.end(), [&](const Located &l) { return owner[l.index] != rank; }),
-                found.end());
-    return found;
-  }
-
-  void VolumeConductor::set_line_sources(const std::vector<dealii::Point<3>> &points)
+  std::unique_ptr<dealii::Utilities::MPI::RemotePointEvaluation<3>>
+  VolumeConductor::locate(const std::vector<dealii::Point<3>> &points, const char *what) const
   {
     // Each point to one cell only (a node on a face between cells adds its
     // current once), found on whichever rank owns that cell.
-    line_sources = std::make_unique<dealii::Utilities::MPI::RemotePointEvaluation<3>>(1e-8, true);
-    line_sources->reinit(points, dofs.get_triangulation(), dealii::MappingQ1<3>());
+    auto located = std::make_unique<dealii::Utilities::MPI::RemotePointEvaluation<3>>(1e-8, true);
+    located->reinit(points, dofs.get_triangulation(), reference_mapping);
     std::size_t missing = points.size();
     for (std::size_t i = 0; i < points.size() && missing == points.size(); ++i)
-      if (!line_sources->point_found(i))
+      if (!located->point_found(i))
         missing = i;
     // Every rank throws, so that none waits in a collective call.
     const bool somewhere = dealii::Utilities::MPI::max(missing < points.size() ? 1 : 0, comm) > 0;
     if (missing < points.size())
       {
         std::ostringstream message;
-        message << "source point " << missing << " of this rank at (" << points[missing]
-                << ") cm lies outside the volume conductor";
+        message << what << ' ' << missing << " at (" << points[missing] << ") cm lies outside the volume conductor";
         throw RunError(message.str());
       }
     if (somewhere)
-      throw RunError("a source point of another rank lies outside the volume conductor");
+      throw RunError(std::string("a ") + what + " of another rank lies outside the volume conductor");
+    return located;
+  }
+
+  void VolumeConductor::set_line_sources(const std::vector<dealii::Point<3>> &points)
+  {
+    line_sources = locate(points, "source point");
   }
 
   void VolumeConductor::set_bidomain_sources(const std::vector<dealii::Point<3>> &points)
@@ -330,8 +277,6 @@ namespace myocem::emg
   void VolumeConductor::set_probe_points(const std::vector<dealii::Point<3>> &points)
   {
     probes = locate(points, "electrode");
-    std::sort(probes.begin(), probes.end(), [](const Located &a, const Located &b) { return a.index < b.index; });
-    probe_count = points.size();
   }
 
   void VolumeConductor::solve_line_sources(const std::vector<double> &current_uA)
@@ -412,16 +357,7 @@ namespace myocem::emg
 
   std::vector<double> VolumeConductor::probe_values() const
   {
-    std::vector<double>                          values(probe_count, 0.0);
-    const unsigned                               n = fe.n_dofs_per_cell();
-    std::vector<dealii::types::global_dof_index> indices(n);
-    for (const auto &p : probes)
-      {
-        p.cell->get_dof_indices(indices);
-        for (unsigned j = 0; j < n; ++j)
-          values[p.index] += ghosted[indices[j]] * fe.shape_value(j, p.reference);
-      }
-    MPI_Allreduce(MPI_IN_PLACE, values.data(), int(values.size()), MPI_DOUBLE, MPI_SUM, comm);
-    return values;
+    // Every rank asked for every electrode: phi_e at all of them on every rank.
+    return dealii::VectorTools::point_values<1>(*probes, dofs, ghosted);
   }
 } // namespace myocem::emg

@@ -8,6 +8,7 @@
 #include <deal.II/dofs/dof_handler.h>
 #include <deal.II/fe/fe_q.h>
 #include <deal.II/fe/fe_system.h>
+#include <deal.II/fe/mapping_q1.h>
 #include <deal.II/lac/affine_constraints.h>
 #include <deal.II/lac/trilinos_precondition.h>
 #include <deal.II/lac/trilinos_sparse_matrix.h>
@@ -126,14 +127,11 @@ namespace myocem::emg
     dealii::Tensor<2, 3> conductivity(unsigned char material, bool intracellular_only) const;
 
   private:
-    struct Located
-    {
-      std::size_t                                          index; ///< in the list of points
-      dealii::DoFHandler<3>::active_cell_iterator          cell;
-      dealii::Point<3>                                     reference;
-    };
-    /// Each point is owned by the lowest rank that has it in one of its own cells.
-    std::vector<Located> locate(const std::vector<dealii::Point<3>> &points, const char *what) const;
+    /// Where @p points (this rank's) lie in the mesh, each in one cell,
+    /// whichever rank owns it; throws RunError on every rank if one lies
+    /// outside, naming it on its own rank (@p what: "source point", ...). Collective.
+    std::unique_ptr<dealii::Utilities::MPI::RemotePointEvaluation<3>>
+    locate(const std::vector<dealii::Point<3>> &points, const char *what) const;
     void                 setup_system();
     void                 assemble();
     void                 solve();
@@ -155,12 +153,14 @@ namespace myocem::emg
     dealii::TrilinosWrappers::MPI::Vector     displacement; ///< with ghosts; empty: undeformed
     std::vector<dealii::Point<3>>             vertices;     ///< this rank's own vertices
     std::vector<std::array<dealii::types::global_dof_index, 3>> vertex_dofs;
-    std::vector<Located>                      probes;
-    /// Where this rank's line-source points lie, and in whose cells.
-    std::unique_ptr<dealii::Utilities::MPI::RemotePointEvaluation<3>> line_sources;
+    /// The points keep their place in their cells when the mesh deforms:
+    /// located on the reference mesh, evaluated at their reference points.
+    const dealii::MappingQ1<3>                reference_mapping;
+    /// Where this rank's line-source points lie, and in whose cells; the
+    /// electrodes (every rank asks for all of them).
+    std::unique_ptr<dealii::Utilities::MPI::RemotePointEvaluation<3>> line_sources, probes;
     /// (vertex dof of this rank, the source point nearest to it)
     std::vector<std::pair<dealii::types::global_dof_index, unsigned int>> nearest_source;
-    std::size_t                               probe_count = 0;
     unsigned                                  iterations = 0;
   };
 } // namespace myocem::emg
