@@ -132,6 +132,11 @@ if(PVPYTHON)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/paraview/xdmf_output_test.sh $<TARGET_FILE:myocem-bin>
       ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/paraview-xdmf)
   set_tests_properties(paraview/xdmf_output PROPERTIES LABELS paraview PROCESSORS 2 TIMEOUT 600)
+  # The output of a chosen subset of the fibers (stride, list), in both formats.
+  add_test(NAME paraview/fiber_subset
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/paraview/fiber_subset_test.sh $<TARGET_FILE:myocem-bin>
+      ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/paraview-fiber-subset)
+  set_tests_properties(paraview/fiber_subset PROPERTIES LABELS paraview PROCESSORS 2 TIMEOUT 600)
 else()
   message(WARNING "pvpython not found: the XDMF output test is left out (scripts/install-dependencies.sh installs it)")
 endif()

@@ -644,7 +644,10 @@ namespace myocem::coupling
     std::vector<double> vm, gamma, length, fiber_number, motor_unit, values;
     for (const auto &lf : local)
       {
-        if (lf.group->global[lf.index] % std::max(1u, parameters.fiber_output_stride) != 0)
+        const std::size_t number = lf.group->global[lf.index];
+        const auto       &list   = parameters.fiber_output_list;
+        if (list.empty() ? number % std::max(1u, parameters.fiber_output_stride) != 0 :
+                           !std::binary_search(list.begin(), list.end(), number))
           continue;
         const auto &s1d = *lf.group->solver;
         s1d.outputs(lf.index, t, values);

@@ -147,9 +147,22 @@ namespace myocem::io
       // in the VTU pieces; the HDF5 layout that XDMF reads.
       DataOutBase::DataOutFilter filter(DataOutBase::DataOutFilterFlags(false, true));
       DataOutBase::write_filtered_data(patches, data_names(data), vector_ranges(data), filter);
-      DataOutBase::write_hdf5_parallel(patches, filter, path, comm);
-      return {Utilities::MPI::sum<std::uint64_t>(filter.n_nodes(), comm),
-              Utilities::MPI::sum<std::uint64_t>(filter.n_cells(), comm)};
+      const Hdf5StepSize size{Utilities::MPI::sum<std::uint64_t>(filter.n_nodes(), comm),
+                              Utilities::MPI::sum<std::uint64_t>(filter.n_cells(), comm)};
+      if (size.cells == 0)
+        throw std::invalid_argument("write_hdf5: no rank has anything to write into " + path);
+      // deal.II 9.4's writer fails on a rank without patches (a fiber
+      // subset that leaves a rank none): the file is written by the ranks
+      // that have some, on a communicator of their own.
+      MPI_Comm writers = MPI_COMM_NULL;
+      MPI_Comm_split(comm, patches.empty() ? MPI_UNDEFINED : 0, Utilities::MPI::this_mpi_process(comm), &writers);
+      if (writers != MPI_COMM_NULL)
+        {
+          DataOutBase::write_hdf5_parallel(patches, filter, path, writers);
+          MPI_Comm_free(&writers);
+        }
+      Utilities::MPI::sum(0, comm); // the file is complete before any rank names it
+      return size;
     }
   } // namespace
 

@@ -93,6 +93,9 @@ namespace myocem::studies
     prm.declare_entry("Fiber output stride", "1", dealii::Patterns::Integer(1),
                       "fibers.pvd holds every n-th fiber of the muscle (by its number), n this value: the "
                       "output of a large muscle. 1: all fibers.");
+    prm.declare_entry("Fiber output list", "", dealii::Patterns::List(dealii::Patterns::Integer(0)),
+                      "The fibers (by their numbers, from 0) that fibers.pvd holds, e.g. those of one motor "
+                      "unit; empty: every `Fiber output stride`-th fiber.");
     prm.declare_entry("Partition work of a fiber node", "0.03", dealii::Patterns::Double(0),
                       "The work of a fiber node (its cell model and cable over a mechanics step) against "
                       "that of a 3D cell, for the p4est partition of the mesh: each cell weighs 1 plus this "
@@ -202,6 +205,10 @@ namespace myocem::studies
     extrapolate_body      = prm.get("Mechanics predictor") == "extrapolation";
     node_partition_work   = prm.get_double("Partition work of a fiber node");
     fiber_output_stride   = prm.get_integer("Fiber output stride");
+    fiber_output_list.clear();
+    for (const auto &n : dealii::Utilities::split_string_list(prm.get("Fiber output list")))
+      fiber_output_list.push_back(std::stoul(n));
+    std::sort(fiber_output_list.begin(), fiber_output_list.end());
     fiber_distribution    = prm.get("Fiber distribution") == "blocks" ? coupling::FiberDistribution::blocks :
                                                                          coupling::FiberDistribution::subdomain;
     checkpoint_interval   = prm.get_double("Checkpoint interval");
@@ -363,6 +370,10 @@ namespace myocem::studies
     // The passive prestretch: no simulated time, the cells stay at rest.
     auto       g      = geometry;
     const auto fibers = fiber_parameters.make_fibers();
+    if (!fiber_output_list.empty() && fiber_output_list.back() >= fibers.size())
+      throw InputError(context.parameter_file->where("Muscle/Fiber output list") + "entry 'Muscle/Fiber output list': fiber " +
+                       std::to_string(fiber_output_list.back()) + " does not exist (the muscle has " +
+                       std::to_string(fibers.size()) + " fibers, numbered from 0)");
     if (direction_from_fibers)
       g.fiber_direction = coupling::nearest_fiber_direction(fibers);
     if (node_partition_work > 0 && dealii::Utilities::MPI::n_mpi_processes(context.comm) > 1)
@@ -391,6 +402,7 @@ namespace myocem::studies
     cp.extrapolate_body    = extrapolate_body;
     cp.fiber_distribution  = fiber_distribution;
     cp.fiber_output_stride = fiber_output_stride;
+    cp.fiber_output_list   = fiber_output_list;
     cp.diffusion_on_reference = diffusion_on_reference;
     p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2,
                                                          *p.type_1, fiber_parameters, stimulus, cp, context.comm);

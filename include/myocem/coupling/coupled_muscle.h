@@ -86,6 +86,9 @@ namespace myocem::coupling
       /// fiber_output() writes the fibers whose global number is a multiple
       /// of this (1: all of them): the output of a large muscle.
       unsigned fiber_output_stride = 1;
+      /// If not empty: fiber_output() writes these fibers (by their
+      /// numbers) and no others, whatever the stride. Sorted.
+      std::vector<std::size_t> fiber_output_list;
       /// true: the action potential travels in reference coordinates (the
       /// fiber's undeformed element lengths), as a cable solved on the
       /// undeformed fiber mesh would; false, the default: on the deformed
@@ -152,7 +155,8 @@ namespace myocem::coupling
     double conduction_velocity() const;
 
     /// The fibers of this rank on the deformed body with Vm, gamma, l_S
-    /// (every Parameters::fiber_output_stride-th fiber of the muscle).
+    /// (every Parameters::fiber_output_stride-th fiber of the muscle, or
+    /// those of Parameters::fiber_output_list).
     io::PolylineData fiber_output(double t) const;
 
     /// An observer of the fibers inside the 3D steps (the EMG): step() calls

@@ -105,6 +105,7 @@ namespace myocem::studies
     coupling::FiberDistribution fiber_distribution = coupling::FiberDistribution::subdomain;
     double                      node_partition_work = 0.03; ///< per fiber node, against a 3D cell
     unsigned                    fiber_output_stride = 1;
+    std::vector<std::size_t>    fiber_output_list; ///< Muscle/Fiber output list, sorted
     io::SeriesFormat            output_format       = io::SeriesFormat::vtu;
     bool                        diffusion_on_reference = false; ///< Paper compatibility/Diffusion geometry
     bool     stop_at_zero_overlap = false, force_velocity = false, direction_from_fibers = true;
