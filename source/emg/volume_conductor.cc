@@ -6,7 +6,6 @@
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/grid/grid_generator.h>
 #include <deal.II/grid/grid_tools.h>
-#include <deal.II/grid/grid_tools_cache.h>
 #include <deal.II/fe/mapping_q1.h>
 #include <deal.II/fe/mapping_q1_eulerian.h>
 #include <deal.II/numerics/rtree.h>
