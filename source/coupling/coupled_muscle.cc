@@ -624,6 +624,7 @@ namespace myocem::coupling
   std::vector<double> CoupledMuscle::membrane_potentials() const
   {
     std::vector<double> vm;
+    vm.reserve(points->size());
     for (const auto &lf : local)
       for (std::size_t i = 0; i < lf.x.size(); ++i)
         vm.push_back(lf.group->solver->membrane_potential(lf.index, i));
@@ -633,6 +634,7 @@ namespace myocem::coupling
   std::vector<dealii::Point<3>> CoupledMuscle::deformed_positions() const
   {
     std::vector<dealii::Point<3>> x;
+    x.reserve(points->size());
     for (const auto &lf : local)
       x.insert(x.end(), lf.x.begin(), lf.x.end());
     return x;

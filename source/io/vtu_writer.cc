@@ -3,20 +3,27 @@
 #include <myocem/io/vtu_writer.h>
 
 #include <deal.II/base/mpi.h>
+#include <deal.II/base/parameter_handler.h>
 
 #include <cstdio>
 #include <sstream>
-#include <stdexcept>
 
 namespace myocem::io
 {
-  SeriesFormat series_format(const std::string &name)
+  void declare_series_format(dealii::ParameterHandler &prm, const std::string &series)
   {
-    if (name == "vtu")
-      return SeriesFormat::vtu;
-    if (name == "hdf5")
-      return SeriesFormat::hdf5;
-    throw std::invalid_argument("unknown output format " + name);
+    std::string xdmf = series;
+    for (std::size_t at = xdmf.find(".pvd"); at != std::string::npos; at = xdmf.find(".pvd", at))
+      xdmf.replace(at, 4, ".xdmf");
+    prm.declare_entry("Output format", "vtu", dealii::Patterns::Selection("vtu|hdf5"),
+                      "vtu: a piece per rank and output (" + series + "); hdf5: one parallel HDF5 file per output "
+                      "that all ranks write together, listed in " + xdmf + " (ParaView: XDMF reader), for large "
+                      "runs. HDF5 stores the values in single precision.");
+  }
+
+  SeriesFormat parse_series_format(const dealii::ParameterHandler &prm)
+  {
+    return prm.get("Output format") == "hdf5" ? SeriesFormat::hdf5 : SeriesFormat::vtu;
   }
 
   PolylineSeries::PolylineSeries(std::string dir, std::string n, MPI_Comm c, const SeriesFormat f)

@@ -128,10 +128,7 @@ namespace myocem::studies
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "1", dealii::Patterns::Double(0),
                       "Simulated time between outputs of fibers.pvd and rows of timeseries.csv, ms; 0: no VTU.");
-    prm.declare_entry("Output format", "vtu", dealii::Patterns::Selection("vtu|hdf5"),
-                      "vtu: a piece per rank and output (fibers.pvd); hdf5: one parallel HDF5 file per output "
-                      "that all ranks write together, listed in fibers.xdmf (ParaView: XDMF reader), for large "
-                      "runs. HDF5 stores the values in single precision.");
+    io::declare_series_format(prm, "fibers.pvd");
     prm.leave_subsection();
   }
 
@@ -155,7 +152,7 @@ namespace myocem::studies
     fiber_parameters.prepare_motor_units(end_time_ms, file);
     prm.enter_subsection("Output");
     output_interval_ms = prm.get_double("Output interval");
-    output_format      = io::series_format(prm.get("Output format"));
+    output_format      = io::parse_series_format(prm);
     prm.leave_subsection();
 
     const auto check = [&](bool ok, const std::string &entry, const std::string &what) {

@@ -150,10 +150,7 @@ namespace myocem::studies
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "0", dealii::Patterns::Double(0),
                       "Simulated time between VTU outputs (body.pvd, fibers.pvd), ms; 0: none.");
-    prm.declare_entry("Output format", "vtu", dealii::Patterns::Selection("vtu|hdf5"),
-                      "vtu: a piece per rank and output (body.pvd, fibers.pvd); hdf5: one parallel HDF5 file per output "
-                      "that all ranks write together, listed in body.xdmf and fibers.xdmf (ParaView: XDMF reader), for large "
-                      "runs. HDF5 stores the values in single precision.");
+    io::declare_series_format(prm, "body.pvd, fibers.pvd");
     prm.leave_subsection();
   }
 
@@ -230,7 +227,7 @@ namespace myocem::studies
     prm.leave_subsection();
     prm.enter_subsection("Output");
     output_interval = prm.get_double("Output interval");
-    output_format   = io::series_format(prm.get("Output format"));
+    output_format   = io::parse_series_format(prm);
     prm.leave_subsection();
 
     const auto whole = [](double a, double b) {

@@ -8,6 +8,11 @@
 #include <utility>
 #include <vector>
 
+namespace dealii
+{
+  class ParameterHandler;
+}
+
 namespace myocem::io
 {
   /// Cells of one kind with point and cell data, for ParaView: polylines
@@ -30,8 +35,11 @@ namespace myocem::io
     hdf5
   };
 
-  /// The format named @p name ("vtu" or "hdf5", a parameter's value).
-  SeriesFormat series_format(const std::string &name);
+  /// Declares the entry `Output format` (vtu|hdf5) in the subsection @p prm
+  /// is in, for a study whose series are @p series ("body.pvd, fibers.pvd").
+  void declare_series_format(dealii::ParameterHandler &prm, const std::string &series);
+  /// The value of that entry.
+  SeriesFormat parse_series_format(const dealii::ParameterHandler &prm);
 
   /**
    * A time series for ParaView, in one of two formats:
