@@ -111,6 +111,18 @@ foreach(prm ${shipped_prms})
   set_tests_properties(shipped_prm/${name} PROPERTIES LABELS shipped_prm PASS_REGULAR_EXPRESSION "is valid")
 endforeach()
 
+# The OpenCMISS-compatible variant of the paper's studies is written from the
+# default ones by scripts/make-opencmiss-variant: it must be what the script
+# writes from them now (a change of a default study reaches the variant).
+add_test(NAME shipped_prm/opencmiss_variant_up_to_date
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/make-opencmiss-variant --check)
+set_tests_properties(shipped_prm/opencmiss_variant_up_to_date PROPERTIES LABELS shipped_prm)
+
+# scripts/paper_results_table.py: the default studies and the variant make one page.
+add_test(NAME scripts/paper_results_table
+  COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/scripts -v)
+set_tests_properties(scripts/paper_results_table PROPERTIES LABELS scripts)
+
 # ParaView: the Fig. 9-like view rendered headless with pvbatch (Debian's
 # paraview, python3-paraview and xvfb, installed by scripts/install-dependencies.sh).
 find_program(PVBATCH pvbatch)

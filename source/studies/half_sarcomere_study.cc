@@ -7,6 +7,7 @@
 #include <myocem/io/plot.h>
 #include <myocem/io/timeseries_writer.h>
 #include <myocem/studies/half_sarcomere_study.h>
+#include <myocem/studies/paper_compatibility.h>
 
 #include <deal.II/base/parameter_handler.h>
 #include <deal.II/base/utilities.h>
@@ -117,12 +118,18 @@ namespace myocem::studies
                       dealii::Patterns::List(dealii::Patterns::Double(0, 1)),
                       "Shortening velocities of the shortening experiment, as fractions of vmax.");
     prm.leave_subsection();
+    prm.enter_subsection("Paper compatibility");
+    paper_compatibility::declare_cooperativity_bracket(prm);
+    prm.leave_subsection();
   }
 
   void HalfSarcomereStudy::parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file)
   {
     model.parse_parameters(prm, file);
     stimulus.parse_parameters(prm, file);
+    prm.enter_subsection("Paper compatibility");
+    paper_compatibility::apply_cooperativity_bracket(prm, file, {&model});
+    prm.leave_subsection();
     prm.enter_subsection("Time stepping");
     end_time_ms = prm.get_double("End time");
     dt_ms       = prm.get_double("Time step");

@@ -14,6 +14,7 @@
 #include <myocem/io/timeseries_writer.h>
 #include <myocem/io/vtu_writer.h>
 #include <myocem/studies/muscle_study.h>
+#include <myocem/studies/paper_compatibility.h>
 
 #include <deal.II/grid/tria.h>
 
@@ -146,6 +147,7 @@ namespace myocem::studies
                       "mesh. At lambda = 1.2 the spatial conduction velocity is then 1.2 times the resting "
                       "one (the paper's 2.186 m/s is 1.2 x 1.82); with deformed diffusion it stays at the "
                       "resting value. The velocity is reported in deformed length either way.");
+    paper_compatibility::declare_cooperativity_bracket(prm);
     prm.leave_subsection();
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "0", dealii::Patterns::Double(0),
@@ -224,6 +226,7 @@ namespace myocem::studies
     fiber_parameters.prepare_motor_units(end_time, file);
     prm.enter_subsection("Paper compatibility");
     diffusion_on_reference = prm.get("Diffusion geometry") == "reference";
+    paper_compatibility::apply_cooperativity_bracket(prm, file, {&model, &model_type_1});
     prm.leave_subsection();
     prm.enter_subsection("Output");
     output_interval = prm.get_double("Output interval");
