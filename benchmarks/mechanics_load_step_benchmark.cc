@@ -45,6 +45,10 @@ namespace
     p.linear_solver = state.range(1) ? QuasiStaticSolver::LinearSolver::iterative : QuasiStaticSolver::LinearSolver::direct;
     if (const char *threshold = std::getenv("REFACTORIZATION_THRESHOLD"))
       p.refactorization_threshold = std::atof(threshold);
+    // EXACT_DISPLACEMENT_BLOCK=1: the iterative solver's K^-1 by MUMPS (its
+    // GMRES iterations are then those of the Schur complement alone).
+    if (const char *exact = std::getenv("EXACT_DISPLACEMENT_BLOCK"))
+      p.exact_displacement_block = std::atoi(exact) != 0;
     return p;
   }
 

@@ -5,7 +5,9 @@
 #define MYOCEM_SOURCE_MECHANICS_BLOCK_PRECONDITIONER_H
 
 #include <deal.II/base/index_set.h>
+#include <deal.II/lac/solver_control.h>
 #include <deal.II/lac/trilinos_precondition.h>
+#include <deal.II/lac/trilinos_solver.h>
 #include <deal.II/lac/trilinos_sparse_matrix.h>
 #include <deal.II/lac/trilinos_vector.h>
 
@@ -32,7 +34,8 @@ namespace myocem::mechanics
    * equivalent to it for an isotropic incompressible solid, Elman, Silvester
    * & Wathen). With exact blocks GMRES would converge in two iterations;
    * the count then depends only on how well the V-cycle and M_p / μ stand
-   * in for K and S, not on the mesh size.
+   * in for K and S, not on the mesh size. With @p exact_K the V-cycle is
+   * replaced by a direct solve of K (a diagnostic: doc/scaling.md).
    */
   class BlockPreconditioner
   {
@@ -40,7 +43,7 @@ namespace myocem::mechanics
     BlockPreconditioner(const TrilinosWrappers::SparseMatrix &tangent, const TrilinosWrappers::SparseMatrix &K,
                         const std::vector<std::vector<double>> &rigid_body_modes, const IndexSet &owned,
                         const IndexSet &owned_u, const IndexSet &owned_p, types::global_dof_index n_u,
-                        const std::vector<double> &scaled_mass, MPI_Comm comm)
+                        const std::vector<double> &scaled_mass, MPI_Comm comm, bool exact_K = false)
       : tangent(tangent)
       , owned_u(owned_u)
       , owned_p(owned_p)
@@ -69,7 +72,14 @@ namespace myocem::mechanics
       list.set("null space: type", "pre-computed");
       list.set("null space: dimension", modes->NumVectors());
       list.set("null space: vectors", modes->Values());
-      amg.initialize(K, list);
+      if (exact_K) // the diagnostic of Parameters::exact_displacement_block
+        {
+          exact = std::make_unique<TrilinosWrappers::SolverDirect>(
+            control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Mumps"));
+          exact->initialize(K);
+        }
+      else
+        amg.initialize(K, list);
     }
 
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
@@ -87,7 +97,10 @@ namespace myocem::mechanics
       for (const auto i : owned_u)
         src_u(i) = src(i) - coupling(i);
       src_u.compress(VectorOperation::insert);
-      amg.vmult(dst_u, src_u);
+      if (exact)
+        exact->solve(dst_u, src_u);
+      else
+        amg.vmult(dst_u, src_u);
       for (const auto i : owned_u)
         dst(i) = dst_u(i);
       dst.compress(VectorOperation::insert);
@@ -100,6 +113,8 @@ namespace myocem::mechanics
     const std::vector<double>            &scaled_mass;
     std::unique_ptr<Epetra_MultiVector>   modes;
     TrilinosWrappers::PreconditionAMG     amg;
+    SolverControl                                   control; // unused by a direct solver
+    std::unique_ptr<TrilinosWrappers::SolverDirect> exact;   // K^-1 exactly, if asked for
     mutable TrilinosWrappers::MPI::Vector src_u, dst_u, pressure_only, coupling;
   };
 } // namespace myocem::mechanics

@@ -53,7 +53,8 @@ namespace myocem::mechanics
     else
       {
         preconditioner = std::make_unique<BlockPreconditioner>(tangent, tangent_uu, rigid_body_modes, owned, owned_u,
-                                                               owned_p, n_u, lumped_pressure_mass, comm);
+                                                               owned_p, n_u, lumped_pressure_mass, comm,
+                                                               parameters.exact_displacement_block);
       }
     factorized = true;
     ++factorizations;

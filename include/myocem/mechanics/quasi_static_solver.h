@@ -131,6 +131,11 @@ namespace myocem::mechanics
       double       linear_tolerance    = 1e-8;         ///< GMRES, relative to |rhs|
       /// Q2-P1 with a discontinuous linear pressure instead of Taylor-Hood Q2-Q1.
       bool         discontinuous_pressure = false;
+      /// A diagnostic of the iterative solver (benchmarks only, not a .prm
+      /// entry): the displacement block of the preconditioner solved exactly
+      /// (MUMPS) instead of by one AMG V-cycle, so that the GMRES iterations
+      /// that remain are those of the Schur complement approximation alone.
+      bool         exact_displacement_block = false;
     };
 
     /// Declares subsection "Mechanics" (solver) and the geometry entries of
