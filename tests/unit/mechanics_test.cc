@@ -158,6 +158,34 @@ TEST(Mechanics, IterativeSolverAgreesWithTheDirectOne)
   EXPECT_NEAR(stress[1], stress[0], 1e-8 * std::fabs(stress[0]));
 }
 
+TEST(Mechanics, ExactDisplacementBlockLeavesTheSchurComplementApproximation)
+{
+  // The diagnostic of doc/scaling.md: with K^-1 exact, the block
+  // preconditioner's only approximation is -M_p / mu for the Schur
+  // complement. In the homogeneous prestretch of the paper's cuboid
+  // (symmetry faces; 24 x 4 x 4 cells, so that ML has several levels) that
+  // is all but exact, and the GMRES iterations per solve fall from those of
+  // the V-cycle to about two; the result is that of the V-cycle.
+  const TransverselyIsotropicMuscle m;
+  double                            stress[2], iterations_per_solve[2];
+  for (const bool exact : {false, true})
+    {
+      QuasiStaticSolver::Parameters p;
+      p.length                   = 12; // cm
+      p.cells_x                  = 24;
+      p.cells_y = p.cells_z      = 4;
+      p.linear_solver            = QuasiStaticSolver::LinearSolver::iterative;
+      p.exact_displacement_block = exact;
+      QuasiStaticSolver solver(m, p);
+      solver.solve_stretch(1.2);
+      stress[exact]               = solver.nominal_stress();
+      iterations_per_solve[exact] = double(solver.n_linear_iterations()) / solver.n_linear_solves();
+    }
+  EXPECT_NEAR(stress[1], stress[0], 1e-7 * std::fabs(stress[0]));
+  EXPECT_LE(iterations_per_solve[1], 4.0);
+  EXPECT_GT(iterations_per_solve[0], 4 * iterations_per_solve[1]);
+}
+
 TEST(Mechanics, GmshMeshGivesTheClosedForm)
 {
   // meshes/specimen_4x2x2.msh: physical surfaces 1 (x = 0), 2 (x = L),
