@@ -30,6 +30,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
+#include <string>
 
 using namespace myocem::mechanics;
 
@@ -49,6 +50,17 @@ namespace
     // GMRES iterations are then those of the Schur complement alone).
     if (const char *exact = std::getenv("EXACT_DISPLACEMENT_BLOCK"))
       p.exact_displacement_block = std::atoi(exact) != 0;
+    // REUSE=0: a new tangent and preconditioner at every Newton iteration;
+    // ADAPTIVE=0: every GMRES solve to the linear tolerance (1e-8).
+    if (const char *reuse = std::getenv("REUSE"))
+      p.reuse_factorization = std::atoi(reuse) != 0;
+    if (const char *adaptive = std::getenv("ADAPTIVE"))
+      p.adaptive_linear_tolerance = std::atoi(adaptive) != 0;
+    // SCHUR=mass: the lumped pressure mass over mu for the Schur complement
+    // (default: the least-squares commutator).
+    if (const char *schur = std::getenv("SCHUR"))
+      if (std::string(schur) == "mass")
+        p.schur_approximation = QuasiStaticSolver::SchurApproximation::pressure_mass;
     return p;
   }
 

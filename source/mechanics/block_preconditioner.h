@@ -14,6 +14,7 @@
 #include <Epetra_MultiVector.h>
 #include <Teuchos_ParameterList.hpp>
 
+#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -28,23 +29,34 @@ namespace myocem::mechanics
    *   z_p = S^-1 r_p,   z_u = K^-1 (r_u - B^T z_p),
    *
    * with K^-1 one AMG V-cycle (Trilinos ML, smoothed aggregation with the
-   * six rigid-body motions as its near null space) and the Schur complement
-   * S = -B K^-1 B^T of the incompressible solid replaced by -M_p / μ, the
-   * lumped pressure mass matrix over the shear modulus (spectrally
-   * equivalent to it for an isotropic incompressible solid, Elman, Silvester
-   * & Wathen). With exact blocks GMRES would converge in two iterations;
-   * the count then depends only on how well the V-cycle and M_p / μ stand
-   * in for K and S, not on the mesh size. With @p exact_K the V-cycle is
-   * replaced by a direct solve of K (a diagnostic: doc/scaling.md).
+   * six rigid-body motions as its near null space) and, for the Schur
+   * complement S = -B K^-1 B^T of the incompressible solid, one of
+   *
+   *  - -M_p / μ, the lumped pressure mass matrix over the shear modulus
+   *    (spectrally equivalent to S for an isotropic incompressible solid,
+   *    Elman, Silvester & Wathen), without @p pressure_coupling;
+   *  - the least-squares commutator with @p pressure_coupling = B^T:
+   *    S^-1 ≈ -C^-1 (B D^-1 K D^-1 B^T) C^-1 with C = B D^-1 B^T and
+   *    D = |diag(K)|, C^-1 one AMG V-cycle. It is built from the tangent
+   *    itself, so that it follows where the pressure, the fiber term and
+   *    the active stress make K differ from μ times a Laplacian.
+   *
+   * With exact blocks GMRES would converge in two iterations; the count
+   * then depends only on how well the V-cycles and the Schur complement
+   * approximation stand in for K and S. With @p exact_K the V-cycle on K is
+   * replaced by a direct solve (a diagnostic: doc/scaling.md).
    */
   class BlockPreconditioner
   {
   public:
     BlockPreconditioner(const TrilinosWrappers::SparseMatrix &tangent, const TrilinosWrappers::SparseMatrix &K,
+                        const TrilinosWrappers::SparseMatrix *pressure_coupling,
                         const std::vector<std::vector<double>> &rigid_body_modes, const IndexSet &owned,
                         const IndexSet &owned_u, const IndexSet &owned_p, types::global_dof_index n_u,
-                        const std::vector<double> &scaled_mass, MPI_Comm comm, bool exact_K = false)
+                        const std::vector<double> &scaled_mass, MPI_Comm comm, bool exact_K)
       : tangent(tangent)
+      , K(K)
+      , Bt(pressure_coupling)
       , owned_u(owned_u)
       , owned_p(owned_p)
       , n_u(n_u)
@@ -57,7 +69,7 @@ namespace myocem::mechanics
       TrilinosWrappers::PreconditionAMG::AdditionalData data;
       data.elliptic              = true;
       data.higher_order_elements = true;
-      data.smoother_sweeps       = 2;
+      data.smoother_sweeps       = 2; // 1, 3, 4 sweeps or two V-cycles: slower (doc/scaling.md)
       data.aggregation_threshold = 0.02;
       Teuchos::ParameterList              list;
       std::unique_ptr<Epetra_MultiVector> unused;
@@ -80,15 +92,20 @@ namespace myocem::mechanics
         }
       else
         amg.initialize(K, list);
+      if (Bt)
+        set_up_commutator(comm);
     }
 
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
     {
+      if (Bt)
+        apply_commutator(src);
       pressure_only = 0;
       std::size_t k = 0;
       for (const auto i : owned_p)
         {
-          const double z = -src(n_u + i) / scaled_mass[k++];
+          const double z = Bt ? -src_p(i) : -src(n_u + i) / scaled_mass[k];
+          ++k;
           dst(n_u + i)           = z;
           pressure_only(n_u + i) = z;
         }
@@ -107,7 +124,46 @@ namespace myocem::mechanics
     }
 
   private:
-    const TrilinosWrappers::SparseMatrix &tangent;
+    /// D^-1 = 1 / |diag K| and C = B D^-1 B^T with its V-cycle.
+    void set_up_commutator(MPI_Comm comm)
+    {
+      inverse_diagonal.reinit(owned_u, comm);
+      for (const auto i : owned_u)
+        {
+          const double d      = std::fabs(K.diag_element(i));
+          inverse_diagonal(i) = d > 0 ? 1.0 / d : 0.0;
+        }
+      inverse_diagonal.compress(VectorOperation::insert);
+      Bt->Tmmult(poisson, *Bt, inverse_diagonal);
+      TrilinosWrappers::PreconditionAMG::AdditionalData data;
+      data.elliptic              = true;
+      data.higher_order_elements = false;
+      data.smoother_sweeps       = 2;
+      data.aggregation_threshold = 0.02;
+      poisson_amg.initialize(poisson, data); // a direct solve instead: the same GMRES counts (doc/scaling.md)
+      src_p.reinit(owned_p, comm);
+      work_p.reinit(owned_p, comm);
+      work_u.reinit(owned_u, comm);
+      work_Ku.reinit(owned_u, comm);
+    }
+
+    /// src_p = C^-1 B D^-1 K D^-1 B^T C^-1 r_p (the sign is the caller's).
+    void apply_commutator(const TrilinosWrappers::MPI::Vector &src) const
+    {
+      for (const auto i : owned_p)
+        work_p(i) = src(n_u + i);
+      work_p.compress(VectorOperation::insert);
+      poisson_amg.vmult(src_p, work_p);
+      Bt->vmult(work_u, src_p);
+      work_u.scale(inverse_diagonal);
+      K.vmult(work_Ku, work_u);
+      work_Ku.scale(inverse_diagonal);
+      Bt->Tvmult(work_p, work_Ku);
+      poisson_amg.vmult(src_p, work_p);
+    }
+
+    const TrilinosWrappers::SparseMatrix &tangent, &K;
+    const TrilinosWrappers::SparseMatrix *Bt; // null: the pressure mass
     const IndexSet                       &owned_u, &owned_p;
     const types::global_dof_index         n_u;
     const std::vector<double>            &scaled_mass;
@@ -116,6 +172,11 @@ namespace myocem::mechanics
     SolverControl                                   control; // unused by a direct solver
     std::unique_ptr<TrilinosWrappers::SolverDirect> exact;   // K^-1 exactly, if asked for
     mutable TrilinosWrappers::MPI::Vector src_u, dst_u, pressure_only, coupling;
+    // The least-squares commutator's.
+    TrilinosWrappers::MPI::Vector         inverse_diagonal;
+    TrilinosWrappers::SparseMatrix        poisson; // B D^-1 B^T
+    TrilinosWrappers::PreconditionAMG     poisson_amg;
+    mutable TrilinosWrappers::MPI::Vector src_p, work_p, work_u, work_Ku;
   };
 } // namespace myocem::mechanics
 

@@ -99,11 +99,17 @@ namespace myocem::mechanics
     FullMatrix<double> cell_matrix(n_dofs, n_dofs), cell_uu;
     Vector<double>     cell_residual(n_dofs);
     std::vector<types::global_dof_index> dof_indices(n_dofs), u_indices;
-    std::vector<unsigned>                u_local;
+    std::vector<unsigned>                u_local, p_local;
+    std::vector<types::global_dof_index> p_indices;
+    FullMatrix<double>                   cell_up;
     if (with_matrix)
       tangent = 0;
+    const bool with_up = with_uu && parameters.schur_approximation == SchurApproximation::least_squares_commutator;
     if (with_uu)
       tangent_uu = 0;
+    if (with_up)
+      tangent_up = 0;
+    const AffineConstraints<double> no_pressure_constraints; // p carries none
     residual               = 0;
     unconstrained_residual = 0;
     // Shape data by dof: its component, and the gradient (u) or value (p).
@@ -117,9 +123,13 @@ namespace myocem::mechanics
         comp[i] = fe.system_to_component_index(i).first;
         if (comp[i] < 3)
           u_local.push_back(i);
+        else
+          p_local.push_back(i);
       }
     if (with_uu)
       cell_uu.reinit(u_local.size(), u_local.size());
+    if (with_up)
+      cell_up.reinit(u_local.size(), p_local.size());
     std::size_t point = 0; // index into the quadrature-point data
     for (const auto &cell : dof_handler.active_cell_iterators())
       {
@@ -211,11 +221,24 @@ namespace myocem::mechanics
               }
             constraints.distribute_local_to_global(cell_uu, u_indices, tangent_uu);
           }
+        if (with_up)
+          {
+            p_indices.clear();
+            for (const unsigned b : p_local)
+              p_indices.push_back(dof_indices[b] - n_u);
+            for (unsigned a = 0; a < u_local.size(); ++a)
+              for (unsigned b = 0; b < p_local.size(); ++b)
+                cell_up(a, b) = cell_matrix(u_local[a], p_local[b]);
+            constraints.distribute_local_to_global(cell_up, u_indices, no_pressure_constraints, p_indices,
+                                                   tangent_up);
+          }
       }
     if (with_matrix)
       tangent.compress(VectorOperation::add);
     if (with_uu)
       tangent_uu.compress(VectorOperation::add);
+    if (with_up)
+      tangent_up.compress(VectorOperation::add);
     residual.compress(VectorOperation::add);
     unconstrained_residual.compress(VectorOperation::add);
   }

@@ -52,15 +52,17 @@ namespace myocem::mechanics
       }
     else
       {
-        preconditioner = std::make_unique<BlockPreconditioner>(tangent, tangent_uu, rigid_body_modes, owned, owned_u,
-                                                               owned_p, n_u, lumped_pressure_mass, comm,
-                                                               parameters.exact_displacement_block);
+        const bool commutator = parameters.schur_approximation == SchurApproximation::least_squares_commutator;
+        preconditioner        = std::make_unique<BlockPreconditioner>(
+          tangent, tangent_uu, commutator ? &tangent_up : nullptr, rigid_body_modes, owned, owned_u, owned_p, n_u,
+          lumped_pressure_mass, comm, parameters.exact_displacement_block);
       }
     factorized = true;
     ++factorizations;
   }
 
-  void QuasiStaticSolver::solve_linear(TrilinosWrappers::MPI::Vector &x, const TrilinosWrappers::MPI::Vector &b)
+  void QuasiStaticSolver::solve_linear(TrilinosWrappers::MPI::Vector &x, const TrilinosWrappers::MPI::Vector &b,
+                                       const double relative_tolerance)
   {
     const auto timing = scope(timer, "solve");
     ++linear_solves;
@@ -69,7 +71,7 @@ namespace myocem::mechanics
         direct->solve(x, b);
         return;
       }
-    SolverControl control(2000, parameters.linear_tolerance * b.l2_norm());
+    SolverControl control(2000, relative_tolerance * b.l2_norm());
     SolverGMRES<TrilinosWrappers::MPI::Vector> gmres(
       control, SolverGMRES<TrilinosWrappers::MPI::Vector>::AdditionalData(200, true));
     x = 0;
@@ -178,9 +180,17 @@ namespace myocem::mechanics
     const double tolerance = parameters.newton_tolerance * reference;
     if (log)
       *log << "    " << what << ": |R| = " << r;
-    // A kept factorization (modified Newton) costs a solve per iteration;
-    // it is renewed when it no longer reduces the residual tenfold.
+    // A kept factorization or preconditioner (modified Newton) costs a
+    // solve per iteration; it is renewed when it no longer reduces the
+    // residual tenfold. For the iterative solver too, this beats a new
+    // tangent and preconditioner at every iteration (doc/scaling.md).
     double                        reduction = 0;
+    // The GMRES tolerance (forcing term) of inexact Newton: Eisenstat &
+    // Walker (1996), choice 2 with gamma = 0.9, alpha = 2, at most 1e-2
+    // (their safeguard only acts above 0.1); no tighter than the Newton
+    // tolerance asks for.
+    constexpr double forcing_max = 1e-2;
+    double           forcing     = forcing_max;
     TrilinosWrappers::MPI::Vector update(owned, comm), rhs(owned, comm), start(owned, comm);
     for (unsigned it = 0; it < parameters.max_newton_iterations; ++it)
       {
@@ -190,20 +200,22 @@ namespace myocem::mechanics
               *log << "  (" << it << " Newton iterations)" << std::endl;
             return it;
           }
-        // The iterative solver renews the tangent and its preconditioner at
-        // every iteration: each modified-Newton iteration would cost a whole
-        // GMRES solve, for an AMG setup saved that costs a tenth of one (at
-        // peak activation, 12.5 k dofs: 47 Newton iterations and 43 s with
-        // reuse, 23 and 27 s without; doc/scaling.md).
-        const bool renew = parameters.linear_solver == LinearSolver::iterative;
-        if (!factorized || !reuse || renew || reduction > parameters.refactorization_threshold)
+        if (!factorized || !reuse || reduction > parameters.refactorization_threshold)
           {
             assemble(true);
             factorize();
           }
         rhs = residual;
         rhs *= -1.0;
-        solve_linear(update, rhs);
+        double linear_tolerance = parameters.linear_tolerance;
+        if (parameters.adaptive_linear_tolerance)
+          {
+            if (it > 0)
+              forcing = std::min(forcing_max, 0.9 * reduction * reduction);
+            linear_tolerance =
+              std::max({parameters.linear_tolerance, forcing, std::min(forcing_max, 0.5 * tolerance / r)});
+          }
+        solve_linear(update, rhs, linear_tolerance);
         constraints.set_zero(update);
         if (log && parameters.linear_solver == LinearSolver::iterative)
           *log << " [" << linear_iterations << "]";

@@ -127,12 +127,26 @@ namespace myocem::mechanics
     prm.declare_entry("Linear solver", "direct", Patterns::Selection("direct|iterative"),
                       "direct: sparse LU (Amesos), best up to some 10^5 dofs; iterative: GMRES with a block "
                       "upper-triangular preconditioner, an AMG V-cycle (rigid-body modes as near null space) "
-                      "on the displacement block and the pressure mass matrix over mu for the Schur "
-                      "complement (iteration counts in doc/scaling.md).");
+                      "on the displacement block and the Schur complement approximation below (iteration "
+                      "counts and timings in doc/scaling.md).");
     prm.declare_entry("Direct solver package", "Amesos_Mumps", Patterns::Selection("Amesos_Mumps|Amesos_Klu"),
                       "Amesos_Mumps: distributed multifrontal LU (3x faster than KLU here on one rank); "
                       "Amesos_Klu: serial LU on rank 0.");
-    prm.declare_entry("Linear tolerance", "1e-8", Patterns::Double(0), "GMRES residual reduction.");
+    prm.declare_entry("Linear tolerance", "1e-8", Patterns::Double(0),
+                      "GMRES residual reduction: of every solve, or the tightest one with an adaptive "
+                      "linear tolerance.");
+    prm.declare_entry("Adaptive linear tolerance", "true", Patterns::Bool(),
+                      "Inexact Newton for the iterative solver: each GMRES solve only as accurate as the "
+                      "Newton iteration needs (Eisenstat and Walker's second forcing term, between the "
+                      "linear tolerance and 1e-2). The converged state is the same, the Newton test "
+                      "judges it.");
+    prm.declare_entry("Schur complement approximation", "least squares commutator",
+                      Patterns::Selection("pressure mass|least squares commutator"),
+                      "The iterative solver's stand-in for the Schur complement B K^-1 B^T. pressure mass: "
+                      "the lumped pressure mass matrix over mu, exact for a homogeneous isotropic state; "
+                      "least squares commutator: (B D^-1 B^T)^-1 B D^-1 K D^-1 B^T (B D^-1 B^T)^-1 with "
+                      "D = diag(K), built from the tangent, two AMG V-cycles on B D^-1 B^T per application "
+                      "(iteration counts in doc/scaling.md).");
     prm.declare_entry("Pressure element", "Q1", Patterns::Selection("Q1|P1 discontinuous"),
                       "Q1: Taylor-Hood Q2-Q1 (the original work); P1 discontinuous: Q2-P1, incompressible "
                       "in the mean of every cell.");
@@ -243,8 +257,12 @@ namespace myocem::mechanics
     p.linear_solver         = prm.get("Linear solver") == "direct" ? LinearSolver::direct : LinearSolver::iterative;
     p.direct_solver         = prm.get("Direct solver package");
     p.linear_tolerance      = prm.get_double("Linear tolerance");
+    p.adaptive_linear_tolerance = prm.get_bool("Adaptive linear tolerance");
     p.reuse_factorization   = prm.get_bool("Reuse factorization");
     p.discontinuous_pressure = prm.get("Pressure element") == "P1 discontinuous";
+    p.schur_approximation    = prm.get("Schur complement approximation") == "pressure mass"
+                                 ? SchurApproximation::pressure_mass
+                                 : SchurApproximation::least_squares_commutator;
     prm.leave_subsection();
     file.check(p.newton_tolerance > 0, "Mechanics/Newton tolerance", "must be > 0");
     file.check(p.start_face != p.end_face, "Geometry/End face id", "must differ from the start face id");
@@ -416,6 +434,28 @@ namespace myocem::mechanics
             }
         sparsity_uu.compress();
         tangent_uu.reinit(sparsity_uu);
+        if (parameters.schur_approximation == SchurApproximation::least_squares_commutator)
+          {
+            // B^T: the u rows, the p columns counted from 0.
+            TrilinosWrappers::SparsityPattern    sparsity_up(owned_u, owned_p, relevant_u, comm);
+            std::vector<types::global_dof_index> p_indices;
+            for (const auto &cell : dof_handler.active_cell_iterators())
+              if (cell->is_locally_owned())
+                {
+                  cell->get_dof_indices(indices);
+                  u_indices.clear();
+                  p_indices.clear();
+                  for (unsigned i = 0; i < indices.size(); ++i)
+                    if (fe.system_to_component_index(i).first < 3)
+                      u_indices.push_back(indices[i]);
+                    else
+                      p_indices.push_back(indices[i] - n_u);
+                  for (const auto row : u_indices)
+                    sparsity_up.add_entries(row, p_indices.begin(), p_indices.end());
+                }
+            sparsity_up.compress();
+            tangent_up.reinit(sparsity_up);
+          }
         assemble_pressure_mass();
       }
 

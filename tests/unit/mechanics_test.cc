@@ -8,7 +8,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
+#include <map>
 #include <sstream>
+#include <string>
 #include <vector>
 
 using namespace myocem::mechanics;
@@ -176,6 +179,7 @@ TEST(Mechanics, ExactDisplacementBlockLeavesTheSchurComplementApproximation)
       p.cells_y = p.cells_z      = 4;
       p.linear_solver            = QuasiStaticSolver::LinearSolver::iterative;
       p.exact_displacement_block = exact;
+      p.schur_approximation      = QuasiStaticSolver::SchurApproximation::pressure_mass;
       QuasiStaticSolver solver(m, p);
       solver.solve_stretch(1.2);
       stress[exact]               = solver.nominal_stress();
@@ -184,6 +188,80 @@ TEST(Mechanics, ExactDisplacementBlockLeavesTheSchurComplementApproximation)
   EXPECT_NEAR(stress[1], stress[0], 1e-7 * std::fabs(stress[0]));
   EXPECT_LE(iterations_per_solve[1], 4.0);
   EXPECT_GT(iterations_per_solve[0], 4 * iterations_per_solve[1]);
+}
+
+TEST(Mechanics, LeastSquaresCommutatorFollowsANonHomogeneousTangent)
+{
+  // A non-homogeneous state: both ends clamped, stretched to 1.1, then a
+  // γ that peaks at the centre (the active stress against the passive ends,
+  // doc/scaling.md). With K^-1 exact, the GMRES iterations that remain are
+  // the Schur complement approximation's: M_p / μ does not follow the
+  // pressure and the fiber term, the least-squares commutator, built from
+  // the tangent, does. Every solver reaches the direct solver's state.
+  const TransverselyIsotropicMuscle m;
+  using Schur = QuasiStaticSolver::SchurApproximation;
+  std::map<std::string, double> stress, iterations_per_solve;
+  const auto                    run = [&](const std::string &name, const bool iterative, const Schur schur) {
+    QuasiStaticSolver::Parameters p;
+    p.length                   = 12; // cm
+    p.cells_x                  = 12;
+    p.cells_y = p.cells_z      = 2;
+    p.clamped_ends             = true;
+    p.linear_solver            = iterative ? QuasiStaticSolver::LinearSolver::iterative
+                                           : QuasiStaticSolver::LinearSolver::direct;
+    p.schur_approximation      = schur;
+    p.exact_displacement_block = iterative;
+    p.adaptive_linear_tolerance = false; // every solve to 1e-8: the approximation's quality alone
+    QuasiStaticSolver solver(m, p);
+    solver.solve_stretch(1.1);
+    for (const double gamma : {0.5, 1.0})
+      {
+        solver.set_active_stress(
+          [gamma](const dealii::Point<3> &x) { return gamma * (1 - std::fabs(x[0] - 6.0) / 6.0); });
+        solver.solve_stretch(1.1);
+      }
+    stress[name]               = solver.nominal_stress();
+    iterations_per_solve[name] = iterative ? double(solver.n_linear_iterations()) / solver.n_linear_solves() : 0;
+  };
+  run("direct", false, Schur::pressure_mass);
+  run("mass", true, Schur::pressure_mass);
+  run("commutator", true, Schur::least_squares_commutator);
+  for (const auto &name : {"mass", "commutator"})
+    EXPECT_NEAR(stress[name], stress["direct"], 1e-7 * std::fabs(stress["direct"])) << name;
+  std::cout << "GMRES iterations per solve with K exact: pressure mass " << iterations_per_solve["mass"]
+            << ", least-squares commutator " << iterations_per_solve["commutator"] << std::endl;
+  EXPECT_LT(2 * iterations_per_solve["commutator"], iterations_per_solve["mass"]);
+}
+
+TEST(Mechanics, AdaptiveLinearToleranceSavesIterationsNotAccuracy)
+{
+  // Inexact Newton: GMRES only as far as each Newton iteration needs. The
+  // converged state is the one of solves to 1e-8 (the Newton test judges
+  // both), for fewer GMRES iterations in all. Both ends clamped, γ peaking
+  // at the centre, the V-cycle on K.
+  const TransverselyIsotropicMuscle m;
+  double                            stress[2];
+  unsigned                          gmres_iterations[2];
+  for (const bool adaptive : {false, true})
+    {
+      QuasiStaticSolver::Parameters p;
+      p.length                    = 12; // cm
+      p.cells_x                   = 12;
+      p.cells_y = p.cells_z       = 2;
+      p.clamped_ends              = true;
+      p.linear_solver             = QuasiStaticSolver::LinearSolver::iterative;
+      p.adaptive_linear_tolerance = adaptive;
+      QuasiStaticSolver solver(m, p);
+      solver.solve_stretch(1.1);
+      solver.set_active_stress([](const dealii::Point<3> &x) { return 1 - std::fabs(x[0] - 6.0) / 6.0; });
+      solver.solve_stretch(1.1);
+      stress[adaptive]           = solver.nominal_stress();
+      gmres_iterations[adaptive] = solver.n_linear_iterations();
+    }
+  EXPECT_NEAR(stress[1], stress[0], 1e-8 * std::fabs(stress[0]));
+  std::cout << "GMRES iterations in all: every solve to 1e-8 " << gmres_iterations[0] << ", adaptive "
+            << gmres_iterations[1] << std::endl;
+  EXPECT_LT(2 * gmres_iterations[1], gmres_iterations[0]);
 }
 
 TEST(Mechanics, GmshMeshGivesTheClosedForm)

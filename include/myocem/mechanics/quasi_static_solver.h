@@ -84,6 +84,13 @@ namespace myocem::mechanics
       iterative
     };
 
+    /// The iterative solver's stand-in for the Schur complement B K^-1 B^T.
+    enum class SchurApproximation
+    {
+      pressure_mass,           ///< M_p / μ, lumped: exact for a homogeneous isotropic state
+      least_squares_commutator ///< (B D^-1 B^T)^-1 B D^-1 K D^-1 B^T (B D^-1 B^T)^-1, D = diag(K)
+    };
+
     struct Parameters
     {
       std::string mesh_file; ///< Gmsh .msh (cm); empty: the box below
@@ -129,8 +136,13 @@ namespace myocem::mechanics
       LinearSolver linear_solver       = LinearSolver::direct;
       std::string  direct_solver       = "Amesos_Mumps"; ///< an Amesos package
       double       linear_tolerance    = 1e-8;         ///< GMRES, relative to |rhs|
+      /// GMRES only as far as Newton needs (Eisenstat & Walker's second
+      /// forcing term, at most 1e-2, at least linear_tolerance); false:
+      /// every solve to linear_tolerance.
+      bool         adaptive_linear_tolerance = true;
       /// Q2-P1 with a discontinuous linear pressure instead of Taylor-Hood Q2-Q1.
       bool         discontinuous_pressure = false;
+      SchurApproximation schur_approximation = SchurApproximation::least_squares_commutator;
       /// A diagnostic of the iterative solver (benchmarks only, not a .prm
       /// entry): the displacement block of the preconditioner solved exactly
       /// (MUMPS) instead of by one AMG V-cycle, so that the GMRES iterations
@@ -268,7 +280,9 @@ namespace myocem::mechanics
     void   assemble_pressure_mass();
     double residual_norm() const { return residual.l2_norm(); }
     void   factorize();
-    void   solve_linear(dealii::TrilinosWrappers::MPI::Vector &x, const dealii::TrilinosWrappers::MPI::Vector &b);
+    /// GMRES to |b - A x| <= relative_tolerance |b| (the direct solvers ignore it).
+    void   solve_linear(dealii::TrilinosWrappers::MPI::Vector &x, const dealii::TrilinosWrappers::MPI::Vector &b,
+                        double relative_tolerance);
     double face_reaction(unsigned boundary_id) const;
     void   update_ghosts();
     /// gamma at quadrature point @p point as a function of C (see set_active_stress_at_points()).
@@ -290,6 +304,8 @@ namespace myocem::mechanics
     dealii::types::global_dof_index                 n_u = 0;
     dealii::AffineConstraints<double>               constraints; ///< homogeneous, for Newton updates
     dealii::TrilinosWrappers::SparseMatrix          tangent, tangent_uu;
+    /// B^T alone (owned u rows, p columns numbered from 0): the least-squares commutator's.
+    dealii::TrilinosWrappers::SparseMatrix          tangent_up;
     dealii::TrilinosWrappers::MPI::Vector           solution, ghosted, residual, unconstrained_residual;
     std::vector<double>                             lumped_pressure_mass; ///< owned p dofs, scaled 1/μ
     /// The 6 rigid-body motions at the owned u dofs: AMG's near null space.
