@@ -99,20 +99,30 @@ namespace myocem::mechanics
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
     {
       if (Bt)
-        apply_commutator(src);
-      pressure_only = 0;
-      std::size_t k = 0;
-      for (const auto i : owned_p)
         {
-          const double z = Bt ? -src_p(i) : -src(n_u + i) / scaled_mass[k];
-          ++k;
-          dst(n_u + i)           = z;
-          pressure_only(n_u + i) = z;
+          apply_commutator(src);
+          for (const auto i : owned_p)
+            dst(n_u + i) = -src_p(i);
+          src_p *= -1.0;
+          Bt->vmult(work_u, src_p); // B^T z_p, from B^T alone
+          for (const auto i : owned_u)
+            src_u(i) = src(i) - work_u(i);
         }
-      pressure_only.compress(VectorOperation::insert);
-      tangent.vmult(coupling, pressure_only); // B^T z_p in the u rows
-      for (const auto i : owned_u)
-        src_u(i) = src(i) - coupling(i);
+      else
+        {
+          pressure_only = 0;
+          std::size_t k = 0;
+          for (const auto i : owned_p)
+            {
+              const double z = -src(n_u + i) / scaled_mass[k++];
+              dst(n_u + i)           = z;
+              pressure_only(n_u + i) = z;
+            }
+          pressure_only.compress(VectorOperation::insert);
+          tangent.vmult(coupling, pressure_only); // B^T z_p in the u rows
+          for (const auto i : owned_u)
+            src_u(i) = src(i) - coupling(i);
+        }
       src_u.compress(VectorOperation::insert);
       if (exact)
         exact->solve(dst_u, src_u);
