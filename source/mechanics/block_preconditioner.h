@@ -63,8 +63,6 @@ namespace myocem::mechanics
       , scaled_mass(scaled_mass)
       , src_u(owned_u, comm)
       , dst_u(owned_u, comm)
-      , pressure_only(owned, comm)
-      , coupling(owned, comm)
     {
       TrilinosWrappers::PreconditionAMG::AdditionalData data;
       data.elliptic              = true;
@@ -94,6 +92,11 @@ namespace myocem::mechanics
         amg.initialize(K, list);
       if (Bt)
         set_up_commutator(comm);
+      else
+        {
+          pressure_only.reinit(owned, comm);
+          coupling.reinit(owned, comm);
+        }
     }
 
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
@@ -181,7 +184,8 @@ namespace myocem::mechanics
     TrilinosWrappers::PreconditionAMG     amg;
     SolverControl                                   control; // unused by a direct solver
     std::unique_ptr<TrilinosWrappers::SolverDirect> exact;   // K^-1 exactly, if asked for
-    mutable TrilinosWrappers::MPI::Vector src_u, dst_u, pressure_only, coupling;
+    mutable TrilinosWrappers::MPI::Vector src_u, dst_u;
+    mutable TrilinosWrappers::MPI::Vector pressure_only, coupling; // the pressure mass's: B^T z_p via the tangent
     // The least-squares commutator's.
     TrilinosWrappers::MPI::Vector         inverse_diagonal;
     TrilinosWrappers::SparseMatrix        poisson; // B D^-1 B^T

@@ -145,7 +145,7 @@ namespace myocem::mechanics
                       "The iterative solver's stand-in for the Schur complement B K^-1 B^T. pressure mass: "
                       "the lumped pressure mass matrix over mu, exact for a homogeneous isotropic state; "
                       "least squares commutator: (B D^-1 B^T)^-1 B D^-1 K D^-1 B^T (B D^-1 B^T)^-1 with "
-                      "D = diag(K), built from the tangent, two AMG V-cycles on B D^-1 B^T per application "
+                      "D = |diag(K)|, built from the tangent, two AMG V-cycles on B D^-1 B^T per application "
                       "(iteration counts in doc/scaling.md).");
     prm.declare_entry("Pressure element", "Q1", Patterns::Selection("Q1|P1 discontinuous"),
                       "Q1: Taylor-Hood Q2-Q1 (the original work); P1 discontinuous: Q2-P1, incompressible "
@@ -418,41 +418,36 @@ namespace myocem::mechanics
     direct.reset(); // the analysis of the old pattern
     if (parameters.linear_solver == LinearSolver::iterative)
       {
+        // K and, for the least-squares commutator, B^T (the u rows, the p
+        // columns counted from 0), from the same cells.
+        const bool     with_up    = parameters.schur_approximation == SchurApproximation::least_squares_commutator;
         const IndexSet relevant_u = relevant.get_view(0, n_u);
-        TrilinosWrappers::SparsityPattern sparsity_uu(owned_u, owned_u, relevant_u, comm);
-        std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell()), u_indices;
+        TrilinosWrappers::SparsityPattern sparsity_uu(owned_u, owned_u, relevant_u, comm), sparsity_up;
+        if (with_up)
+          sparsity_up.reinit(owned_u, owned_p, relevant_u, comm);
+        std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell()), u_indices, p_indices;
         for (const auto &cell : dof_handler.active_cell_iterators())
           if (cell->is_locally_owned())
             {
               cell->get_dof_indices(indices);
               u_indices.clear();
+              p_indices.clear();
               for (unsigned i = 0; i < indices.size(); ++i)
                 if (fe.system_to_component_index(i).first < 3)
                   u_indices.push_back(indices[i]);
+                else
+                  p_indices.push_back(indices[i] - n_u);
               for (const auto row : u_indices)
-                sparsity_uu.add_entries(row, u_indices.begin(), u_indices.end());
+                {
+                  sparsity_uu.add_entries(row, u_indices.begin(), u_indices.end());
+                  if (with_up)
+                    sparsity_up.add_entries(row, p_indices.begin(), p_indices.end());
+                }
             }
         sparsity_uu.compress();
         tangent_uu.reinit(sparsity_uu);
-        if (parameters.schur_approximation == SchurApproximation::least_squares_commutator)
+        if (with_up)
           {
-            // B^T: the u rows, the p columns counted from 0.
-            TrilinosWrappers::SparsityPattern    sparsity_up(owned_u, owned_p, relevant_u, comm);
-            std::vector<types::global_dof_index> p_indices;
-            for (const auto &cell : dof_handler.active_cell_iterators())
-              if (cell->is_locally_owned())
-                {
-                  cell->get_dof_indices(indices);
-                  u_indices.clear();
-                  p_indices.clear();
-                  for (unsigned i = 0; i < indices.size(); ++i)
-                    if (fe.system_to_component_index(i).first < 3)
-                      u_indices.push_back(indices[i]);
-                    else
-                      p_indices.push_back(indices[i] - n_u);
-                  for (const auto row : u_indices)
-                    sparsity_up.add_entries(row, p_indices.begin(), p_indices.end());
-                }
             sparsity_up.compress();
             tangent_up.reinit(sparsity_up);
           }

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <sstream>
@@ -190,6 +191,28 @@ TEST(Mechanics, ExactDisplacementBlockLeavesTheSchurComplementApproximation)
   EXPECT_GT(iterations_per_solve[0], 4 * iterations_per_solve[1]);
 }
 
+namespace
+{
+  /// The 12 x 2 x 2 cm cuboid, 12 x 2 x 2 cells, both ends clamped, on the
+  /// iterative solver: a non-homogeneous state for the preconditioner tests.
+  QuasiStaticSolver::Parameters clamped_iterative_cuboid()
+  {
+    QuasiStaticSolver::Parameters p;
+    p.length              = 12; // cm
+    p.cells_x             = 12;
+    p.cells_y = p.cells_z = 2;
+    p.clamped_ends        = true;
+    p.linear_solver       = QuasiStaticSolver::LinearSolver::iterative;
+    return p;
+  }
+
+  /// γ rising linearly from 0 at the ends to @p peak at the centre (x = 6 cm).
+  std::function<double(const dealii::Point<3> &)> central_gamma(const double peak)
+  {
+    return [peak](const dealii::Point<3> &x) { return peak * (1 - std::fabs(x[0] - 6.0) / 6.0); };
+  }
+} // namespace
+
 TEST(Mechanics, LeastSquaresCommutatorFollowsANonHomogeneousTangent)
 {
   // A non-homogeneous state: both ends clamped, stretched to 1.1, then a
@@ -202,13 +225,9 @@ TEST(Mechanics, LeastSquaresCommutatorFollowsANonHomogeneousTangent)
   using Schur = QuasiStaticSolver::SchurApproximation;
   std::map<std::string, double> stress, iterations_per_solve;
   const auto                    run = [&](const std::string &name, const bool iterative, const Schur schur) {
-    QuasiStaticSolver::Parameters p;
-    p.length                   = 12; // cm
-    p.cells_x                  = 12;
-    p.cells_y = p.cells_z      = 2;
-    p.clamped_ends             = true;
-    p.linear_solver            = iterative ? QuasiStaticSolver::LinearSolver::iterative
-                                           : QuasiStaticSolver::LinearSolver::direct;
+    QuasiStaticSolver::Parameters p = clamped_iterative_cuboid();
+    if (!iterative)
+      p.linear_solver = QuasiStaticSolver::LinearSolver::direct;
     p.schur_approximation      = schur;
     p.exact_displacement_block = iterative;
     p.adaptive_linear_tolerance = false; // every solve to 1e-8: the approximation's quality alone
@@ -216,8 +235,7 @@ TEST(Mechanics, LeastSquaresCommutatorFollowsANonHomogeneousTangent)
     solver.solve_stretch(1.1);
     for (const double gamma : {0.5, 1.0})
       {
-        solver.set_active_stress(
-          [gamma](const dealii::Point<3> &x) { return gamma * (1 - std::fabs(x[0] - 6.0) / 6.0); });
+        solver.set_active_stress(central_gamma(gamma));
         solver.solve_stretch(1.1);
       }
     stress[name]               = solver.nominal_stress();
@@ -244,16 +262,11 @@ TEST(Mechanics, AdaptiveLinearToleranceSavesIterationsNotAccuracy)
   unsigned                          gmres_iterations[2];
   for (const bool adaptive : {false, true})
     {
-      QuasiStaticSolver::Parameters p;
-      p.length                    = 12; // cm
-      p.cells_x                   = 12;
-      p.cells_y = p.cells_z       = 2;
-      p.clamped_ends              = true;
-      p.linear_solver             = QuasiStaticSolver::LinearSolver::iterative;
-      p.adaptive_linear_tolerance = adaptive;
+      QuasiStaticSolver::Parameters p = clamped_iterative_cuboid();
+      p.adaptive_linear_tolerance     = adaptive;
       QuasiStaticSolver solver(m, p);
       solver.solve_stretch(1.1);
-      solver.set_active_stress([](const dealii::Point<3> &x) { return 1 - std::fabs(x[0] - 6.0) / 6.0; });
+      solver.set_active_stress(central_gamma(1.0));
       solver.solve_stretch(1.1);
       stress[adaptive]           = solver.nominal_stress();
       gmres_iterations[adaptive] = solver.n_linear_iterations();

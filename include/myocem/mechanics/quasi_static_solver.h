@@ -88,7 +88,7 @@ namespace myocem::mechanics
     enum class SchurApproximation
     {
       pressure_mass,           ///< M_p / μ, lumped: exact for a homogeneous isotropic state
-      least_squares_commutator ///< (B D^-1 B^T)^-1 B D^-1 K D^-1 B^T (B D^-1 B^T)^-1, D = diag(K)
+      least_squares_commutator ///< (B D^-1 B^T)^-1 B D^-1 K D^-1 B^T (B D^-1 B^T)^-1, D = |diag(K)|
     };
 
     struct Parameters
