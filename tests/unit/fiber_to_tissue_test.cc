@@ -9,7 +9,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 using namespace myocem;
 
@@ -134,6 +136,161 @@ TEST(FiberToTissue, FiberDirectionIsTheNearestFibersTangent)
   EXPECT_NEAR(d1[0], 1.0, 1e-12);
   EXPECT_NEAR(d2[0], std::sqrt(0.5), 1e-12);
   EXPECT_NEAR(d2[1], std::sqrt(0.5), 1e-12);
+}
+
+namespace
+{
+  /// Arcs of helices of different radii, pitches and phases (curved fibers
+  /// whose boxes overlap), each with its own node count.
+  std::vector<fibers::Fiber> curved_fibers(const unsigned n)
+  {
+    std::vector<fibers::Fiber> all(n);
+    for (unsigned f = 0; f < n; ++f)
+      {
+        const double   radius = 0.3 + 0.05 * (f % 7), phase = 0.9 * f, centre_y = 0.4 * (f % 5), centre_z = 0.35 * (f / 5);
+        const unsigned nodes  = 40 + 13 * (f % 4);
+        for (unsigned i = 0; i < nodes; ++i)
+          {
+            const double s = 6.0 * i / (nodes - 1); // cm along x
+            all[f].nodes.push_back({{s, centre_y + radius * std::cos(0.7 * s + phase),
+                                     centre_z + radius * std::sin(0.7 * s + phase)}});
+          }
+      }
+    return all;
+  }
+
+  /// The homogenized value at x by brute force: the closest point on every
+  /// segment of every fiber, the k nearest fibers (ties to the lower
+  /// index), inverse squared distance weights (eps = 1e-4 cm).
+  double brute_force_value(const std::vector<fibers::Fiber> &all, const std::vector<double> &field,
+                           const dealii::Point<3> &x, const unsigned k)
+  {
+    struct Nearest
+    {
+      double distance, value;
+      std::size_t fiber;
+    };
+    std::vector<Nearest> nearest;
+    std::size_t          first = 0;
+    for (std::size_t f = 0; f < all.size(); ++f)
+      {
+        Nearest best{std::numeric_limits<double>::max(), 0, f};
+        const auto &n = all[f].nodes;
+        for (std::size_t i = 0; i + 1 < n.size(); ++i)
+          {
+            const dealii::Point<3> a(n[i][0], n[i][1], n[i][2]), b(n[i + 1][0], n[i + 1][1], n[i + 1][2]);
+            const double           t = std::clamp(((x - a) * (b - a)) / (b - a).norm_square(), 0.0, 1.0);
+            const double           d = (x - (a + t * (b - a))).norm();
+            if (d < best.distance)
+              best = {d, (1 - t) * field[first + i] + t * field[first + i + 1], f};
+          }
+        nearest.push_back(best);
+        first += n.size();
+      }
+    std::sort(nearest.begin(), nearest.end(), [](const Nearest &a, const Nearest &b) {
+      return a.distance < b.distance || (a.distance == b.distance && a.fiber < b.fiber);
+    });
+    double sum = 0, weighted = 0;
+    for (unsigned c = 0; c < std::min<std::size_t>(k, nearest.size()); ++c)
+      {
+        const double w = 1 / (nearest[c].distance * nearest[c].distance + 1e-8);
+        sum += w;
+        weighted += w * nearest[c].value;
+      }
+    return weighted / sum;
+  }
+} // namespace
+
+TEST(FiberToTissue, SearchGivesTheNearestFibersOfABruteForceSearch)
+{
+  // 40 curved fibers, points inside the bundle, around it and far from it
+  // (where the nearest fibers are those whose ends are nearest), for k = 1,
+  // 4 and 9: the search over boxes must find the fibers that looking at
+  // every segment of every fiber finds.
+  const auto          all = curved_fibers(40);
+  std::vector<double> field;
+  for (std::size_t f = 0; f < all.size(); ++f)
+    for (std::size_t i = 0; i < all[f].nodes.size(); ++i)
+      field.push_back(std::sin(0.37 * f + 0.11 * i) + 0.01 * f);
+  std::vector<dealii::Point<3>> points;
+  for (int i = 0; i < 600; ++i)
+    {
+      const double scale = i < 400 ? 1.0 : 6.0; // the last 200 far out
+      points.emplace_back(3 + scale * 4 * std::sin(1.3 * i), 1 + scale * 1.5 * std::cos(0.7 * i),
+                          1.2 + scale * 1.5 * std::sin(2.9 * i + 1));
+    }
+  for (const unsigned k : {1u, 4u, 9u})
+    {
+      const coupling::FiberToTissue op(all, points, k);
+      std::vector<double>           out;
+      op.apply_to_all_nodes(field, out);
+      for (std::size_t p = 0; p < points.size(); ++p)
+        EXPECT_NEAR(out[p], brute_force_value(all, field, points[p], k), 1e-10) << "point " << p << ", k = " << k;
+    }
+}
+
+TEST(FiberToTissue, TiesAreResolvedAsByTheExhaustiveSearch)
+{
+  // 4 x 4 fibers in 12 compartments (SER·12) and the Gauss points of 24 x
+  // 4 x 4 cells: the middle points of a cell lie midway between fiber rows,
+  // so that two fibers tie for the 4th place at many of them. The R-tree
+  // search must choose the same fibers there as the exhaustive search, with
+  // which the shipped results were computed (the other points agree to the
+  // rounding of the weights' sums).
+  fibers::BoxFibers box;
+  box.n_y = box.n_z  = 4;
+  box.ds             = 0.01;
+  box.n_compartments = 12;
+  const auto                    all = fibers::make_box_fibers(box);
+  const double                  xi[3] = {0.5 - 0.5 * std::sqrt(0.6), 0.5, 0.5 + 0.5 * std::sqrt(0.6)};
+  std::vector<dealii::Point<3>> points;
+  for (unsigned i = 0; i < 24; ++i)
+    for (unsigned j = 0; j < 4; ++j)
+      for (unsigned k = 0; k < 4; ++k)
+        for (const double a : xi)
+          for (const double b : xi)
+            for (const double c : xi)
+              points.emplace_back((i + a) * 0.5, (j + b) * 0.5, (k + c) * 0.5);
+  const coupling::FiberToTissue boxes(all, points, 4, 1e-4, coupling::NearestFiberSearch::boxes),
+    exhaustive(all, points, 4, 1e-4, coupling::NearestFiberSearch::exhaustive);
+  EXPECT_EQ(boxes.needed_nodes(), exhaustive.needed_nodes());
+  std::vector<double> field(boxes.n_nodes());
+  for (std::size_t n = 0; n < field.size(); ++n)
+    field[n] = std::sin(0.001 * n * n + 0.3 * n);
+  std::vector<double> a, b;
+  boxes.apply_to_all_nodes(field, a);
+  exhaustive.apply_to_all_nodes(field, b);
+  for (std::size_t p = 0; p < points.size(); ++p)
+    EXPECT_NEAR(a[p], b[p], 1e-14) << "point " << p;
+}
+
+TEST(FiberToTissue, FiberDirectionFollowsCurvedFibersLikeABruteForceSearch)
+{
+  // a0(X) against the tangent of the nearest segment over all segments.
+  const auto all = curved_fibers(40);
+  const auto a0  = coupling::nearest_fiber_direction(all);
+  for (int i = 0; i < 300; ++i)
+    {
+      const dealii::Point<3> x(3 + 3.5 * std::sin(1.7 * i), 1 + 1.2 * std::cos(0.9 * i), 1.2 + std::sin(2.3 * i));
+      double                 best = std::numeric_limits<double>::max();
+      dealii::Tensor<1, 3>   expected;
+      for (const auto &f : all)
+        for (std::size_t j = 0; j + 1 < f.nodes.size(); ++j)
+          {
+            const dealii::Point<3> a(f.nodes[j][0], f.nodes[j][1], f.nodes[j][2]),
+              b(f.nodes[j + 1][0], f.nodes[j + 1][1], f.nodes[j + 1][2]);
+            const double t = std::clamp(((x - a) * (b - a)) / (b - a).norm_square(), 0.0, 1.0);
+            const double d = (x - (a + t * (b - a))).norm();
+            if (d < best)
+              {
+                best     = d;
+                expected = (b - a) / (b - a).norm();
+              }
+          }
+      const auto got = a0(x);
+      // A point nearest to a node between two segments may take either one.
+      EXPECT_GT(got * expected, 0.99) << "point " << i;
+    }
 }
 
 TEST(FiberOwnership, NodeWorkCountsTheFiberNodesOfACell)

@@ -29,17 +29,33 @@ namespace myocem::coupling
    * fibers, outside it extends the outermost fibers' values.
    *
    * Built once from the reference geometry; apply() is a sparse product.
+   * The nearest fibers of a point are found in an R-tree of boxes around
+   * runs of fiber segments, so that the set-up costs about the same per
+   * point however many fibers the muscle has.
    * Nodes are numbered globally, fiber after fiber in the order given; a
    * rank's points need only the few nodes of the fibers near them
    * (needed_nodes()), and apply() takes the values of those alone, so that
    * no rank holds a field over all nodes of the muscle (NodeExchange brings
    * them from their owners).
    */
+  /// How FiberToTissue finds the k nearest fibers of a point.
+  enum class NearestFiberSearch
+  {
+    /// An R-tree of boxes around runs of fiber segments, nearest first:
+    /// the fibers near the point alone are looked at.
+    boxes,
+    /// Every fiber for every point (for tests and benchmarks).
+    exhaustive
+  };
+
   class FiberToTissue
   {
   public:
+    /// Both searches give the same nearest fibers, ties for the k-th place
+    /// included, and so the same rows up to the rounding of their sums.
     FiberToTissue(const std::vector<fibers::Fiber> &fibers, const std::vector<dealii::Point<3>> &points,
-                  unsigned n_nearest = 4, double eps_cm = 1e-4);
+                  unsigned n_nearest = 4, double eps_cm = 1e-4,
+                  NearestFiberSearch search = NearestFiberSearch::boxes);
 
     /// Values at the points from the values at the needed nodes, in the
     /// order of needed_nodes().
