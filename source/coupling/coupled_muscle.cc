@@ -137,14 +137,16 @@ namespace myocem::coupling
               {
                 // The cells moved their distortions by the predicted
                 // increment; the actual one differs by this much.
-                const double correction = 0.5 * (increment - lf.increment[i]) * l_s0; // um
+                const double correction =
+                  0.5 * parameters.cell_velocity_factor * (increment - lf.increment[i]) * l_s0; // um
                 cells.state(x1, i) += correction;
                 cells.state(x2, i) += correction;
                 residual        = std::max(residual, std::fabs(increment - lf.increment[i]));
                 lf.increment[i] = increment; // the prediction of the next step
               }
             cells.input(length, i)   = lambda * l_s0;                              // um
-            cells.input(velocity, i) = dt > 0 ? lf.increment[i] / dt * l_s0 : 0.0; // um/ms
+            cells.input(velocity, i) =
+              dt > 0 ? parameters.cell_velocity_factor * lf.increment[i] / dt * l_s0 : 0.0; // um/ms
             lf.lambda[i]             = lambda;
             lf.x[i]                  = point(fiber.nodes[i]) + k.u;
           }

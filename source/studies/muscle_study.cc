@@ -148,6 +148,16 @@ namespace myocem::studies
                       "one (the paper's 2.186 m/s is 1.2 x 1.82); with deformed diffusion it stays at the "
                       "resting value. The velocity is reported in deformed length either way.");
     paper_compatibility::declare_cooperativity_bracket(prm);
+    prm.declare_entry(
+      "Cell velocity factor", "1", dealii::Patterns::Double(0, 1),
+      "The half-sarcomeres see this times the rate of change of their length, and move their "
+      "cross-bridge distortions x1, x2 by this times its increments. 1: the physical rate, as the "
+      "model section describes. The paper's code passes a relative velocity, the rate of the deformed "
+      "fiber node distance over a constant of 0.2 cm/ms (which its comment calls 10 times too large), "
+      "that the CellML file multiplies by its own maximum velocity: the cells then saw "
+      "velo_max * node distance / (0.2 cm/ms * l_hs0) of the physical rate, a few thousandths if "
+      "velo_max is the cell's own maximum shortening rate (doc/paper_comparison.md). 0: isometric "
+      "cells however the fibers move.");
     prm.leave_subsection();
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "0", dealii::Patterns::Double(0),
@@ -226,6 +236,7 @@ namespace myocem::studies
     fiber_parameters.prepare_motor_units(end_time, file);
     prm.enter_subsection("Paper compatibility");
     diffusion_on_reference = prm.get("Diffusion geometry") == "reference";
+    cell_velocity_factor   = prm.get_double("Cell velocity factor");
     paper_compatibility::apply_cooperativity_bracket(prm, file, {&model, &model_type_1});
     prm.leave_subsection();
     prm.enter_subsection("Output");
@@ -378,7 +389,11 @@ namespace myocem::studies
       g.fiber_direction = coupling::nearest_fiber_direction(fibers);
     if (node_partition_work > 0 && dealii::Utilities::MPI::n_mpi_processes(context.comm) > 1)
       g.extra_cell_work = coupling::fiber_node_work(fibers, node_partition_work);
-    p.solver = std::make_unique<mechanics::QuasiStaticSolver>(*material, g, context.comm);
+    {
+      // The mesh, its partition and a0(X) at every quadrature point.
+      const auto timing = timer ? std::make_unique<dealii::TimerOutput::Scope>(*timer, "set up the 3D solver") : nullptr;
+      p.solver          = std::make_unique<mechanics::QuasiStaticSolver>(*material, g, context.comm);
+    }
     p.L0     = p.solver->specimen_length();
     const int steps = std::max(1, int(std::ceil(std::fabs(stretch - 1) / max_increment - 1e-9)));
     for (int k = 1; k <= steps; ++k)
@@ -404,8 +419,14 @@ namespace myocem::studies
     cp.fiber_output_stride = fiber_output_stride;
     cp.fiber_output_list   = fiber_output_list;
     cp.diffusion_on_reference = diffusion_on_reference;
-    p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2,
-                                                         *p.type_1, fiber_parameters, stimulus, cp, context.comm);
+    cp.cell_velocity_factor   = cell_velocity_factor;
+    {
+      // The fiber solvers, the homogenization rows and the exchange plan.
+      const auto timing =
+        timer ? std::make_unique<dealii::TimerOutput::Scope>(*timer, "set up fibers and coupling") : nullptr;
+      p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2, *p.type_1, fiber_parameters,
+                                                           stimulus, cp, context.comm);
+    }
     p.muscle->set_timer(timer);
     p.muscle->initialize();
     return p;

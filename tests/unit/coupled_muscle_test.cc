@@ -17,12 +17,13 @@ using namespace myocem;
 namespace
 {
   coupling::CoupledMuscle::Parameters parameters(const unsigned max_step_halvings, const bool clip = false,
-                                                 const bool extrapolate = false)
+                                                 const bool extrapolate = false, const double cell_velocity_factor = 1)
   {
     coupling::CoupledMuscle::Parameters p;
-    p.max_step_halvings   = max_step_halvings;
-    p.clip_negative_gamma = clip;
-    p.extrapolate_body    = extrapolate;
+    p.max_step_halvings    = max_step_halvings;
+    p.clip_negative_gamma  = clip;
+    p.extrapolate_body     = extrapolate;
+    p.cell_velocity_factor = cell_velocity_factor;
     return p;
   }
 
@@ -34,7 +35,8 @@ namespace
     std::unique_ptr<coupling::CoupledMuscle>      muscle;
 
     explicit SmallMuscle(const unsigned max_newton_iterations = 30, const unsigned max_step_halvings = 3,
-                         const bool clip_negative_gamma = false, const bool extrapolate_body = false)
+                         const bool clip_negative_gamma = false, const bool extrapolate_body = false,
+                         const double cell_velocity_factor = 1)
     {
       mechanics::QuasiStaticSolver::Parameters g;
       g.max_newton_iterations = max_newton_iterations;
@@ -57,7 +59,7 @@ namespace
       muscle = std::make_unique<coupling::CoupledMuscle>(*solver, fibers::make_box_fibers(fp.box), fast, slow, fp,
                                                          cell::Stimulus::from_times(150, 0.5, {0.0}),
                                                          parameters(max_step_halvings, clip_negative_gamma,
-                                                                    extrapolate_body),
+                                                                    extrapolate_body, cell_velocity_factor),
                                                          MPI_COMM_WORLD);
       muscle->initialize();
     }
@@ -102,9 +104,10 @@ namespace
   // The smallest gamma of the tissue (cell averages of the body output)
   // after a twitch of 6 ms and 4 ms of fast shortening, in which B falls
   // below B(0,0) and eq. 6 turns negative.
-  double smallest_tissue_gamma_in_fast_shortening(const bool clip)
+  double smallest_tissue_gamma_in_fast_shortening(const bool clip, const double cell_velocity_factor = 1,
+                                                   double *end_stress = nullptr)
   {
-    SmallMuscle m(30, 3, clip);
+    SmallMuscle m(30, 3, clip, false, cell_velocity_factor);
     double      u = 0.8, smallest = 1;
     for (int k = 0; k < 10; ++k)
       {
@@ -117,6 +120,8 @@ namespace
             for (const double g : values)
               smallest = std::min(smallest, g);
       }
+    if (end_stress)
+      *end_stress = m.solver->nominal_stress();
     return smallest;
   }
 } // namespace
@@ -125,6 +130,21 @@ TEST(CoupledMuscle, NegativeActiveStressIsClippedOnlyWhenAsked)
 {
   EXPECT_LT(smallest_tissue_gamma_in_fast_shortening(false), -1e-4);
   EXPECT_GE(smallest_tissue_gamma_in_fast_shortening(true), 0.0);
+}
+
+TEST(CoupledMuscle, CellVelocityFactorSetsHowStronglyShorteningActs)
+{
+  // The fast shortening above (4 ms at 5 specimen lengths per second) with
+  // the cells seeing the physical rate, half of it and none (Paper
+  // compatibility/Cell velocity factor): the less of the rate the cells
+  // see, the less force the shortening costs them (measured: 2.38, 3.33
+  // and 4.33 kPa at the end).
+  const double factors[3] = {1.0, 0.5, 0.0};
+  double       stress[3];
+  for (int k = 0; k < 3; ++k)
+    smallest_tissue_gamma_in_fast_shortening(false, factors[k], &stress[k]);
+  EXPECT_LT(stress[0], 0.9 * stress[1]);
+  EXPECT_LT(stress[1], 0.9 * stress[2]);
 }
 
 TEST(CoupledMuscle, ExtrapolatedBodyNeedsFewerNewtonIterationsForTheSameTwitch)

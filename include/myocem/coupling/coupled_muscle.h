@@ -95,6 +95,12 @@ namespace myocem::coupling
       /// fiber, as the model section describes. The conduction velocity is
       /// reported in deformed length either way.
       bool diffusion_on_reference = false;
+      /// The half-sarcomeres see this times the rate of their length (and
+      /// move their distortions by this times its increments): 1, the
+      /// default, the physical rate; below 1, the weaker coupling of the
+      /// paper code's relative velocity (doc/paper_comparison.md); 0,
+      /// cells that stay isometric however the fibers move.
+      double cell_velocity_factor = 1;
     };
 
     CoupledMuscle(mechanics::QuasiStaticSolver &solver, const std::vector<fibers::Fiber> &all_fibers,

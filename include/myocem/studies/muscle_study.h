@@ -108,6 +108,7 @@ namespace myocem::studies
     std::vector<std::size_t>    fiber_output_list; ///< Muscle/Fiber output list, sorted
     io::SeriesFormat            output_format       = io::SeriesFormat::vtu;
     bool                        diffusion_on_reference = false; ///< Paper compatibility/Diffusion geometry
+    double                      cell_velocity_factor   = 1;     ///< Paper compatibility/Cell velocity factor
     bool     stop_at_zero_overlap = false, force_velocity = false, direction_from_fibers = true;
     double   activation_time = 300, velocity_window = 10, vmax_guess = 2;
     std::vector<double> velocity_fractions;
