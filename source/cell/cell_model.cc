@@ -77,6 +77,13 @@ namespace myocem::cell
   {
     prm.enter_subsection("Cell model");
     model = &find_model(prm.get("Model"));
+    prm.leave_subsection();
+    read_parameters(prm);
+  }
+
+  void CellModel::read_parameters(dealii::ParameterHandler &prm)
+  {
+    prm.enter_subsection("Cell model");
     parameter_values.assign(model->n_parameters, 0.0);
     prm.enter_subsection(model->name);
     for (unsigned k = 0; k < model->n_parameters; ++k)

@@ -45,9 +45,10 @@ namespace myocem::studies
     prm.enter_subsection("Cell model");
     prm.declare_entry("Model of type I fibers", "shorten_2007_slow_heidlauf2014",
                       dealii::Patterns::Selection(cell::model_names_pattern()),
-                      "The cell model of fibers of type I; `Model` is that of type II fibers (with its "
-                      "parameters from this subsection; type I takes its model's defaults and the "
-                      "cooperativity and distortion parameters nu and theta below).");
+                      "The cell model of fibers of type I; `Model` is that of type II fibers. Each takes its "
+                      "constants from its own subsection `Cell model/<model>` (one subsection for both "
+                      "if they are the same model); `Type I nu` and `Type I theta` below set nu and theta "
+                      "of the type I model over its subsection.");
     prm.declare_entry("Type I nu", "3.0", dealii::Patterns::Double(0), "heidlauf_xb/nu of type I fibers.");
     prm.declare_entry("Type I theta", "1700", dealii::Patterns::Double(0), "heidlauf_xb/theta of type I fibers, um^-2.");
     prm.leave_subsection();
@@ -174,6 +175,7 @@ namespace myocem::studies
     model_type_1 = cell::CellModel(prm.get("Model of type I fibers"));
     const double nu_1 = prm.get_double("Type I nu"), theta_1 = prm.get_double("Type I theta");
     prm.leave_subsection();
+    model_type_1.read_parameters(prm);
     for (cell::CellModel *m : {&model, &model_type_1})
       for (const char *name : {"gamma", "Phi"})
         try
@@ -188,6 +190,22 @@ namespace myocem::studies
           }
     model_type_1.set_parameter("heidlauf_xb/nu", nu_1);
     model_type_1.set_parameter("heidlauf_xb/theta", theta_1);
+    // Eq. 7's exponent is 1 or 2; other values give a model the paper does
+    // not have (and B(fs_max, 0) would be calibrated for it silently).
+    for (const cell::CellModel *m : {&model, &model_type_1})
+      {
+        double exponent = 1;
+        try
+          {
+            exponent = m->parameter("heidlauf_xb/cooperativity_exponent");
+          }
+        catch (const InputError &)
+          {
+            continue; // a model without the extension's bracket
+          }
+        const std::string entry = "Cell model/" + m->name() + "/heidlauf_xb/cooperativity_exponent";
+        file.check(exponent == 1 || exponent == 2, entry, "must be 1 or 2 (eq. 7 of Heidlauf & Roehrle 2014)");
+      }
     fiber_parameters.parse_parameters(prm, file, /*with_box_extent=*/false);
     material = mechanics::create_material(prm);
     geometry                    = mechanics::QuasiStaticSolver::parse_parameters(prm, file);

@@ -40,6 +40,10 @@ namespace myocem::cell
     static void declare_parameters(dealii::ParameterHandler &prm,
                                    const std::string        &default_model = "shorten_2007_fast");
     void        parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file);
+    /// This model's constants from subsection `Cell model/<its name>` (what
+    /// parse_parameters() does for the model that `Cell model/Model` names;
+    /// the muscle's type I fibers take theirs from there too).
+    void read_parameters(dealii::ParameterHandler &prm);
 
     const GeneratedModel &kernels() const { return *model; }
     const std::string     name() const { return model->name; }
