@@ -451,7 +451,8 @@ namespace myocem::mechanics
             sparsity_up.compress();
             tangent_up.reinit(sparsity_up);
           }
-        assemble_pressure_mass();
+        else
+          assemble_pressure_mass(); // the Schur complement's approximation -M_p / mu
       }
 
     // Reference x of the owned dofs of u_x (the predictor), the owned u_x

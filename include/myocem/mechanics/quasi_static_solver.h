@@ -307,7 +307,7 @@ namespace myocem::mechanics
     /// B^T alone (owned u rows, p columns numbered from 0): the least-squares commutator's.
     dealii::TrilinosWrappers::SparseMatrix          tangent_up;
     dealii::TrilinosWrappers::MPI::Vector           solution, ghosted, residual, unconstrained_residual;
-    std::vector<double>                             lumped_pressure_mass; ///< owned p dofs, scaled 1/μ
+    std::vector<double>                             lumped_pressure_mass; ///< owned p dofs, scaled 1/μ; only for SchurApproximation::pressure_mass
     /// The 6 rigid-body motions at the owned u dofs: AMG's near null space.
     std::vector<std::vector<double>>                rigid_body_modes;
     std::vector<std::pair<dealii::types::global_dof_index, double>> axial_dofs; ///< owned u_x dofs, reference x
