@@ -17,13 +17,17 @@ using namespace myocem;
 
 namespace
 {
-  std::vector<fibers::Fiber> grid_fibers()
+  /// n x n fibers of the 12 x 2 x 2 cm box at @p ds_cm in @p compartments.
+  std::vector<fibers::Fiber> box_fibers(const unsigned n, const double ds_cm, const unsigned compartments = 1)
   {
-    fibers::BoxFibers box; // 12 x 2 x 2 cm, 2 x 2 fibers at y, z = 0.5, 1.5
-    box.n_y = box.n_z = 2;
-    box.ds            = 0.1;
+    fibers::BoxFibers box;
+    box.n_y = box.n_z  = n;
+    box.ds             = ds_cm;
+    box.n_compartments = compartments;
     return fibers::make_box_fibers(box);
   }
+
+  std::vector<fibers::Fiber> grid_fibers() { return box_fibers(2, 0.1); } // 2 x 2 fibers at y, z = 0.5, 1.5
 
   /// The quadrature-like points of an n_x x n_y x n_z grid of cells (cell centres).
   std::vector<dealii::Point<3>> cell_centres(unsigned nx, unsigned ny, unsigned nz)
@@ -106,11 +110,7 @@ TEST(FiberToTissue, SeriesFibersContributeWhereTheyLie)
 {
   // Two compartments in series: a point in the first half takes the first
   // compartment's fibers' values only.
-  fibers::BoxFibers box;
-  box.n_y = box.n_z  = 2;
-  box.ds             = 0.1;
-  box.n_compartments = 2;
-  const auto all     = fibers::make_box_fibers(box);
+  const auto                          all = box_fibers(2, 0.1, 2);
   const std::vector<dealii::Point<3>> points{{3.0, 1.0, 1.0}, {9.0, 1.0, 1.0}};
   const coupling::FiberToTissue       op(all, points);
   std::vector<double>                 values, out;
@@ -237,11 +237,7 @@ TEST(FiberToTissue, TiesAreResolvedAsByTheExhaustiveSearch)
   // search must choose the same fibers there as the exhaustive search, with
   // which the shipped results were computed (the other points agree to the
   // rounding of the weights' sums).
-  fibers::BoxFibers box;
-  box.n_y = box.n_z  = 4;
-  box.ds             = 0.01;
-  box.n_compartments = 12;
-  const auto                    all = fibers::make_box_fibers(box);
+  const auto                    all   = box_fibers(4, 0.01, 12);
   const double                  xi[3] = {0.5 - 0.5 * std::sqrt(0.6), 0.5, 0.5 + 0.5 * std::sqrt(0.6)};
   std::vector<dealii::Point<3>> points;
   for (unsigned i = 0; i < 24; ++i)
