@@ -541,6 +541,10 @@ namespace myocem::mechanics
         }
     end_area = Utilities::MPI::sum(end_area, comm);
     q_gamma.assign(q_points.size(), 0.0);
+    // a0 is kept per quadrature point from here on; a0(X) taken from the
+    // fibers holds a copy of every fiber and its search tree, the largest
+    // thing a rank of a big muscle would otherwise keep for the whole run.
+    parameters.fiber_direction = nullptr;
 
     // The stress-free reference state has p = p0, not 0 (for P1: the
     // constant shape function of each cell takes p0, the linear ones 0).
