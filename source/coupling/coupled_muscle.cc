@@ -1,6 +1,7 @@
 #include <myocem/base/checkpoint.h>
 #include <myocem/base/input_error.h>
 #include <myocem/base/memory_bytes.h>
+#include <myocem/base/timer_section.h>
 #include <myocem/coupling/coupled_muscle.h>
 #include <myocem/coupling/fiber_ownership.h>
 #include <myocem/coupling/node_exchange.h>
@@ -20,11 +21,6 @@ namespace myocem::coupling
   namespace
   {
     dealii::Point<3> point(const fibers::Point &p) { return dealii::Point<3>(p[0], p[1], p[2]); }
-
-    std::unique_ptr<dealii::TimerOutput::Scope> scope(dealii::TimerOutput *timer, const char *section)
-    {
-      return timer ? std::make_unique<dealii::TimerOutput::Scope>(*timer, section) : nullptr;
-    }
   } // namespace
 
   CoupledMuscle::CoupledMuscle(mechanics::QuasiStaticSolver &s, const std::vector<fibers::Fiber> &all,
@@ -117,7 +113,7 @@ namespace myocem::coupling
 
   void CoupledMuscle::transfer_kinematics(const double dt)
   {
-    const auto timing     = scope(timer, "transfer kinematics");
+    const auto timing     = timer_section(timer, "transfer kinematics");
     const auto kinematics = points->evaluate();
     double     residual   = 0;
     for (auto &lf : local)
@@ -181,7 +177,7 @@ namespace myocem::coupling
         for (auto &d : lf.increment)
           d *= dt / dt_last;
     {
-      const auto timing = scope(timer, "fibers (0D + 1D)");
+      const auto timing = timer_section(timer, "fibers (0D + 1D)");
       // Every rank takes the same splitting steps (also one without fibers),
       // so that an observer's collective calls match.
       const double ds      = splitting_step;
@@ -202,7 +198,7 @@ namespace myocem::coupling
         g.solver->synchronize(t + n_steps * ds); // adaptive 0D steps: every cell at t + dt
     }
     {
-      const auto timing = scope(timer, "homogenize gamma");
+      const auto timing = timer_section(timer, "homogenize gamma");
       std::fill(node_gamma.begin(), node_gamma.end(), 0.0);
       std::fill(node_slope.begin(), node_slope.end(), 0.0);
       std::fill(node_increment.begin(), node_increment.end(), 0.0);

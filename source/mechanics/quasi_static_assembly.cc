@@ -4,6 +4,7 @@
 // the quadrature points with its stretch sensitivity.
 #include <myocem/base/input_error.h>
 #include <myocem/base/parameter_file.h>
+#include <myocem/base/timer_section.h>
 #include <myocem/mechanics/gmsh_element_data.h>
 #include <myocem/mechanics/quasi_static_solver.h>
 
@@ -91,7 +92,7 @@ namespace myocem::mechanics
 
   void QuasiStaticSolver::assemble(const bool with_matrix)
   {
-    const auto  timing = scope(timer, with_matrix ? "assemble tangent" : "assemble residual");
+    const auto  timing = timer_section(timer, with_matrix ? "assemble tangent" : "assemble residual");
     FEValues<3> fe_values(fe, cell_quadrature, update_values | update_gradients | update_JxW_values);
     FEFaceValues<3>    face_values(fe, face_quadrature, update_values | update_JxW_values);
     const unsigned     n_dofs = fe.n_dofs_per_cell(), n_q = cell_quadrature.size();

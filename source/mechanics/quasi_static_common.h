@@ -40,11 +40,6 @@ namespace myocem::mechanics::internal
     return dealii::Differentiation::AD::ADNumberTraits<ADNumber>::get_scalar_value(x);
   }
 
-  /// A timer section if there is a timer.
-  inline std::unique_ptr<dealii::TimerOutput::Scope> scope(dealii::TimerOutput *timer, const char *section)
-  {
-    return timer ? std::make_unique<dealii::TimerOutput::Scope>(*timer, section) : nullptr;
-  }
 } // namespace myocem::mechanics::internal
 
 #endif

@@ -2,6 +2,7 @@
 // with the block preconditioner) and Newton's method for the load steps.
 #include <myocem/base/input_error.h>
 #include <myocem/base/parameter_file.h>
+#include <myocem/base/timer_section.h>
 #include <myocem/mechanics/gmsh_element_data.h>
 #include <myocem/mechanics/quasi_static_solver.h>
 
@@ -43,7 +44,7 @@ namespace myocem::mechanics
 
   void QuasiStaticSolver::factorize()
   {
-    const auto timing = scope(timer, "factorize");
+    const auto timing = timer_section(timer, "factorize");
     if (parameters.linear_solver == LinearSolver::direct)
       {
         if (!direct)
@@ -64,7 +65,7 @@ namespace myocem::mechanics
   void QuasiStaticSolver::solve_linear(TrilinosWrappers::MPI::Vector &x, const TrilinosWrappers::MPI::Vector &b,
                                        const double relative_tolerance)
   {
-    const auto timing = scope(timer, "solve");
+    const auto timing = timer_section(timer, "solve");
     ++linear_solves;
     if (parameters.linear_solver == LinearSolver::direct)
       {

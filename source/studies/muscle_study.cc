@@ -8,6 +8,7 @@
 #include <myocem/base/input_error.h>
 #include <myocem/base/output_directory.h>
 #include <myocem/base/parameter_file.h>
+#include <myocem/base/timer_section.h>
 #include <myocem/cell/active_stress_calibration.h>
 #include <myocem/coupling/coupled_muscle.h>
 #include <myocem/io/plot.h>
@@ -409,7 +410,7 @@ namespace myocem::studies
       g.extra_cell_work = coupling::fiber_node_work(fibers, node_partition_work);
     {
       // The mesh, its partition and a0(X) at every quadrature point.
-      const auto timing = timer ? std::make_unique<dealii::TimerOutput::Scope>(*timer, "set up the 3D solver") : nullptr;
+      const auto timing = timer_section(timer, "set up the 3D solver");
       p.solver          = std::make_unique<mechanics::QuasiStaticSolver>(*material, g, context.comm);
     }
     p.L0     = p.solver->specimen_length();
@@ -440,8 +441,7 @@ namespace myocem::studies
     cp.cell_velocity_factor   = cell_velocity_factor;
     {
       // The fiber solvers, the homogenization rows and the exchange plan.
-      const auto timing =
-        timer ? std::make_unique<dealii::TimerOutput::Scope>(*timer, "set up fibers and coupling") : nullptr;
+      const auto timing = timer_section(timer, "set up fibers and coupling");
       p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2, *p.type_1, fiber_parameters,
                                                            stimulus, cp, context.comm);
     }
