@@ -184,17 +184,7 @@ namespace myocem::studies
     check(!parameter_sets.empty(), "Half sarcomere/Parameter sets", "needs at least one nu:theta pair");
     check(velocity_ms > 1000.0 / frequency_hz, "Half sarcomere/Velocity time",
           "must be longer than one stimulation period");
-    const std::string exponent_entry = "Cell model/" + model.name() + "/heidlauf_xb/cooperativity_exponent";
-    try
-      {
-        const double n = model.parameter("heidlauf_xb/cooperativity_exponent");
-        check(n == 1 || n == 2, exponent_entry, "must be 1 or 2 (eq. 7 of Heidlauf & Roehrle 2014)");
-      }
-    catch (const InputError &e)
-      {
-        if (std::string(e.what()).find("cooperativity_exponent':") != std::string::npos)
-          throw;
-      }
+    paper_compatibility::check_cooperativity_exponent(file, {&model});
     try
       {
         model.output_index("gamma");

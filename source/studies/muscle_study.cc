@@ -191,22 +191,7 @@ namespace myocem::studies
           }
     model_type_1.set_parameter("heidlauf_xb/nu", nu_1);
     model_type_1.set_parameter("heidlauf_xb/theta", theta_1);
-    // Eq. 7's exponent is 1 or 2; other values give a model the paper does
-    // not have (and B(fs_max, 0) would be calibrated for it silently).
-    for (const cell::CellModel *m : {&model, &model_type_1})
-      {
-        double exponent = 1;
-        try
-          {
-            exponent = m->parameter("heidlauf_xb/cooperativity_exponent");
-          }
-        catch (const InputError &)
-          {
-            continue; // a model without the extension's bracket
-          }
-        const std::string entry = "Cell model/" + m->name() + "/heidlauf_xb/cooperativity_exponent";
-        file.check(exponent == 1 || exponent == 2, entry, "must be 1 or 2 (eq. 7 of Heidlauf & Roehrle 2014)");
-      }
+    paper_compatibility::check_cooperativity_exponent(file, {&model, &model_type_1});
     fiber_parameters.parse_parameters(prm, file, /*with_box_extent=*/false);
     material = mechanics::create_material(prm);
     geometry                    = mechanics::QuasiStaticSolver::parse_parameters(prm, file);

@@ -36,4 +36,22 @@ namespace myocem::studies::paper_compatibility
                            "the Heidlauf & Roehrle 2014 cooperativity bracket: " + e.what());
         }
   }
+
+  void check_cooperativity_exponent(const ParameterFile &file, const std::initializer_list<const cell::CellModel *> models)
+  {
+    for (const cell::CellModel *m : models)
+      {
+        double exponent = 1;
+        try
+          {
+            exponent = m->parameter("heidlauf_xb/cooperativity_exponent");
+          }
+        catch (const InputError &)
+          {
+            continue; // a model without the extension's bracket
+          }
+        file.check(exponent == 1 || exponent == 2, "Cell model/" + m->name() + "/heidlauf_xb/cooperativity_exponent",
+                   "must be 1 or 2 (eq. 7 of Heidlauf & Roehrle 2014)");
+      }
+  }
 } // namespace myocem::studies::paper_compatibility

@@ -34,6 +34,13 @@ namespace myocem::studies::paper_compatibility
   /// without that parameter is refused, naming the entry.
   void apply_cooperativity_bracket(const dealii::ParameterHandler &prm, const ParameterFile &file,
                                    std::initializer_list<cell::CellModel *> models);
+
+  /// Refuses, naming the entry `Cell model/<model>/heidlauf_xb/
+  /// cooperativity_exponent`, an exponent of eq. 7 other than 1 or 2 in any
+  /// of @p models (a model without that parameter passes): other values
+  /// give a model the paper does not have, and B(fs_max, 0) would be
+  /// calibrated for it silently.
+  void check_cooperativity_exponent(const ParameterFile &file, std::initializer_list<const cell::CellModel *> models);
 } // namespace myocem::studies::paper_compatibility
 
 #endif
