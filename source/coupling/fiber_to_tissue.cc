@@ -85,16 +85,21 @@ namespace myocem::coupling
         tree = dealii::pack_rtree(boxes);
       }
 
-      /// The fibers evaluated for the @p k nearest, as (distance(f), f)
-      /// ascending: the first k are the k nearest (all fibers if there are
-      /// fewer), and every fiber as near as the k-th is among them, so that
-      /// a tie for the k-th place shows.
-      template <typename Distance>
-      std::vector<std::pair<double, unsigned>> nearest(const dealii::Point<3> &x, const unsigned k,
-                                                       const Distance &distance) const
+      /// The fibers evaluated for the @p k nearest, as (evaluate(f), f) in
+      /// ascending order of evaluate(f).distance (then f): the first k are
+      /// the k nearest (all fibers if there are fewer), and every fiber as
+      /// near as the k-th is among them, so that a tie for the k-th place
+      /// shows. evaluate(f).distance must not be below the distance from the
+      /// point to fiber f's polyline.
+      template <typename Evaluate>
+      auto nearest(const dealii::Point<3> &x, const unsigned k, const Evaluate &evaluate) const
       {
-        std::vector<std::pair<double, unsigned>> found; // evaluated fibers, ascending
-        std::vector<unsigned>                    seen;  // their indices, ascending
+        using Entry = std::pair<decltype(evaluate(0u)), unsigned>;
+        const auto before = [](const Entry &a, const Entry &b) {
+          return a.first.distance < b.first.distance || (a.first.distance == b.first.distance && a.second < b.second);
+        };
+        std::vector<Entry>    found; // evaluated fibers, ascending
+        std::vector<unsigned> seen;  // their indices, ascending
         std::vector<std::pair<double, unsigned>> boxes; // (box distance, fiber), ascending
         // The m nearest boxes, m growing until the k-th fiber found is
         // nearer than the farthest box taken (or every box is taken).
@@ -111,7 +116,7 @@ namespace myocem::coupling
               {
                 // A box farther than the k-th fiber (with a margin for the
                 // rounding of the R-tree's comparable distance) ends it.
-                if (found.size() >= k && bound > found[k - 1].first * (1 + 1e-9) + 1e-300)
+                if (found.size() >= k && bound > found[k - 1].first.distance * (1 + 1e-9) + 1e-300)
                   {
                     complete = true;
                     break;
@@ -120,8 +125,8 @@ namespace myocem::coupling
                 if (pos != seen.end() && *pos == f)
                   continue;
                 seen.insert(pos, f);
-                const std::pair<double, unsigned> entry(distance(f), f);
-                found.insert(std::upper_bound(found.begin(), found.end(), entry), entry);
+                const Entry entry(evaluate(f), f);
+                found.insert(std::upper_bound(found.begin(), found.end(), entry, before), entry);
               }
             if (complete)
               break;
@@ -199,15 +204,16 @@ namespace myocem::coupling
         candidates.clear();
         if (boxes)
           {
-            const auto found = boxes->nearest(x, n_nearest, [&](const unsigned f) { return closest(x, f).distance; });
+            const auto found = boxes->nearest(x, n_nearest, [&](const unsigned f) { return closest(x, f); });
             // Fibers that tie for the k-th place (a point midway between
             // fibers of a regular grid) are chosen among as the exhaustive
             // search chooses, which the shipped results were computed with.
-            if (n_nearest > 0 && found.size() > n_nearest && found[n_nearest].first == found[n_nearest - 1].first)
+            if (n_nearest > 0 && found.size() > n_nearest &&
+                found[n_nearest].first.distance == found[n_nearest - 1].first.distance)
               exhaustive(x, candidates);
             else
               for (std::size_t c = 0; c < std::min<std::size_t>(n_nearest, found.size()); ++c)
-                candidates.push_back(closest(x, found[c].second));
+                candidates.push_back(found[c].first);
           }
         else
           exhaustive(x, candidates);
@@ -265,7 +271,12 @@ namespace myocem::coupling
   std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)>
   nearest_fiber_direction(const std::vector<fibers::Fiber> &fibers)
   {
-    // The segment of fiber f nearest to x: (distance, its direction).
+    struct Segment
+    {
+      double               distance;
+      dealii::Tensor<1, 3> direction;
+    };
+    // The segment of fiber f nearest to x.
     const auto nearest_segment = [](const fibers::Fiber &f, const dealii::Point<3> &x) {
       double               best = std::numeric_limits<double>::max();
       dealii::Tensor<1, 3> direction({1.0, 0.0, 0.0});
@@ -280,17 +291,16 @@ namespace myocem::coupling
                 direction = point(f.nodes[std::max(i, j)]) - point(f.nodes[std::min(i, j)]);
               }
           }
-      return std::make_pair(best, direction);
+      return Segment{best, direction};
     };
     const auto search = std::make_shared<const FiberSearch>(fibers);
     return [fibers, search, nearest_segment](const dealii::Point<3> &x) {
       dealii::Tensor<1, 3> direction({1.0, 0.0, 0.0});
       // The lowest index among equally near fibers, as the loop over every
       // fiber that this replaces chose.
-      const auto nearest =
-        search->nearest(x, 1, [&](const unsigned f) { return nearest_segment(fibers[f], x).first; });
-      if (!nearest.empty() && nearest[0].first < std::numeric_limits<double>::max())
-        direction = nearest_segment(fibers[nearest[0].second], x).second;
+      const auto nearest = search->nearest(x, 1, [&](const unsigned f) { return nearest_segment(fibers[f], x); });
+      if (!nearest.empty() && nearest[0].first.distance < std::numeric_limits<double>::max())
+        direction = nearest[0].first.direction;
       return direction / direction.norm();
     };
   }

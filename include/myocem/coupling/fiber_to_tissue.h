@@ -12,6 +12,16 @@
 
 namespace myocem::coupling
 {
+  /// How FiberToTissue finds the k nearest fibers of a point.
+  enum class NearestFiberSearch
+  {
+    /// An R-tree of boxes around runs of fiber segments, nearest first:
+    /// the fibers near the point alone are looked at.
+    boxes,
+    /// Every fiber for every point (for tests and benchmarks).
+    exhaustive
+  };
+
   /**
    * Homogenization of a fiber field (the active stress gamma) onto the 3D
    * quadrature points, independent of the 3D mesh: the value at a material
@@ -38,16 +48,6 @@ namespace myocem::coupling
    * no rank holds a field over all nodes of the muscle (NodeExchange brings
    * them from their owners).
    */
-  /// How FiberToTissue finds the k nearest fibers of a point.
-  enum class NearestFiberSearch
-  {
-    /// An R-tree of boxes around runs of fiber segments, nearest first:
-    /// the fibers near the point alone are looked at.
-    boxes,
-    /// Every fiber for every point (for tests and benchmarks).
-    exhaustive
-  };
-
   class FiberToTissue
   {
   public:
