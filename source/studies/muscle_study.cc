@@ -155,11 +155,11 @@ namespace myocem::studies
       "The half-sarcomeres see this times the rate of change of their length, and move their "
       "cross-bridge distortions x1, x2 by this times its increments. 1: the physical rate, as the "
       "model section describes. The paper's code passes a relative velocity, the rate of the deformed "
-      "fiber node distance over a constant of 0.2 cm/ms (which its comment calls 10 times too large), "
-      "that the CellML file multiplies by its own maximum velocity: the cells then saw "
-      "velo_max * node distance / (0.2 cm/ms * l_hs0) of the physical rate, a few thousandths if "
-      "velo_max is the cell's own maximum shortening rate (doc/paper_comparison.md). 0: isometric "
-      "cells however the fibers move.");
+      "fiber node distance over 0.2 cm/ms (which its comment calls 10 times too large) divided by the "
+      "node intervals of the fiber row, that the CellML file multiplies by its own velo_max: the cells "
+      "then saw 2.5 L velo_max of the physical rate (L the row's length in cm, velo_max in um/ms), "
+      "0.3 for a 12 cm row with the group's 2016 velo_max of 0.01 um/ms (doc/paper_comparison.md). "
+      "0: isometric cells however the fibers move.");
     prm.leave_subsection();
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "0", dealii::Patterns::Double(0),
