@@ -19,6 +19,14 @@ target_compile_definitions(myocem-unit-tests PRIVATE
   MYOCEM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MYOCEM_BINARY="$<TARGET_FILE:myocem-bin>")
 include(GoogleTest)
 gtest_discover_tests(myocem-unit-tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+# The fiber ownership's directory and the catalog's searches on several
+# ranks: the owners and rows must be those of the lists over all fibers.
+foreach(ranks 3 4)
+  add_test(NAME unit/fiber_ownership.mpi-${ranks}
+    COMMAND ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe -np ${ranks}
+      $<TARGET_FILE:myocem-unit-tests> --gtest_filter=FiberCatalog.*:FiberOwnership.DirectoryGivesTheOwnersOfTheWholeList:FiberOwnership.NodeWorkFromTheCatalogIsThatOfAllFibers)
+  set_tests_properties(unit/fiber_ownership.mpi-${ranks} PROPERTIES LABELS unit PROCESSORS 2 TIMEOUT 300)
+endforeach()
 
 set(MPI_FLAGS --allow-run-as-root --oversubscribe)
 

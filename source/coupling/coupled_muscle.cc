@@ -27,6 +27,14 @@ namespace myocem::coupling
                                const cell::CellModel &type_2_model, const cell::CellModel &type_1_model,
                                const fibers::FiberParameters &fiber_parameters, const cell::Stimulus &stimulus,
                                const Parameters &p, const MPI_Comm c)
+    : CoupledMuscle(s, std::make_shared<const fibers::ListFiberCatalog>(all), type_2_model, type_1_model,
+                    fiber_parameters, stimulus, p, c)
+  {}
+
+  CoupledMuscle::CoupledMuscle(mechanics::QuasiStaticSolver &s, std::shared_ptr<const fibers::FiberCatalog> catalog,
+                               const cell::CellModel &type_2_model, const cell::CellModel &type_1_model,
+                               const fibers::FiberParameters &fiber_parameters, const cell::Stimulus &stimulus,
+                               const Parameters &p, const MPI_Comm c)
     : solver(s)
     , l_s0(fiber_parameters.resting_sarcomere_length_um)
     , parameters(p)
@@ -36,15 +44,12 @@ namespace myocem::coupling
     for (const auto *m : {&type_2_model, &type_1_model})
       for (const char *needed : {"gamma"})
         m->output_index(needed); // InputError naming the model if it has no active stress
-    const unsigned rank  = dealii::Utilities::MPI::this_mpi_process(comm);
-    const auto     owner = parameters.fiber_distribution == FiberDistribution::subdomain ?
-                             fiber_owners_by_subdomain(all, solver.get_triangulation(), comm) :
-                             fibers::fiber_owners_in_blocks(all.size(), dealii::Utilities::MPI::n_mpi_processes(comm));
-    groups = fibers::make_fiber_groups(all, type_2_model, type_1_model, fiber_parameters, stimulus, owner, rank);
-    std::vector<std::size_t> global_first(all.size() + 1, 0);
-    for (std::size_t f = 0; f < all.size(); ++f)
-      global_first[f + 1] = global_first[f] + all[f].nodes.size();
-    total_nodes = global_first.back();
+    // Who owns which fiber: known to the owners and to a directory spread
+    // over the ranks, not to every rank.
+    const FiberOwnership ownership(*catalog, parameters.fiber_distribution, solver.get_triangulation(), comm);
+    groups = fibers::make_fiber_groups(*catalog, ownership.owned(), type_2_model, type_1_model, fiber_parameters,
+                                       stimulus);
+    total_nodes = catalog->n_nodes();
 
     // This rank's fiber nodes are its material points, fiber after fiber.
     std::vector<dealii::Point<3>> reference;
@@ -52,7 +57,7 @@ namespace myocem::coupling
       for (std::size_t f = 0; f < g.solver->n_fibers(); ++f)
         {
           const auto &fiber = g.solver->fiber(f);
-          LocalFiber  lf{&g, f, reference.size(), global_first[g.global[f]], {}, {}, {}, {}, 0, 0};
+          LocalFiber  lf{&g, f, reference.size(), catalog->first_node(g.global[f]), {}, {}, {}, {}, 0, 0};
           const std::size_t n = fiber.nodes.size();
           for (std::size_t i = 0; i < n; ++i)
             {
@@ -76,18 +81,23 @@ namespace myocem::coupling
           local.push_back(lf);
         }
     points = std::make_unique<mechanics::MaterialPoints>(solver, reference);
-    homogenization = std::make_unique<FiberToTissue>(all, solver.quadrature_points(), parameters.n_nearest_fibers);
-    // The nodes this rank's quadrature points need come from their owners.
+    // The rows from the fibers near this rank's quadrature points alone.
+    homogenization = FiberToTissue::from_nearby_pieces(*catalog, solver.quadrature_points(), parameters.n_nearest_fibers);
+    // The nodes these points need come from their owners.
     std::map<std::size_t, std::size_t> local_first; // global first node of a local fiber -> its first material point
     for (const auto &lf : local)
       local_first[lf.global_first] = lf.first;
-    const auto fiber_of = [&](const std::size_t node) {
-      return std::size_t(std::upper_bound(global_first.begin(), global_first.end(), node) - global_first.begin()) - 1;
-    };
-    exchange = std::make_unique<NodeExchange>(
-      homogenization->needed_nodes(), [&](const std::size_t node) { return owner[fiber_of(node)]; },
+    std::vector<std::size_t> needed_fibers;
+    for (const auto node : homogenization->needed_nodes())
+      if (needed_fibers.empty() || needed_fibers.back() != catalog->fiber_of_node(node))
+        needed_fibers.push_back(catalog->fiber_of_node(node)); // ascending: the nodes are
+    const auto owners = ownership.owners_of(needed_fibers);
+    setup_fiber_bytes = catalog->memory_consumption() + ownership.memory_consumption() +
+                        homogenization->setup_geometry_bytes() + parameters.setup_direction_bytes;
+    exchange          = std::make_unique<NodeExchange>(
+      homogenization->needed_nodes(), [&](const std::size_t node) { return owners.at(catalog->fiber_of_node(node)); },
       [&](const std::size_t node) {
-        const std::size_t first = global_first[fiber_of(node)];
+        const std::size_t first = catalog->first_node(catalog->fiber_of_node(node));
         return local_first.at(first) + (node - first);
       },
       comm);
@@ -355,6 +365,11 @@ namespace myocem::coupling
   {
     const double bytes = sizeof(double) * (3.0 * exchange->n_sent() + 12.0 * points->n_evaluated_for_others());
     return dealii::Utilities::MPI::max(bytes, comm);
+  }
+
+  double CoupledMuscle::max_rank_setup_fiber_bytes() const
+  {
+    return dealii::Utilities::MPI::max(double(setup_fiber_bytes), comm);
   }
 
   std::size_t CoupledMuscle::max_rank_fibers() const

@@ -1,6 +1,8 @@
 #include <myocem/coupling/fiber_ownership.h>
 
 #include <deal.II/base/geometry_info.h>
+#include <myocem/base/memory_bytes.h>
+
 #include <deal.II/base/mpi.h>
 #include <deal.II/boost_adaptors/bounding_box.h>
 #include <deal.II/boost_adaptors/point.h>
@@ -14,6 +16,7 @@
 #include <memory>
 
 #include <algorithm>
+#include <set>
 #include <limits>
 #include <numeric>
 
@@ -112,5 +115,154 @@ namespace myocem::coupling
         before += all[f].nodes.size();
       }
     return owner;
+  }
+  std::function<double(const dealii::Triangulation<3>::cell_iterator &)>
+  fiber_node_work(std::shared_ptr<const fibers::FiberCatalog> catalog, const double work_per_node)
+  {
+    return [catalog, work_per_node](const dealii::Triangulation<3>::cell_iterator &cell) {
+      // Pieces do not share nodes, and every node in the cell's box is in
+      // one of the pieces that meet it.
+      std::size_t n = 0;
+      for (const auto &piece : catalog->pieces(cell->bounding_box()))
+        for (const auto &x : piece.nodes)
+          n += cell->point_inside(dealii::Point<3>(x[0], x[1], x[2]));
+      return work_per_node * double(n);
+    };
+  }
+
+  FiberOwnership::FiberOwnership(const fibers::FiberCatalog &catalog, const FiberDistribution d,
+                                 const dealii::parallel::distributed::Triangulation<3> &mesh, const MPI_Comm c)
+    : comm(c)
+    , n_fibers(catalog.n_fibers())
+    , n_ranks(dealii::Utilities::MPI::n_mpi_processes(c))
+    , distribution(d)
+  {
+    const unsigned rank = dealii::Utilities::MPI::this_mpi_process(comm);
+    block_first         = n_fibers * rank / n_ranks;
+    const std::size_t block_end = n_fibers * (rank + 1) / n_ranks;
+    if (distribution == FiberDistribution::blocks)
+      {
+        for (std::size_t f = block_first; f < block_end; ++f)
+          mine.push_back(f);
+        return;
+      }
+    // 1. Claims: the fibers whose middle node lies in one of this rank's
+    //    cells, among the fibers that pass through its subdomain's box.
+    std::map<unsigned, std::vector<std::size_t>> claims;
+    {
+      bool                   any = false;
+      dealii::BoundingBox<3> region;
+      for (const auto &cell : mesh.active_cell_iterators())
+        if (cell->is_locally_owned())
+          {
+            if (any)
+              region.merge_with(cell->bounding_box());
+            else
+              region = cell->bounding_box();
+            any = true;
+          }
+      if (any)
+        {
+          const OwnedCellLocator locator(mesh);
+          std::set<std::size_t>  claimed;
+          for (const auto &piece : catalog.pieces(region))
+            {
+              const std::size_t middle = catalog.n_nodes(piece.fiber) / 2;
+              if (middle >= piece.first && middle < piece.first + piece.nodes.size())
+                {
+                  const auto &x = piece.nodes[middle - piece.first];
+                  if (locator.contains(dealii::Point<3>(x[0], x[1], x[2])))
+                    claimed.insert(piece.fiber);
+                }
+            }
+          for (const auto f : claimed)
+            claims[block_of(f)].push_back(f);
+        }
+    }
+    // 2. The directory keeps the lowest claim (a node on a subdomain face);
+    //    a fiber nobody claims stays with its block rank, the directory.
+    const unsigned none = std::numeric_limits<unsigned>::max();
+    std::vector<unsigned> claim(block_end - block_first, none);
+    for (const auto &[from, fibers] : dealii::Utilities::MPI::some_to_some(comm, claims))
+      for (const auto f : fibers)
+        claim[f - block_first] = std::min(claim[f - block_first], from);
+    std::map<unsigned, std::vector<std::size_t>> granted;
+    for (std::size_t f = block_first; f < block_end; ++f)
+      granted[claim[f - block_first] == none ? rank : claim[f - block_first]].push_back(f);
+    std::vector<std::size_t> my_claims;
+    for (const auto &[from, fibers] : dealii::Utilities::MPI::some_to_some(comm, granted))
+      my_claims.insert(my_claims.end(), fibers.begin(), fibers.end());
+    std::sort(my_claims.begin(), my_claims.end());
+    // 3. Balanced: in the order of the claims (rank, then fiber number) the
+    //    fibers are dealt out in blocks of equal node counts. The node
+    //    counts are whole numbers: the prefix sums are exact.
+    unsigned long long local_nodes = 0, before = 0;
+    for (const auto f : my_claims)
+      local_nodes += catalog.n_nodes(f);
+    MPI_Exscan(&local_nodes, &before, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm);
+    if (rank == 0)
+      before = 0;
+    const double total = std::max(double(catalog.n_nodes()), 1.0);
+    std::map<unsigned, std::vector<std::pair<std::size_t, unsigned>>> entries;
+    std::map<unsigned, std::vector<std::size_t>>                      given;
+    for (const auto f : my_claims)
+      {
+        const double   middle = double(before) + 0.5 * double(catalog.n_nodes(f));
+        const unsigned owner  = std::min(n_ranks - 1, unsigned(middle / total * n_ranks));
+        before += catalog.n_nodes(f);
+        entries[block_of(f)].emplace_back(f, owner);
+        given[owner].push_back(f);
+      }
+    // 4. The directory learns the owners, the owners their fibers.
+    directory.assign(block_end - block_first, none);
+    for (const auto &[from, pairs] : dealii::Utilities::MPI::some_to_some(comm, entries))
+      for (const auto &[f, owner] : pairs)
+        directory[f - block_first] = owner;
+    for (const auto &[from, fibers] : dealii::Utilities::MPI::some_to_some(comm, given))
+      mine.insert(mine.end(), fibers.begin(), fibers.end());
+    std::sort(mine.begin(), mine.end());
+  }
+
+  unsigned FiberOwnership::block_of(const std::size_t f) const
+  {
+    // The inverse of fibers::fiber_owners_in_blocks(): f lies in
+    // [n r / P, n (r + 1) / P).
+    unsigned r = unsigned(std::min<std::size_t>(n_ranks - 1, f * n_ranks / std::max<std::size_t>(n_fibers, 1)));
+    while (r + 1 < n_ranks && n_fibers * (r + 1) / n_ranks <= f)
+      ++r;
+    while (r > 0 && n_fibers * r / n_ranks > f)
+      --r;
+    return r;
+  }
+
+  std::map<std::size_t, unsigned> FiberOwnership::owners_of(const std::vector<std::size_t> &fibers) const
+  {
+    std::vector<std::size_t> wanted(fibers);
+    std::sort(wanted.begin(), wanted.end());
+    wanted.erase(std::unique(wanted.begin(), wanted.end()), wanted.end());
+    std::map<std::size_t, unsigned> owners;
+    if (distribution == FiberDistribution::blocks)
+      {
+        for (const auto f : wanted)
+          owners[f] = block_of(f);
+        return owners;
+      }
+    std::map<unsigned, std::vector<std::size_t>> asked;
+    for (const auto f : wanted)
+      asked[block_of(f)].push_back(f);
+    // The question, then the answer in the question's order.
+    std::map<unsigned, std::vector<unsigned>> answers;
+    for (const auto &[from, list] : dealii::Utilities::MPI::some_to_some(comm, asked))
+      for (const auto f : list)
+        answers[from].push_back(directory[f - block_first]);
+    for (const auto &[from, list] : dealii::Utilities::MPI::some_to_some(comm, answers))
+      for (std::size_t i = 0; i < list.size(); ++i)
+        owners[asked.at(from)[i]] = list[i];
+    return owners;
+  }
+
+  std::size_t FiberOwnership::memory_consumption() const
+  {
+    return sizeof(*this) + bytes_of(directory) + bytes_of(mine);
   }
 } // namespace myocem::coupling

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <memory>
 
 namespace myocem::coupling
@@ -63,12 +64,14 @@ namespace myocem::coupling
     class FiberSearch
     {
     public:
-      explicit FiberSearch(const std::vector<fibers::Fiber> &fibers)
+      /// Over pieces of fibers: @p owner[p] is the number (among the fibers
+      /// searched) of the fiber that piece p belongs to.
+      FiberSearch(const std::vector<fibers::FiberPiece> &pieces, const std::vector<unsigned> &owner)
       {
         std::vector<std::pair<dealii::BoundingBox<3>, unsigned>> boxes;
-        for (unsigned f = 0; f < fibers.size(); ++f)
+        for (std::size_t p = 0; p < pieces.size(); ++p)
           {
-            const auto &nodes = fibers[f].nodes;
+            const auto &nodes = pieces[p].nodes;
             if (nodes.empty())
               continue;
             // Runs of segments_per_box segments overlap by a node, so that
@@ -79,7 +82,7 @@ namespace myocem::coupling
                 dealii::BoundingBox<3> box(std::make_pair(point(nodes[first]), point(nodes[first])));
                 for (std::size_t i = first + 1; i <= last; ++i)
                   box.merge_with(dealii::BoundingBox<3>(std::make_pair(point(nodes[i]), point(nodes[i]))));
-                boxes.emplace_back(box, f);
+                boxes.emplace_back(box, owner[p]);
               }
           }
         tree = dealii::pack_rtree(boxes);
@@ -154,41 +157,113 @@ namespace myocem::coupling
     };
   } // namespace
 
+  namespace
+  {
+    /// Pieces grouped by fiber: the fibers' numbers in ascending order,
+    /// the pieces of each, and for each piece its fiber's place in that
+    /// order.
+    struct PieceGroups
+    {
+      std::vector<std::size_t>              fibers;
+      std::vector<std::vector<std::size_t>> pieces;
+      std::vector<unsigned>                 owner;
+
+      explicit PieceGroups(const std::vector<fibers::FiberPiece> &all)
+      {
+        std::vector<std::size_t> order(all.size());
+        for (std::size_t p = 0; p < order.size(); ++p)
+          order[p] = p;
+        std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) {
+          return all[a].fiber < all[b].fiber || (all[a].fiber == all[b].fiber && all[a].first < all[b].first);
+        });
+        owner.resize(all.size());
+        for (const auto p : order)
+          {
+            if (fibers.empty() || fibers.back() != all[p].fiber)
+              {
+                fibers.push_back(all[p].fiber);
+                pieces.emplace_back();
+              }
+            pieces.back().push_back(p);
+            owner[p] = unsigned(fibers.size() - 1);
+          }
+      }
+    };
+
+    std::size_t piece_bytes(const std::vector<fibers::FiberPiece> &pieces)
+    {
+      std::size_t bytes = sizeof(pieces) + sizeof(fibers::FiberPiece) * pieces.size();
+      for (const auto &p : pieces)
+        bytes += sizeof(fibers::Point) * p.nodes.size();
+      return bytes;
+    }
+
+    std::vector<fibers::FiberPiece> whole_fibers(const std::vector<fibers::Fiber> &fibers)
+    {
+      std::vector<fibers::FiberPiece> pieces(fibers.size());
+      std::size_t                     offset = 0;
+      for (std::size_t f = 0; f < fibers.size(); ++f)
+        {
+          pieces[f].fiber        = f;
+          pieces[f].first_global = offset;
+          pieces[f].nodes        = fibers[f].nodes;
+          offset += fibers[f].nodes.size();
+        }
+      return pieces;
+    }
+
+    std::size_t count_nodes(const std::vector<fibers::Fiber> &fibers)
+    {
+      std::size_t n = 0;
+      for (const auto &f : fibers)
+        n += f.nodes.size();
+      return n;
+    }
+  } // namespace
+
   FiberToTissue::FiberToTissue(const std::vector<fibers::Fiber> &fibers, const std::vector<dealii::Point<3>> &points,
                                const unsigned n_nearest, const double eps_cm, const NearestFiberSearch search)
-  {
-    // The nearest node of each fiber, then the two segments next to it,
-    // give the closest point of the fiber.
-    std::vector<std::size_t> offset;
-    for (const auto &f : fibers)
-      {
-        offset.push_back(total_nodes);
-        total_nodes += f.nodes.size();
-      }
+    : FiberToTissue(whole_fibers(fibers), count_nodes(fibers), points, n_nearest, eps_cm, search)
+  {}
 
+  FiberToTissue::FiberToTissue(const std::vector<fibers::FiberPiece> &pieces, const std::size_t n_all_nodes,
+                               const std::vector<dealii::Point<3>> &points, const unsigned n_nearest,
+                               const double eps_cm, const NearestFiberSearch search)
+    : total_nodes(n_all_nodes)
+    , geometry_bytes(piece_bytes(pieces))
+  {
+    const PieceGroups groups(pieces);
     struct Candidate
     {
       double      distance;
       std::size_t node_a, node_b;
       double      t;
     };
-    // The closest point of fiber f to x.
+    // The closest point of fiber f (its place in groups) to x: the nearest
+    // node of each piece, then the two segments next to it.
     const auto closest = [&](const dealii::Point<3> &x, const unsigned f) {
-      const auto    &node = fibers[f].nodes;
-      const unsigned i    = nearest_node(node, x);
-      Candidate      best{(x - point(node[i])).norm(), offset[f] + i, offset[f] + i, 0.0};
-      for (const unsigned j : {i - 1, i + 1})
-        if (j < node.size()) // i - 1 wraps around for i = 0
-          {
-            const auto [d, t] = project(x, point(node[i]), point(node[j]));
-            if (d < best.distance)
-              best = {d, offset[f] + i, offset[f] + j, t};
-          }
+      Candidate best{std::numeric_limits<double>::max(), 0, 0, 0.0};
+      for (const auto p : groups.pieces[f])
+        {
+          const auto       &node  = pieces[p].nodes;
+          const std::size_t first = pieces[p].first_global;
+          const unsigned    i     = nearest_node(node, x);
+          const double      d_i   = (x - point(node[i])).norm();
+          if (d_i < best.distance)
+            best = {d_i, first + i, first + i, 0.0};
+          for (const unsigned j : {i - 1, i + 1})
+            if (j < node.size()) // i - 1 wraps around for i = 0
+              {
+                const auto [d, t] = project(x, point(node[i]), point(node[j]));
+                if (d < best.distance)
+                  best = {d, first + i, first + j, t};
+              }
+        }
       return best;
     };
     // Every fiber looked at, in index order, the k nearest first.
     const auto exhaustive = [&](const dealii::Point<3> &x, std::vector<Candidate> &candidates) {
-      for (unsigned f = 0; f < fibers.size(); ++f)
+      for (unsigned f = 0; f < groups.fibers.size(); ++f)
         candidates.push_back(closest(x, f));
       const std::size_t k = std::min<std::size_t>(n_nearest, candidates.size());
       std::partial_sort(candidates.begin(), candidates.begin() + k, candidates.end(),
@@ -196,7 +271,7 @@ namespace myocem::coupling
       candidates.resize(k);
     };
     const std::unique_ptr<const FiberSearch> boxes =
-      search == NearestFiberSearch::boxes ? std::make_unique<const FiberSearch>(fibers) : nullptr;
+      search == NearestFiberSearch::boxes ? std::make_unique<const FiberSearch>(pieces, groups.owner) : nullptr;
     std::vector<Candidate> candidates;
     row_start.push_back(0);
     for (const auto &x : points)
@@ -218,6 +293,9 @@ namespace myocem::coupling
         else
           exhaustive(x, candidates);
         const std::size_t k = candidates.size();
+        // Fewer fibers than asked for: whether more lie beyond is unknown.
+        farthest = k < n_nearest ? std::numeric_limits<double>::infinity() :
+                                   std::max(farthest, k > 0 ? candidates[k - 1].distance : 0.0);
         double sum = 0;
         for (std::size_t c = 0; c < k; ++c)
           sum += 1 / (candidates[c].distance * candidates[c].distance + eps_cm * eps_cm);
@@ -240,6 +318,53 @@ namespace myocem::coupling
     nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
     for (auto &c : columns)
       c = std::lower_bound(nodes.begin(), nodes.end(), c) - nodes.begin();
+  }
+
+  namespace
+  {
+    /// @p box grown by @p margin on every side.
+    dealii::BoundingBox<3> grown(const dealii::BoundingBox<3> &box, const double margin)
+    {
+      auto [lo, hi] = box.get_boundary_points();
+      for (unsigned d = 0; d < 3; ++d)
+        {
+          lo[d] -= margin;
+          hi[d] += margin;
+        }
+      return dealii::BoundingBox<3>(std::make_pair(lo, hi));
+    }
+
+    bool contains(const dealii::BoundingBox<3> &outer, const dealii::BoundingBox<3> &inner)
+    {
+      for (unsigned d = 0; d < 3; ++d)
+        if (inner.get_boundary_points().first[d] < outer.get_boundary_points().first[d] ||
+            inner.get_boundary_points().second[d] > outer.get_boundary_points().second[d])
+          return false;
+      return true;
+    }
+  } // namespace
+
+  std::unique_ptr<FiberToTissue> FiberToTissue::from_nearby_pieces(const fibers::FiberCatalog         &catalog,
+                                                                   const std::vector<dealii::Point<3>> &points,
+                                                                   const unsigned n_nearest, const double eps_cm)
+  {
+    if (points.empty() || catalog.n_fibers() == 0)
+      return std::make_unique<FiberToTissue>(std::vector<fibers::FiberPiece>(), catalog.n_nodes(), points, n_nearest,
+                                             eps_cm);
+    dealii::BoundingBox<3> region(points);
+    const auto             everything = catalog.bounding_box();
+    // Every fiber point within distance h of a point lies in the region
+    // grown by h, and so in a piece: once the k-th nearest fiber of every
+    // point is within h, the rows are those of all fibers.
+    for (double h = catalog.spacing();; h *= 2)
+      {
+        const auto around = grown(region, h);
+        const bool whole  = contains(around, everything);
+        auto       rows   = std::make_unique<FiberToTissue>(catalog.pieces(around), catalog.n_nodes(), points,
+                                                            n_nearest, eps_cm);
+        if (whole || rows->farthest <= h)
+          return rows;
+      }
   }
 
   void FiberToTissue::apply_to_all_nodes(const std::vector<double> &node_values,
@@ -271,36 +396,113 @@ namespace myocem::coupling
   std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)>
   nearest_fiber_direction(const std::vector<fibers::Fiber> &fibers)
   {
+    return nearest_fiber_direction(std::make_shared<const fibers::ListFiberCatalog>(fibers));
+  }
+
+  std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)>
+  nearest_fiber_direction(std::shared_ptr<const fibers::FiberCatalog> catalog,
+                          std::shared_ptr<std::size_t>                peak_bytes)
+  {
     struct Segment
     {
       double               distance;
       dealii::Tensor<1, 3> direction;
     };
-    // The segment of fiber f nearest to x.
-    const auto nearest_segment = [](const fibers::Fiber &f, const dealii::Point<3> &x) {
+    /// The pieces of the fibers near one cube of space, and their search.
+    struct Tile
+    {
+      double                          margin   = 0;
+      bool                            whole    = false; ///< every fiber whole
+      std::size_t                     last_use = 0;
+      std::vector<fibers::FiberPiece> pieces;
+      std::unique_ptr<PieceGroups>    groups;
+      std::unique_ptr<FiberSearch>    search;
+    };
+    struct Tiles
+    {
+      std::map<std::array<long, 3>, Tile> tiles;
+      std::size_t                         uses = 0;
+    };
+    const auto   cache = std::make_shared<Tiles>();
+    const double size  = 2 * catalog->spacing(); // cm, a tile's edge
+    const auto   build = [catalog, size](const std::array<long, 3> &key, const double margin, Tile &tile) {
+      dealii::Point<3> lo, hi;
+      for (unsigned d = 0; d < 3; ++d)
+        {
+          lo[d] = key[d] * size - margin;
+          hi[d] = (key[d] + 1) * size + margin;
+        }
+      const dealii::BoundingBox<3> around(std::make_pair(lo, hi));
+      tile.margin = margin;
+      tile.whole  = contains(around, catalog->bounding_box());
+      tile.pieces = catalog->pieces(around);
+      tile.groups = std::make_unique<PieceGroups>(tile.pieces);
+      tile.search = std::make_unique<FiberSearch>(tile.pieces, tile.groups->owner);
+    };
+    // The segment of fiber f (its place in the tile) nearest to x.
+    const auto nearest_segment = [](const Tile &tile, const unsigned f, const dealii::Point<3> &x) {
       double               best = std::numeric_limits<double>::max();
       dealii::Tensor<1, 3> direction({1.0, 0.0, 0.0});
-      const unsigned       i = nearest_node(f.nodes, x);
-      for (const unsigned j : {i - 1, i + 1})
-        if (j < f.nodes.size())
-          {
-            const auto [d, t] = project(x, point(f.nodes[i]), point(f.nodes[j]));
-            if (d < best)
+      for (const auto p : tile.groups->pieces[f])
+        {
+          const auto    &nodes = tile.pieces[p].nodes;
+          const unsigned i     = nearest_node(nodes, x);
+          for (const unsigned j : {i - 1, i + 1})
+            if (j < nodes.size())
               {
-                best      = d;
-                direction = point(f.nodes[std::max(i, j)]) - point(f.nodes[std::min(i, j)]);
+                const auto [d, t] = project(x, point(nodes[i]), point(nodes[j]));
+                if (d < best)
+                  {
+                    best      = d;
+                    direction = point(nodes[std::max(i, j)]) - point(nodes[std::min(i, j)]);
+                  }
               }
-          }
+        }
       return Segment{best, direction};
     };
-    const auto search = std::make_shared<const FiberSearch>(fibers);
-    return [fibers, search, nearest_segment](const dealii::Point<3> &x) {
+    const auto count = [cache, peak_bytes]() {
+      if (!peak_bytes)
+        return;
+      std::size_t bytes = 0;
+      for (const auto &[key, tile] : cache->tiles)
+        bytes += piece_bytes(tile.pieces);
+      *peak_bytes = std::max(*peak_bytes, bytes);
+    };
+    return [cache, size, build, nearest_segment, count](const dealii::Point<3> &x) {
+      std::array<long, 3> key;
+      for (unsigned d = 0; d < 3; ++d)
+        key[d] = long(std::floor(x[d] / size));
+      // The quadrature points come cell after cell, so a few tiles serve
+      // many points; the cache keeps the 8 used last.
+      if (cache->tiles.size() >= 8 && cache->tiles.count(key) == 0)
+        cache->tiles.erase(std::min_element(cache->tiles.begin(), cache->tiles.end(), [](const auto &a, const auto &b) {
+          return a.second.last_use < b.second.last_use;
+        }));
+      Tile &tile    = cache->tiles[key];
+      tile.last_use = ++cache->uses;
+      if (!tile.search)
+        {
+          build(key, size / 4, tile);
+          count();
+        }
       dealii::Tensor<1, 3> direction({1.0, 0.0, 0.0});
-      // The lowest index among equally near fibers, as the loop over every
-      // fiber that this replaces chose.
-      const auto nearest = search->nearest(x, 1, [&](const unsigned f) { return nearest_segment(fibers[f], x); });
-      if (!nearest.empty() && nearest[0].first.distance < std::numeric_limits<double>::max())
-        direction = nearest[0].first.direction;
+      for (;;)
+        {
+          // The lowest fiber number among equally near fibers, as the loop
+          // over every fiber that this replaces chose.
+          const auto nearest =
+            tile.search->nearest(x, 1, [&](const unsigned f) { return nearest_segment(tile, f, x); });
+          const bool found = !nearest.empty() && nearest[0].first.distance < std::numeric_limits<double>::max();
+          // Every fiber point nearer than the margin is in the tile's pieces.
+          if (tile.whole || (found && nearest[0].first.distance <= tile.margin))
+            {
+              if (found)
+                direction = nearest[0].first.direction;
+              break;
+            }
+          build(key, 2 * tile.margin, tile);
+          count();
+        }
       return direction / direction.norm();
     };
   }

@@ -320,6 +320,13 @@ namespace myocem::fibers
     return fibers;
   }
 
+  std::shared_ptr<const FiberCatalog> FiberParameters::make_catalog() const
+  {
+    if (file_fibers.empty() && pool.n_units == 0)
+      return std::make_shared<const BoxFiberCatalog>(box);
+    return std::make_shared<const ListFiberCatalog>(make_fibers());
+  }
+
   std::size_t FiberParameters::n_fibers() const
   {
     return file_fibers.empty() ? std::size_t(box.n_y) * box.n_z * box.n_compartments : file_fibers.size();
@@ -402,6 +409,32 @@ namespace myocem::fibers
         if (mine.empty())
           continue;
         g.solver = std::make_unique<MonodomainSolver>(*g.model, mine, parameters.monodomain);
+        parameters.configure_stimulus(*g.solver, stimulus);
+        groups.push_back(std::move(g));
+      }
+    return groups;
+  }
+  std::vector<FiberGroup> make_fiber_groups(const FiberCatalog &catalog, const std::vector<std::size_t> &owned,
+                                            const cell::CellModel &type_2_model, const cell::CellModel &type_1_model,
+                                            const FiberParameters &parameters, const cell::Stimulus &stimulus)
+  {
+    std::vector<Fiber> mine;
+    for (const auto f : owned)
+      mine.push_back(catalog.fiber(f));
+    std::vector<FiberGroup> groups;
+    for (unsigned type : {1u, 2u})
+      {
+        FiberGroup         g{type == 1 ? &type_1_model : &type_2_model, {}, nullptr};
+        std::vector<Fiber> of_type;
+        for (std::size_t i = 0; i < owned.size(); ++i)
+          if (mine[i].type == type)
+            {
+              g.global.push_back(owned[i]);
+              of_type.push_back(std::move(mine[i]));
+            }
+        if (of_type.empty())
+          continue;
+        g.solver = std::make_unique<MonodomainSolver>(*g.model, of_type, parameters.monodomain);
         parameters.configure_stimulus(*g.solver, stimulus);
         groups.push_back(std::move(g));
       }

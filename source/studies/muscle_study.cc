@@ -384,15 +384,18 @@ namespace myocem::studies
     Prepared p;
     // The passive prestretch: no simulated time, the cells stay at rest.
     auto       g      = geometry;
-    const auto fibers = fiber_parameters.make_fibers();
-    if (!fiber_output_list.empty() && fiber_output_list.back() >= fibers.size())
+    // Box fibers are made where they are needed, by their numbers; no
+    // rank holds them all.
+    const auto catalog = fiber_parameters.make_catalog();
+    if (!fiber_output_list.empty() && fiber_output_list.back() >= catalog->n_fibers())
       throw InputError(context.parameter_file->where("Muscle/Fiber output list") + "entry 'Muscle/Fiber output list': fiber " +
                        std::to_string(fiber_output_list.back()) + " does not exist (the muscle has " +
-                       std::to_string(fibers.size()) + " fibers, numbered from 0)");
+                       std::to_string(catalog->n_fibers()) + " fibers, numbered from 0)");
+    const auto direction_bytes = std::make_shared<std::size_t>(0);
     if (direction_from_fibers)
-      g.fiber_direction = coupling::nearest_fiber_direction(fibers);
+      g.fiber_direction = coupling::nearest_fiber_direction(catalog, direction_bytes);
     if (node_partition_work > 0 && dealii::Utilities::MPI::n_mpi_processes(context.comm) > 1)
-      g.extra_cell_work = coupling::fiber_node_work(fibers, node_partition_work);
+      g.extra_cell_work = coupling::fiber_node_work(catalog, node_partition_work);
     {
       // The mesh, its partition and a0(X) at every quadrature point.
       const auto timing = timer_section(timer, "set up the 3D solver");
@@ -424,10 +427,11 @@ namespace myocem::studies
     cp.fiber_output_list   = fiber_output_list;
     cp.diffusion_on_reference = diffusion_on_reference;
     cp.cell_velocity_factor   = cell_velocity_factor;
+    cp.setup_direction_bytes  = *direction_bytes;
     {
       // The fiber solvers, the homogenization rows and the exchange plan.
       const auto timing = timer_section(timer, "set up fibers and coupling");
-      p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, fibers, *p.type_2, *p.type_1, fiber_parameters,
+      p.muscle = std::make_unique<coupling::CoupledMuscle>(*p.solver, catalog, *p.type_2, *p.type_1, fiber_parameters,
                                                            stimulus, cp, context.comm);
     }
     p.muscle->set_timer(timer);
@@ -610,6 +614,7 @@ namespace myocem::studies
     c.max_rank_fiber_bytes             = p.muscle->max_rank_fiber_bytes();
     c.max_rank_exchange_bytes_per_step = p.muscle->max_rank_exchange_bytes_per_step();
     c.max_rank_fibers                  = p.muscle->max_rank_fibers();
+    c.max_rank_setup_fiber_bytes       = p.muscle->max_rank_setup_fiber_bytes();
     c.n_dofs                           = p.solver->n_dofs();
     const unsigned solves              = p.solver->n_linear_solves();
     c.linear_iterations_per_solve      = solves > 0 ? double(p.solver->n_linear_iterations()) / solves : 0.0;
@@ -625,6 +630,7 @@ namespace myocem::studies
     out.add("max_rank_fibers", double(c.max_rank_fibers));
     out.add("max_rank_fiber_bytes", c.max_rank_fiber_bytes);
     out.add("max_rank_exchange_bytes_per_step", c.max_rank_exchange_bytes_per_step);
+    out.add("max_rank_setup_fiber_bytes", c.max_rank_setup_fiber_bytes);
   }
 
   MYOCEM_REGISTER_STUDY(MuscleStudy, "muscle",

@@ -4,7 +4,9 @@
 # grow with the muscle. Every rank holds 16 fibers; its bytes of fiber and
 # transfer data stay within 25 % from 1 to 8 ranks; it sends nothing on one
 # rank, and from 4 to 8 ranks (every rank with its two neighbouring slabs, or
-# at most that many) the bytes sent per step stay within 25 %.
+# at most that many) the bytes sent per step stay within 25 %, and so do the
+# bytes of fiber geometry a rank holds during the set-up (its own fibers'
+# neighbours: no rank makes the fibers of the whole muscle).
 #   weak_scaling_test.sh MYOCEM SOURCE_DIR WORK_DIR MPIEXEC
 set -euo pipefail
 myocem=$1 source_dir=$2 work=$3 mpiexec=$4
@@ -19,7 +21,8 @@ work = sys.argv[1]
 s = {n: json.load(open(f"{work}/weak_{n}/summary.json")) for n in (1, 2, 4, 8)}
 for n, v in s.items():
     print(f"{n} ranks: {v['max_rank_fibers']:.0f} fibers, {v['max_rank_fiber_bytes']:.0f} B of fiber data, "
-          f"{v['max_rank_exchange_bytes_per_step']:.0f} B sent per step, {v['dofs_3d']:.0f} dofs")
+          f"{v['max_rank_exchange_bytes_per_step']:.0f} B sent per step, "
+          f"{v['max_rank_setup_fiber_bytes']:.0f} B of fiber geometry at set-up, {v['dofs_3d']:.0f} dofs")
 failed = []
 if any(v["max_rank_fibers"] != 16 for v in s.values()):
     failed.append("a rank holds other than 16 fibers")
@@ -31,6 +34,12 @@ if e[1] != 0:
     failed.append("one rank sends bytes")
 if not (0 < e[2] <= e[4]) or max(e[4], e[8]) > 1.25 * min(e[4], e[8]):
     failed.append("the bytes sent per step grow with the muscle")
+g = {n: v["max_rank_setup_fiber_bytes"] for n, v in s.items()}
+if max(g[4], g[8]) > 1.25 * min(g[4], g[8]):
+    failed.append("the fiber geometry per rank at set-up grows with the muscle")
+# All fibers' nodes at 24 B each: what every rank held before.
+if g[8] >= 24 * 20608:
+    failed.append("a rank holds as much fiber geometry as the whole muscle has")
 if failed:
     sys.exit("weak_scaling_test: " + "; ".join(failed))
 PY

@@ -101,9 +101,19 @@ namespace myocem::coupling
       /// paper code's relative velocity (doc/paper_comparison.md); 0,
       /// cells that stay isometric however the fibers move.
       double cell_velocity_factor = 1;
+      /// Bytes of fiber geometry the caller held for the set-up before
+      /// (the pieces of nearest_fiber_direction()), for max_rank_setup_fiber_bytes().
+      std::size_t setup_direction_bytes = 0;
     };
 
     CoupledMuscle(mechanics::QuasiStaticSolver &solver, const std::vector<fibers::Fiber> &all_fibers,
+                  const cell::CellModel &type_2_model, const cell::CellModel &type_1_model,
+                  const fibers::FiberParameters &fiber_parameters, const cell::Stimulus &stimulus,
+                  const Parameters &p, MPI_Comm comm);
+    /// The same from a catalog of the fibers: each rank takes its own
+    /// fibers and the pieces of those near its quadrature points, and
+    /// nothing over all fibers.
+    CoupledMuscle(mechanics::QuasiStaticSolver &solver, std::shared_ptr<const fibers::FiberCatalog> catalog,
                   const cell::CellModel &type_2_model, const cell::CellModel &type_1_model,
                   const fibers::FiberParameters &fiber_parameters, const cell::Stimulus &stimulus,
                   const Parameters &p, MPI_Comm comm);
@@ -201,6 +211,10 @@ namespace myocem::coupling
     double max_rank_exchange_bytes_per_step() const;
     /// The largest number of fibers on one rank. Collective.
     std::size_t max_rank_fibers() const;
+    /// The largest rank's bytes of fiber geometry during the set-up: the
+    /// catalog, the ownership directory and the pieces of the fibers near
+    /// its points (those of its own fibers are in max_rank_fiber_bytes()).
+    double max_rank_setup_fiber_bytes() const;
 
   private:
     struct LocalFiber
@@ -240,6 +254,7 @@ namespace myocem::coupling
     std::unique_ptr<FiberToTissue>                 homogenization;
     std::unique_ptr<NodeExchange>                  exchange;
     std::size_t                                    total_nodes = 0;
+    std::size_t                                    setup_fiber_bytes = 0;
     /// This rank's nodes (in the order of its material points), and the
     /// nodes its quadrature points need (FiberToTissue::needed_nodes()).
     std::vector<double> node_gamma, node_slope, node_increment, needed_gamma, needed_slope, needed_increment;

@@ -1,12 +1,14 @@
 #ifndef MYOCEM_COUPLING_FIBER_TO_TISSUE_H
 #define MYOCEM_COUPLING_FIBER_TO_TISSUE_H
 
+#include <myocem/fibers/fiber_catalog.h>
 #include <myocem/fibers/fiber_set.h>
 
 #include <deal.II/base/point.h>
 #include <deal.II/base/tensor.h>
 
 #include <functional>
+#include <memory>
 
 #include <vector>
 
@@ -56,6 +58,19 @@ namespace myocem::coupling
     FiberToTissue(const std::vector<fibers::Fiber> &fibers, const std::vector<dealii::Point<3>> &points,
                   unsigned n_nearest = 4, double eps_cm = 1e-4,
                   NearestFiberSearch search = NearestFiberSearch::boxes);
+    /// The same from pieces of fibers (their nodes numbered globally by
+    /// FiberPiece::first_global, @p n_all_nodes in all): the k nearest
+    /// among the fibers these pieces belong to.
+    FiberToTissue(const std::vector<fibers::FiberPiece> &pieces, std::size_t n_all_nodes,
+                  const std::vector<dealii::Point<3>> &points, unsigned n_nearest = 4, double eps_cm = 1e-4,
+                  NearestFiberSearch search = NearestFiberSearch::boxes);
+    /// The rows of all fibers of @p catalog from the pieces near @p points
+    /// alone: the region around the points grows until every point's k-th
+    /// nearest fiber lies within the margin taken, so that no farther fiber
+    /// could be nearer. A rank needs only the fibers near its own points.
+    static std::unique_ptr<FiberToTissue> from_nearby_pieces(const fibers::FiberCatalog         &catalog,
+                                                             const std::vector<dealii::Point<3>> &points,
+                                                             unsigned n_nearest = 4, double eps_cm = 1e-4);
 
     /// Values at the points from the values at the needed nodes, in the
     /// order of needed_nodes().
@@ -69,6 +84,11 @@ namespace myocem::coupling
     std::size_t                     n_nodes() const { return total_nodes; }
     std::size_t                     n_points() const { return row_start.size() - 1; }
     std::size_t                     memory_consumption() const;
+    /// The largest distance, over the points, to the farthest of their k
+    /// nearest fibers (infinite where a point found fewer than k), cm.
+    double farthest_nearest_fiber() const { return farthest; }
+    /// Bytes of the fiber pieces it was built from (held during the set-up only).
+    std::size_t setup_geometry_bytes() const { return geometry_bytes; }
 
   private:
     std::vector<std::size_t> row_start;
@@ -76,12 +96,24 @@ namespace myocem::coupling
     std::vector<double>      weights;
     std::vector<std::size_t> nodes;
     std::size_t              total_nodes = 0;
+    double                   farthest    = 0;
+    std::size_t              geometry_bytes = 0;
   };
   /// a0(X): the unit tangent of the fiber segment nearest to X in the
   /// reference configuration (node order gives the sense), for the 3D
   /// material's fiber direction.
   std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)>
   nearest_fiber_direction(const std::vector<fibers::Fiber> &fibers);
+  /// The same from the fibers of @p catalog near each point: a few cubes of
+  /// space at a time hold the pieces of the fibers near them (the points
+  /// of a mesh come cell after cell), so that a rank looks only at the
+  /// fibers near its own cells. Exact: a cube's margin grows until the
+  /// nearest segment lies within it.
+  /// If @p peak_bytes is given, it keeps the most bytes of fiber pieces
+  /// the cubes held at once.
+  std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)>
+  nearest_fiber_direction(std::shared_ptr<const fibers::FiberCatalog> catalog,
+                          std::shared_ptr<std::size_t>                peak_bytes = nullptr);
 } // namespace myocem::coupling
 
 #endif

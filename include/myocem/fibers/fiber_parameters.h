@@ -3,6 +3,7 @@
 
 #include <myocem/cell/cell_model.h>
 #include <myocem/cell/stimulus.h>
+#include <myocem/fibers/fiber_catalog.h>
 #include <myocem/fibers/fiber_set.h>
 #include <myocem/fibers/laplace_fibers.h>
 #include <myocem/fibers/motor_neuron_pool.h>
@@ -49,6 +50,10 @@ namespace myocem::fibers
     std::vector<Fiber> make_fibers() const;
     /// How many fibers make_fibers() gives, without making them.
     std::size_t n_fibers() const;
+    /// The fibers of make_fibers() by number and region: box fibers
+    /// computed one by one (nothing over all fibers), other fibers (a
+    /// file, a Laplace potential, motor-unit territories) kept in full.
+    std::shared_ptr<const FiberCatalog> make_catalog() const;
 
     /// With a motor neuron pool: checks it against the fibers and makes
     /// the discharge times of [0, @p end_time) ms (InputError naming the
@@ -108,6 +113,11 @@ namespace myocem::fibers
                                             const cell::CellModel &type_1_model, const FiberParameters &parameters,
                                             const cell::Stimulus &stimulus, const std::vector<unsigned> &owner,
                                             unsigned rank);
+  /// The solvers of the fibers @p owned (ascending) of @p catalog, one
+  /// per fiber type.
+  std::vector<FiberGroup> make_fiber_groups(const FiberCatalog &catalog, const std::vector<std::size_t> &owned,
+                                            const cell::CellModel &type_2_model, const cell::CellModel &type_1_model,
+                                            const FiberParameters &parameters, const cell::Stimulus &stimulus);
 } // namespace myocem::fibers
 
 #endif

@@ -54,6 +54,7 @@ namespace myocem::studies
     struct ParallelCosts
     {
       double max_rank_fiber_bytes = 0, max_rank_exchange_bytes_per_step = 0, linear_iterations_per_solve = 0;
+      double max_rank_setup_fiber_bytes = 0;
       std::size_t n_dofs = 0, max_rank_fibers = 0;
     };
     /// Collective.

@@ -1,0 +1,109 @@
+#ifndef MYOCEM_FIBERS_FIBER_CATALOG_H
+#define MYOCEM_FIBERS_FIBER_CATALOG_H
+
+#include <myocem/fibers/fiber_set.h>
+
+#include <deal.II/base/bounding_box.h>
+
+#include <memory>
+#include <vector>
+
+namespace myocem::fibers
+{
+  /// Consecutive nodes [first, first + nodes.size()) of fiber @p fiber; the
+  /// first of them has the number @p first_global in the global node
+  /// numbering (fiber after fiber).
+  struct FiberPiece
+  {
+    std::size_t        fiber        = 0;
+    std::size_t        first        = 0;
+    std::size_t        first_global = 0;
+    std::vector<Point> nodes; ///< reference positions, cm
+  };
+
+  /**
+   * The fibers of a muscle, looked up by number or by region, so that a
+   * rank can take the fibers it owns and the pieces of fibers near its
+   * subdomain without the geometry of all fibers: box fibers are computed
+   * from their number (BoxFiberCatalog, nothing stored), fibers from a file,
+   * a Laplace potential or with motor-unit territories are kept in full on
+   * every rank (ListFiberCatalog; their territories and tracing are set up
+   * over all fibers at once).
+   */
+  class FiberCatalog
+  {
+  public:
+    virtual ~FiberCatalog() = default;
+
+    virtual std::size_t n_fibers() const = 0;
+    /// The nodes of all fibers.
+    virtual std::size_t n_nodes() const = 0;
+    virtual std::size_t n_nodes(std::size_t fiber) const = 0;
+    /// The global number of the fiber's node 0.
+    virtual std::size_t first_node(std::size_t fiber) const = 0;
+    /// The fiber that holds global node @p node.
+    virtual std::size_t fiber_of_node(std::size_t node) const = 0;
+    virtual Fiber       fiber(std::size_t fiber) const = 0;
+    /// The pieces of every fiber whose segments' bounding boxes meet
+    /// @p box (closed), each a maximal run of such segments with its end
+    /// nodes; by fiber, then by first node.
+    virtual std::vector<FiberPiece> pieces(const dealii::BoundingBox<3> &box) const = 0;
+    /// The bounding box of all nodes.
+    virtual dealii::BoundingBox<3> bounding_box() const = 0;
+    /// A length of the order of the distance between neighbouring fibers
+    /// (cm): the first margin of the searches for nearby fibers.
+    virtual double spacing() const = 0;
+    /// Bytes this object holds.
+    virtual std::size_t memory_consumption() const = 0;
+  };
+
+  /// Box fibers (make_box_fibers()), each computed from its number.
+  class BoxFiberCatalog : public FiberCatalog
+  {
+  public:
+    explicit BoxFiberCatalog(const BoxFibers &box);
+    std::size_t             n_fibers() const override;
+    std::size_t             n_nodes() const override;
+    std::size_t             n_nodes(std::size_t fiber) const override;
+    std::size_t             first_node(std::size_t fiber) const override;
+    std::size_t             fiber_of_node(std::size_t node) const override;
+    Fiber                   fiber(std::size_t fiber) const override;
+    std::vector<FiberPiece> pieces(const dealii::BoundingBox<3> &box) const override;
+    dealii::BoundingBox<3>  bounding_box() const override;
+    double                  spacing() const override;
+    std::size_t             memory_consumption() const override;
+
+  private:
+    BoxFibers box;
+    unsigned  elements; ///< per fiber
+  };
+
+  /// Fibers given as a list, kept in full.
+  class ListFiberCatalog : public FiberCatalog
+  {
+  public:
+    explicit ListFiberCatalog(std::vector<Fiber> fibers);
+    ~ListFiberCatalog() override;
+    std::size_t             n_fibers() const override;
+    std::size_t             n_nodes() const override;
+    std::size_t             n_nodes(std::size_t fiber) const override;
+    std::size_t             first_node(std::size_t fiber) const override;
+    std::size_t             fiber_of_node(std::size_t node) const override;
+    Fiber                   fiber(std::size_t fiber) const override;
+    std::vector<FiberPiece> pieces(const dealii::BoundingBox<3> &box) const override;
+    dealii::BoundingBox<3>  bounding_box() const override;
+    double                  spacing() const override;
+    std::size_t             memory_consumption() const override;
+
+  private:
+    struct Runs;
+    std::vector<Fiber>       all;
+    std::vector<std::size_t> first; ///< global number of each fiber's node 0, and the total
+    std::unique_ptr<Runs>    runs;  ///< an R-tree of boxes around runs of segments
+  };
+
+  /// Every fiber of @p catalog whole, as pieces (for tests and small problems).
+  std::vector<FiberPiece> all_pieces(const FiberCatalog &catalog);
+} // namespace myocem::fibers
+
+#endif

@@ -1,0 +1,250 @@
+#include <myocem/fibers/fiber_catalog.h>
+
+#include <myocem/base/memory_bytes.h>
+
+#include <deal.II/boost_adaptors/bounding_box.h>
+#include <deal.II/numerics/rtree.h>
+
+#include <boost/geometry/index/rtree.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+namespace myocem::fibers
+{
+  namespace
+  {
+    dealii::Point<3> point(const Point &p) { return dealii::Point<3>(p[0], p[1], p[2]); }
+
+    /// Whether the bounding box of segment a-b meets @p box (closed).
+    bool segment_meets(const Point &a, const Point &b, const dealii::BoundingBox<3> &box)
+    {
+      const auto &[lo, hi] = box.get_boundary_points();
+      for (unsigned d = 0; d < 3; ++d)
+        if (std::max(a[d], b[d]) < lo[d] || std::min(a[d], b[d]) > hi[d])
+          return false;
+      return true;
+    }
+
+    /// Maximal runs of consecutive segments (sorted, unique) as pieces.
+    void add_runs(const Fiber &fiber, const std::size_t f, const std::size_t first_global,
+                  const std::vector<std::size_t> &segments, std::vector<FiberPiece> &out)
+    {
+      for (std::size_t s = 0; s < segments.size();)
+        {
+          std::size_t e = s;
+          while (e + 1 < segments.size() && segments[e + 1] == segments[e] + 1)
+            ++e;
+          FiberPiece piece;
+          piece.fiber        = f;
+          piece.first        = segments[s];
+          piece.first_global = first_global + segments[s];
+          piece.nodes.assign(fiber.nodes.begin() + segments[s], fiber.nodes.begin() + segments[e] + 2);
+          out.push_back(std::move(piece));
+          s = e + 1;
+        }
+    }
+  } // namespace
+
+  // ------------------------------------------------------------------ box
+
+  BoxFiberCatalog::BoxFiberCatalog(const BoxFibers &b)
+    : box(b)
+    , elements(static_cast<unsigned>(std::ceil(b.length / b.n_compartments / b.ds - 1e-9)))
+  {}
+
+  std::size_t BoxFiberCatalog::n_fibers() const { return std::size_t(box.n_y) * box.n_z * box.n_compartments; }
+  std::size_t BoxFiberCatalog::n_nodes() const { return n_fibers() * (elements + 1); }
+  std::size_t BoxFiberCatalog::n_nodes(std::size_t) const { return elements + 1; }
+  std::size_t BoxFiberCatalog::first_node(const std::size_t f) const { return f * (elements + 1); }
+  std::size_t BoxFiberCatalog::fiber_of_node(const std::size_t node) const { return node / (elements + 1); }
+
+  Fiber BoxFiberCatalog::fiber(const std::size_t f) const
+  {
+    // The same arithmetic as make_box_fibers(), fiber by fiber.
+    const unsigned j = f % box.n_y, k = (f / box.n_y) % box.n_z, c = f / (std::size_t(box.n_y) * box.n_z);
+    const double   piece = box.length / box.n_compartments;
+    Fiber          fiber;
+    const double   y = (j + 0.5) * box.width / box.n_y, z = (k + 0.5) * box.height / box.n_z;
+    for (unsigned i = 0; i <= elements; ++i)
+      fiber.nodes.push_back({{c * piece + piece * i / elements, y, z}});
+    fiber.nmj         = box.nmj_fraction * piece;
+    fiber.type        = box.type;
+    fiber.compartment = c;
+    return fiber;
+  }
+
+  std::vector<FiberPiece> BoxFiberCatalog::pieces(const dealii::BoundingBox<3> &region) const
+  {
+    const auto &[lo, hi] = region.get_boundary_points();
+    const double piece   = box.length / box.n_compartments;
+    // The candidates of a regular grid from a division, each then tested
+    // with the very coordinates that fiber() computes.
+    const auto range = [](const double a, const double b, const double h, const unsigned n) {
+      const long first = std::max(0L, long(std::floor(a / h)) - 1), last = std::min(long(n) - 1, long(std::floor(b / h)) + 1);
+      return std::make_pair(first, last);
+    };
+    std::vector<FiberPiece> out;
+    const auto [c0, c1] = range(lo[0], hi[0], piece, box.n_compartments);
+    const auto [k0, k1] = range(lo[2], hi[2], box.height / box.n_z, box.n_z);
+    const auto [j0, j1] = range(lo[1], hi[1], box.width / box.n_y, box.n_y);
+    for (long c = c0; c <= c1; ++c)
+      for (long k = k0; k <= k1; ++k)
+        for (long j = j0; j <= j1; ++j)
+          {
+            const double y = (j + 0.5) * box.width / box.n_y, z = (k + 0.5) * box.height / box.n_z;
+            if (y < lo[1] || y > hi[1] || z < lo[2] || z > hi[2])
+              continue;
+            const auto x = [&](const long i) { return c * piece + piece * i / elements; };
+            // Segment i runs from x(i) to x(i + 1): those meeting [lo, hi].
+            long first = std::max(0L, long(std::floor((lo[0] - c * piece) / piece * elements)) - 1);
+            while (first < long(elements) && x(first + 1) < lo[0])
+              ++first;
+            long last = std::min(long(elements) - 1, long(std::floor((hi[0] - c * piece) / piece * elements)) + 1);
+            while (last >= 0 && x(last) > hi[0])
+              --last;
+            if (first > last)
+              continue;
+            const std::size_t f = (std::size_t(c) * box.n_z + k) * box.n_y + j;
+            FiberPiece        p;
+            p.fiber        = f;
+            p.first        = first;
+            p.first_global = first_node(f) + first;
+            for (long i = first; i <= last + 1; ++i)
+              p.nodes.push_back({{x(i), y, z}});
+            out.push_back(std::move(p));
+          }
+    std::sort(out.begin(), out.end(), [](const FiberPiece &a, const FiberPiece &b) { return a.fiber < b.fiber; });
+    return out;
+  }
+
+  dealii::BoundingBox<3> BoxFiberCatalog::bounding_box() const
+  {
+    return dealii::BoundingBox<3>(std::make_pair(dealii::Point<3>(0, 0.5 * box.width / box.n_y, 0.5 * box.height / box.n_z),
+                                                 dealii::Point<3>(box.length, (box.n_y - 0.5) * box.width / box.n_y,
+                                                                  (box.n_z - 0.5) * box.height / box.n_z)));
+  }
+
+  double BoxFiberCatalog::spacing() const { return std::max(box.width / box.n_y, box.height / box.n_z); }
+
+  std::size_t BoxFiberCatalog::memory_consumption() const { return sizeof(*this); }
+
+  // ----------------------------------------------------------------- list
+
+  struct ListFiberCatalog::Runs
+  {
+    static constexpr std::size_t segments_per_run = 16;
+    using Entry = std::pair<dealii::BoundingBox<3>, std::pair<unsigned, unsigned>>; // (fiber, first segment)
+    dealii::RTree<Entry> tree;
+    std::size_t          n_entries = 0;
+  };
+
+  ListFiberCatalog::ListFiberCatalog(std::vector<Fiber> fibers)
+    : all(std::move(fibers))
+    , runs(std::make_unique<Runs>())
+  {
+    first.push_back(0);
+    std::vector<Runs::Entry> entries;
+    for (unsigned f = 0; f < all.size(); ++f)
+      {
+        const auto &nodes = all[f].nodes;
+        first.push_back(first.back() + nodes.size());
+        for (std::size_t s = 0; s + 1 < nodes.size(); s += Runs::segments_per_run)
+          {
+            const std::size_t      end = std::min(nodes.size() - 1, s + Runs::segments_per_run);
+            dealii::BoundingBox<3> b(std::make_pair(point(nodes[s]), point(nodes[s])));
+            for (std::size_t i = s + 1; i <= end; ++i)
+              b.merge_with(dealii::BoundingBox<3>(std::make_pair(point(nodes[i]), point(nodes[i]))));
+            entries.emplace_back(b, std::make_pair(f, unsigned(s)));
+          }
+      }
+    runs->n_entries = entries.size();
+    runs->tree      = dealii::pack_rtree(entries);
+  }
+
+  ListFiberCatalog::~ListFiberCatalog() = default;
+
+  std::size_t ListFiberCatalog::n_fibers() const { return all.size(); }
+  std::size_t ListFiberCatalog::n_nodes() const { return first.back(); }
+  std::size_t ListFiberCatalog::n_nodes(const std::size_t f) const { return all[f].nodes.size(); }
+  std::size_t ListFiberCatalog::first_node(const std::size_t f) const { return first[f]; }
+  std::size_t ListFiberCatalog::fiber_of_node(const std::size_t node) const
+  {
+    return std::size_t(std::upper_bound(first.begin(), first.end(), node) - first.begin()) - 1;
+  }
+  Fiber ListFiberCatalog::fiber(const std::size_t f) const { return all[f]; }
+
+  std::vector<FiberPiece> ListFiberCatalog::pieces(const dealii::BoundingBox<3> &region) const
+  {
+    std::map<std::size_t, std::vector<std::size_t>> segments; // per fiber
+    for (auto it = runs->tree.qbegin(boost::geometry::index::intersects(region)); it != runs->tree.qend(); ++it)
+      {
+        const auto [f, s0] = it->second;
+        const auto &nodes  = all[f].nodes;
+        for (std::size_t s = s0; s < std::min(nodes.size() - 1, std::size_t(s0) + Runs::segments_per_run); ++s)
+          if (segment_meets(nodes[s], nodes[s + 1], region))
+            segments[f].push_back(s);
+      }
+    std::vector<FiberPiece> out;
+    for (auto &[f, s] : segments)
+      {
+        std::sort(s.begin(), s.end());
+        add_runs(all[f], f, first[f], s, out);
+      }
+    return out;
+  }
+
+  dealii::BoundingBox<3> ListFiberCatalog::bounding_box() const
+  {
+    dealii::BoundingBox<3> b;
+    bool                   any = false;
+    for (const auto &f : all)
+      for (const auto &x : f.nodes)
+        {
+          const dealii::BoundingBox<3> p(std::make_pair(point(x), point(x)));
+          if (any)
+            b.merge_with(p);
+          else
+            b = p;
+          any = true;
+        }
+    return b;
+  }
+
+  double ListFiberCatalog::spacing() const
+  {
+    // Fibers of total length L filling a box of volume V lie some
+    // sqrt(V / L) apart.
+    const auto   b    = bounding_box();
+    const auto  &[lo, hi] = b.get_boundary_points();
+    double       length = 0, volume = 1;
+    for (const auto &f : all)
+      length += f.arc_lengths().back();
+    for (unsigned d = 0; d < 3; ++d)
+      volume *= std::max(hi[d] - lo[d], 1e-3 * lo.distance(hi));
+    return length > 0 ? std::sqrt(volume / length) : 1.0;
+  }
+
+  std::size_t ListFiberCatalog::memory_consumption() const
+  {
+    std::size_t bytes = sizeof(*this) + bytes_of(first) + sizeof(Runs) +
+                        runs->n_entries * sizeof(Runs::Entry);
+    for (const auto &f : all)
+      bytes += sizeof(f) + bytes_of(f.nodes);
+    return bytes;
+  }
+
+  std::vector<FiberPiece> all_pieces(const FiberCatalog &catalog)
+  {
+    std::vector<FiberPiece> out(catalog.n_fibers());
+    for (std::size_t f = 0; f < out.size(); ++f)
+      {
+        out[f].fiber        = f;
+        out[f].first        = 0;
+        out[f].first_global = catalog.first_node(f);
+        out[f].nodes        = catalog.fiber(f).nodes;
+      }
+    return out;
+  }
+} // namespace myocem::fibers

@@ -1,0 +1,310 @@
+// Fibers by number and by region (FiberCatalog), and what a rank builds
+// from the fibers near its own points alone: the homogenization rows, the
+// fiber direction and the fiber owners must be those of all fibers.
+#include <myocem/coupling/fiber_ownership.h>
+#include <myocem/coupling/fiber_to_tissue.h>
+#include <myocem/fibers/fiber_catalog.h>
+
+#include <deal.II/base/mpi.h>
+#include <deal.II/distributed/tria.h>
+#include <deal.II/grid/grid_generator.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <random>
+#include <set>
+
+using namespace myocem;
+
+namespace
+{
+  fibers::BoxFibers box_of(const unsigned n_y, const unsigned n_z, const double ds, const unsigned compartments)
+  {
+    fibers::BoxFibers box;
+    box.n_y            = n_y;
+    box.n_z            = n_z;
+    box.ds             = ds;
+    box.n_compartments = compartments;
+    return box;
+  }
+
+  /// Arcs about the z axis through a quarter annulus, 1 to 3 cm, at
+  /// several heights: fibers that leave a box and come back into it.
+  std::vector<fibers::Fiber> curved_fibers()
+  {
+    std::vector<fibers::Fiber> all;
+    for (int r = 0; r < 5; ++r)
+      for (int k = 0; k < 3; ++k)
+        {
+          fibers::Fiber f;
+          const double  radius = 1 + 0.5 * r;
+          for (int i = 0; i <= 60; ++i)
+            {
+              const double a = 1.5 * M_PI * i / 60; // three quarters of a circle
+              f.nodes.push_back({{radius * std::cos(a), radius * std::sin(a), 0.3 * k}});
+            }
+          all.push_back(f);
+        }
+    return all;
+  }
+
+  /// The pieces of the fibers that meet @p box, by brute force: every
+  /// segment tested, maximal runs of those that meet it.
+  std::vector<std::tuple<std::size_t, std::size_t, std::size_t>> brute_force_pieces(
+    const std::vector<fibers::Fiber> &all, const dealii::BoundingBox<3> &box)
+  {
+    std::vector<std::tuple<std::size_t, std::size_t, std::size_t>> out; // fiber, first node, node count
+    const auto &[lo, hi] = box.get_boundary_points();
+    for (std::size_t f = 0; f < all.size(); ++f)
+      {
+        const auto &x = all[f].nodes;
+        std::size_t s = 0;
+        while (s + 1 < x.size())
+          {
+            const auto meets = [&](const std::size_t i) {
+              for (unsigned d = 0; d < 3; ++d)
+                if (std::max(x[i][d], x[i + 1][d]) < lo[d] || std::min(x[i][d], x[i + 1][d]) > hi[d])
+                  return false;
+              return true;
+            };
+            if (!meets(s))
+              {
+                ++s;
+                continue;
+              }
+            std::size_t e = s;
+            while (e + 2 < x.size() && meets(e + 1))
+              ++e;
+            out.emplace_back(f, s, e - s + 2);
+            s = e + 1;
+          }
+      }
+    return out;
+  }
+
+  void expect_pieces_of_brute_force(const fibers::FiberCatalog &catalog, const std::vector<fibers::Fiber> &all,
+                                    const dealii::BoundingBox<3> &box)
+  {
+    const auto expected = brute_force_pieces(all, box);
+    const auto got      = catalog.pieces(box);
+    ASSERT_EQ(got.size(), expected.size());
+    for (std::size_t p = 0; p < got.size(); ++p)
+      {
+        const auto [f, first, n] = expected[p];
+        EXPECT_EQ(got[p].fiber, f);
+        EXPECT_EQ(got[p].first, first);
+        EXPECT_EQ(got[p].first_global, catalog.first_node(f) + first);
+        ASSERT_EQ(got[p].nodes.size(), n);
+        for (std::size_t i = 0; i < n; ++i)
+          EXPECT_EQ(got[p].nodes[i], all[f].nodes[first + i]);
+      }
+  }
+
+  dealii::BoundingBox<3> random_box(std::mt19937 &g, const dealii::Point<3> &lo, const dealii::Point<3> &hi)
+  {
+    std::uniform_real_distribution<double> u(0, 1);
+    dealii::Point<3>                       a, b;
+    for (unsigned d = 0; d < 3; ++d)
+      {
+        const double s = lo[d] + (hi[d] - lo[d]) * u(g), t = lo[d] + (hi[d] - lo[d]) * u(g);
+        a[d]           = std::min(s, t);
+        b[d]           = std::max(s, t);
+      }
+    return dealii::BoundingBox<3>(std::make_pair(a, b));
+  }
+} // namespace
+
+TEST(FiberCatalog, BoxCatalogMakesTheBoxFibersOneByOne)
+{
+  const auto                     box = box_of(5, 3, 0.07, 2);
+  const auto                     all = fibers::make_box_fibers(box);
+  const fibers::BoxFiberCatalog catalog(box);
+  ASSERT_EQ(catalog.n_fibers(), all.size());
+  std::size_t node = 0;
+  for (std::size_t f = 0; f < all.size(); ++f)
+    {
+      const auto fiber = catalog.fiber(f);
+      EXPECT_EQ(fiber.nodes, all[f].nodes); // the same arithmetic: equal to the last bit
+      EXPECT_EQ(fiber.nmj, all[f].nmj);
+      EXPECT_EQ(fiber.compartment, all[f].compartment);
+      EXPECT_EQ(catalog.first_node(f), node);
+      EXPECT_EQ(catalog.n_nodes(f), all[f].nodes.size());
+      for (std::size_t i = 0; i < all[f].nodes.size(); ++i)
+        EXPECT_EQ(catalog.fiber_of_node(node + i), f);
+      node += all[f].nodes.size();
+    }
+  EXPECT_EQ(catalog.n_nodes(), node);
+}
+
+TEST(FiberCatalog, PiecesAreTheSegmentsThatMeetTheBox)
+{
+  std::mt19937 g(7);
+  {
+    const auto                     box = box_of(5, 3, 0.07, 2);
+    const fibers::BoxFiberCatalog catalog(box);
+    const auto                     all = fibers::make_box_fibers(box);
+    for (int trial = 0; trial < 200; ++trial)
+      expect_pieces_of_brute_force(catalog, all, random_box(g, dealii::Point<3>(-1, -0.5, -0.5),
+                                                            dealii::Point<3>(13, 2.5, 2.5)));
+    // A box on a node and a box that is a point between nodes.
+    const auto &x = all[7].nodes[20];
+    expect_pieces_of_brute_force(catalog, all, dealii::BoundingBox<3>(std::make_pair(
+                                                 dealii::Point<3>(x[0], x[1], x[2]), dealii::Point<3>(x[0], x[1], x[2]))));
+  }
+  {
+    const auto                      all = curved_fibers();
+    const fibers::ListFiberCatalog catalog(all);
+    for (int trial = 0; trial < 200; ++trial)
+      expect_pieces_of_brute_force(catalog, all, random_box(g, dealii::Point<3>(-3.5, -3.5, -0.2),
+                                                            dealii::Point<3>(3.5, 3.5, 0.8)));
+  }
+}
+
+TEST(FiberCatalog, NearbyPiecesGiveTheRowsOfAllFibers)
+{
+  // Points in small regions, inside the fiber grid and beyond its edge
+  // (where the nearest fibers are farther than the first margin), and
+  // points between the two compartments of a series fiber.
+  std::mt19937                           g(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  const auto                             check = [&](const fibers::FiberCatalog &catalog,
+                                                      const std::vector<fibers::Fiber> &all,
+                                                      const dealii::Point<3> &lo, const dealii::Point<3> &hi) {
+    std::vector<dealii::Point<3>> points;
+    for (int i = 0; i < 60; ++i)
+      points.emplace_back(lo[0] + (hi[0] - lo[0]) * u(g), lo[1] + (hi[1] - lo[1]) * u(g),
+                          lo[2] + (hi[2] - lo[2]) * u(g));
+    const coupling::FiberToTissue reference(all, points);
+    const auto                    nearby = coupling::FiberToTissue::from_nearby_pieces(catalog, points);
+    ASSERT_EQ(nearby->needed_nodes(), reference.needed_nodes());
+    std::vector<double> values(catalog.n_nodes());
+    for (auto &v : values)
+      v = u(g);
+    std::vector<double> a, b;
+    reference.apply_to_all_nodes(values, a);
+    nearby->apply_to_all_nodes(values, b);
+    for (std::size_t p = 0; p < points.size(); ++p)
+      EXPECT_NEAR(b[p], a[p], 1e-14) << "point " << p;
+    // The region's pieces hold fewer nodes than the muscle, or the test
+    // would not test the margin.
+    std::size_t held = 0;
+    for (const auto &piece : catalog.pieces(dealii::BoundingBox<3>(points)))
+      held += piece.nodes.size();
+    EXPECT_LT(held, catalog.n_nodes());
+  };
+  const auto                     box = box_of(6, 6, 0.1, 2);
+  const fibers::BoxFiberCatalog catalog(box);
+  const auto                     all = fibers::make_box_fibers(box);
+  check(catalog, all, dealii::Point<3>(2, 0.6, 0.6), dealii::Point<3>(2.4, 0.9, 0.9));
+  check(catalog, all, dealii::Point<3>(8, 1.9, 0), dealii::Point<3>(8.3, 2.0, 0.1)); // a corner, beyond the grid
+  check(catalog, all, dealii::Point<3>(5.9, 1, 1), dealii::Point<3>(6.1, 1.2, 1.2)); // the compartments meet
+  const auto                      arcs = curved_fibers();
+  const fibers::ListFiberCatalog list(arcs);
+  check(list, arcs, dealii::Point<3>(0.2, 1.2, 0), dealii::Point<3>(0.6, 1.6, 0.6));
+  check(list, arcs, dealii::Point<3>(-0.3, -0.3, 0), dealii::Point<3>(0.3, 0.3, 0.6)); // the centre, far from all
+}
+
+TEST(FiberCatalog, DirectionFromNearbyPiecesIsThatOfAllFibers)
+{
+  // Against the tangent of the nearest segment of all fibers, by brute
+  // force; also far outside the fibers (the cubes' margins grow) and at
+  // the centre of the arcs.
+  std::mt19937                           g(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  const auto                             arcs   = curved_fibers();
+  const auto                             nearby = coupling::nearest_fiber_direction(
+    std::shared_ptr<const fibers::FiberCatalog>(std::make_shared<fibers::ListFiberCatalog>(arcs)));
+  const auto brute_force = [&](const dealii::Point<3> &x) {
+    double               best = 1e300;
+    dealii::Tensor<1, 3> t;
+    for (const auto &f : arcs)
+      for (std::size_t i = 0; i + 1 < f.nodes.size(); ++i)
+        {
+          const dealii::Point<3> a(f.nodes[i][0], f.nodes[i][1], f.nodes[i][2]),
+            b(f.nodes[i + 1][0], f.nodes[i + 1][1], f.nodes[i + 1][2]);
+          const double s = std::clamp(((x - a) * (b - a)) / (b - a).norm_square(), 0.0, 1.0);
+          const double d = (x - (a + s * (b - a))).norm();
+          if (d < best)
+            {
+              best = d;
+              t    = (b - a) / (b - a).norm();
+            }
+        }
+    return t;
+  };
+  for (int i = 0; i < 500; ++i)
+    {
+      const dealii::Point<3> x(-5 + 10 * u(g), -5 + 10 * u(g), -0.5 + 1.5 * u(g));
+      // A point nearest to a node between two segments may take either one.
+      EXPECT_GT(nearby(x) * brute_force(x), 0.99) << x;
+    }
+  const auto box = box_of(4, 4, 0.1, 3);
+  const auto cat = coupling::nearest_fiber_direction(std::make_shared<const fibers::BoxFiberCatalog>(box));
+  for (int i = 0; i < 200; ++i)
+    {
+      const dealii::Point<3> x(-1 + 14 * u(g), -1 + 4 * u(g), -1 + 4 * u(g));
+      EXPECT_EQ(cat(x), (dealii::Tensor<1, 3>({1.0, 0.0, 0.0}))) << x;
+    }
+}
+
+// Also run on 3 and 4 ranks (tests/CMakeLists.txt).
+TEST(FiberOwnership, DirectoryGivesTheOwnersOfTheWholeList)
+{
+  dealii::parallel::distributed::Triangulation<3> mesh(MPI_COMM_WORLD);
+  dealii::GridGenerator::subdivided_hyper_rectangle(mesh, {6, 2, 2}, dealii::Point<3>(0, 0, 0),
+                                                    dealii::Point<3>(12, 2, 2));
+  mesh.refine_global(1);
+  for (const unsigned compartments : {1u, 3u})
+    {
+      const auto                      box = box_of(5, 4, 0.25, compartments);
+      const auto                      all = fibers::make_box_fibers(box);
+      const fibers::BoxFiberCatalog  catalog(box);
+      const auto                      expected = coupling::fiber_owners_by_subdomain(all, mesh, MPI_COMM_WORLD);
+      const coupling::FiberOwnership ownership(catalog, coupling::FiberDistribution::subdomain, mesh, MPI_COMM_WORLD);
+      const unsigned                  rank = dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD);
+      std::vector<std::size_t>        mine, every;
+      for (std::size_t f = 0; f < all.size(); ++f)
+        {
+          if (expected[f] == rank)
+            mine.push_back(f);
+          // Each rank asks for another subset, with repeats.
+          if ((f + rank) % 3 != 0)
+            every.push_back(f);
+        }
+      every.push_back(every.front());
+      EXPECT_EQ(ownership.owned(), mine);
+      const auto owners = ownership.owners_of(every);
+      for (const auto f : every)
+        EXPECT_EQ(owners.at(f), expected[f]) << "fiber " << f;
+      EXPECT_EQ(owners.size(), std::set<std::size_t>(every.begin(), every.end()).size());
+      // In blocks: the blocks of fiber_owners_in_blocks().
+      const auto blocks = fibers::fiber_owners_in_blocks(all.size(), dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD));
+      const coupling::FiberOwnership in_blocks(catalog, coupling::FiberDistribution::blocks, mesh, MPI_COMM_WORLD);
+      for (const auto &[f, owner] : in_blocks.owners_of(every))
+        EXPECT_EQ(owner, blocks[f]);
+      // The directory holds a block of the fibers (4 B each), the owner
+      // its own (8 B each), some n / P of either: not all of them.
+      const std::size_t share = all.size() / dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD) + 2;
+      EXPECT_LE(ownership.memory_consumption(), sizeof(ownership) + 2 * sizeof(std::vector<unsigned>) + 12 * share);
+    }
+}
+
+TEST(FiberOwnership, NodeWorkFromTheCatalogIsThatOfAllFibers)
+{
+  dealii::parallel::distributed::Triangulation<3> mesh(MPI_COMM_WORLD);
+  dealii::GridGenerator::subdivided_hyper_rectangle(mesh, {7, 3, 2}, dealii::Point<3>(0, 0, 0),
+                                                    dealii::Point<3>(12, 2, 2));
+  const auto box     = box_of(5, 4, 0.1, 2);
+  const auto direct  = coupling::fiber_node_work(fibers::make_box_fibers(box), 0.03);
+  const auto catalog = coupling::fiber_node_work(std::make_shared<const fibers::BoxFiberCatalog>(box), 0.03);
+  double     total   = 0;
+  for (const auto &cell : mesh.active_cell_iterators())
+    {
+      EXPECT_EQ(catalog(cell), direct(cell));
+      total += catalog(cell);
+    }
+  EXPECT_GT(total, 0.03 * fibers::BoxFiberCatalog(box).n_nodes() - 1e-9); // every node counted (some twice, on faces)
+}
