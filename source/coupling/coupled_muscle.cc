@@ -4,7 +4,7 @@
 #include <myocem/base/timer_section.h>
 #include <myocem/coupling/coupled_muscle.h>
 #include <myocem/coupling/fiber_ownership.h>
-#include <myocem/coupling/node_exchange.h>
+#include <myocem/base/node_exchange.h>
 
 #include <deal.II/base/mpi.h>
 #include <deal.II/base/timer.h>

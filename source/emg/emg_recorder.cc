@@ -6,10 +6,17 @@
 
 #include <deal.II/base/parameter_handler.h>
 #include <deal.II/base/timer.h>
+#include <deal.II/boost_adaptors/bounding_box.h>
+#include <deal.II/boost_adaptors/point.h>
+#include <deal.II/numerics/rtree.h>
+
+#include <boost/geometry/index/rtree.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <tuple>
 #include <ostream>
 
 namespace myocem::emg
@@ -114,71 +121,117 @@ namespace myocem::emg
                "EMG/Skin output interval", "must be 0 or a whole multiple of `EMG/Output interval`");
   }
 
-  namespace
+  void EmgRecorder::find_bidomain_sources(const std::vector<SourceFiber> &fibers)
   {
-    /// The sizes of every rank's part, for MPI_Allgatherv.
-    std::pair<std::vector<int>, std::vector<int>> gather_layout(const int local, const MPI_Comm comm)
-    {
-      const int        ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
-      std::vector<int> counts(ranks), displacements(ranks, 0);
-      MPI_Allgather(&local, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
-      for (int r = 1; r < ranks; ++r)
-        displacements[r] = displacements[r - 1] + counts[r - 1];
-      return {counts, displacements};
-    }
-  } // namespace
-
-  void EmgRecorder::gather_bidomain_sources(const std::vector<SourceFiber> &fibers)
-  {
-    // Every rank's fibers in the order of their numbers: the same list of
-    // source points on every rank, whatever the distribution of the fibers.
-    std::vector<unsigned long> numbers, sizes;
-    std::vector<double>        coordinates;
-    for (const auto &f : fibers)
-      {
-        numbers.push_back(f.number);
-        sizes.push_back(f.nodes.size());
-        for (const auto &x : f.nodes)
-          coordinates.insert(coordinates.end(), {x[0], x[1], x[2]});
-      }
-    const auto [fiber_counts, fiber_displacements] = gather_layout(int(numbers.size()), comm);
-    const int                  n_fibers = fiber_displacements.back() + fiber_counts.back();
-    std::vector<unsigned long> all_numbers(n_fibers), all_sizes(n_fibers);
-    MPI_Allgatherv(numbers.data(), int(numbers.size()), MPI_UNSIGNED_LONG, all_numbers.data(), fiber_counts.data(),
-                   fiber_displacements.data(), MPI_UNSIGNED_LONG, comm);
-    MPI_Allgatherv(sizes.data(), int(sizes.size()), MPI_UNSIGNED_LONG, all_sizes.data(), fiber_counts.data(),
-                   fiber_displacements.data(), MPI_UNSIGNED_LONG, comm);
-    std::tie(vm_counts, vm_displacements) = gather_layout(int(coordinates.size() / 3), comm);
-    auto [xyz_counts, xyz_displacements]  = gather_layout(int(coordinates.size()), comm);
-    std::vector<double> all_coordinates(3 * std::size_t(vm_displacements.back() + vm_counts.back()));
-    MPI_Allgatherv(coordinates.data(), int(coordinates.size()), MPI_DOUBLE, all_coordinates.data(), xyz_counts.data(),
-                   xyz_displacements.data(), MPI_DOUBLE, comm);
-    // Where each gathered node goes in the order of the fiber numbers.
-    std::vector<std::size_t> by_number(n_fibers);
-    for (int f = 0; f < n_fibers; ++f)
-      by_number[f] = f;
-    std::sort(by_number.begin(), by_number.end(),
-              [&](const std::size_t a, const std::size_t b) { return all_numbers[a] < all_numbers[b]; });
-    std::vector<std::size_t> gathered_first(n_fibers + 1, 0), ordered_first(n_fibers, 0);
-    for (int f = 0; f < n_fibers; ++f)
-      gathered_first[f + 1] = gathered_first[f] + all_sizes[f];
-    std::size_t next = 0;
-    for (const std::size_t f : by_number)
-      {
-        ordered_first[f] = next;
-        next += all_sizes[f];
-      }
-    gathered_position.assign(gathered_first.back(), 0);
-    std::vector<dealii::Point<3>> points(gathered_first.back());
-    for (int f = 0; f < n_fibers; ++f)
-      for (std::size_t i = 0; i < all_sizes[f]; ++i)
+    // Each vertex takes Vm of the fiber node nearest to it in the whole
+    // muscle (ties: the lowest fiber number, then node), found without a
+    // list of all nodes: every rank sends its nodes to the ranks whose
+    // vertices lie within a margin h of them; where a vertex's nearest
+    // node is farther than h, every rank tries again with 2h. Vm then goes
+    // point-to-point from the nodes' owners at every sample (NodeExchange).
+    const unsigned n_ranks  = dealii::Utilities::MPI::n_mpi_processes(comm);
+    const auto     vertices = conductor->own_vertices();
+    const double   inf      = std::numeric_limits<double>::infinity();
+    std::vector<double> box{inf, inf, inf, -inf, -inf, -inf}, boxes(6 * n_ranks);
+    for (const auto &v : vertices)
+      for (unsigned d = 0; d < 3; ++d)
         {
-          const std::size_t k = gathered_first[f] + i, to = ordered_first[f] + i;
-          gathered_position[k] = to;
-          points[to]           = dealii::Point<3>(all_coordinates[3 * k], all_coordinates[3 * k + 1],
-                                                  all_coordinates[3 * k + 2]);
+          box[d]     = std::min(box[d], v[d]);
+          box[3 + d] = std::max(box[3 + d], v[d]);
         }
-    conductor->set_bidomain_sources(points);
+    MPI_Allgather(box.data(), 6, MPI_DOUBLE, boxes.data(), 6, MPI_DOUBLE, comm);
+    // Beyond this margin every node reaches every rank.
+    std::vector<double> extent(box);
+    for (const auto &f : fibers)
+      for (const auto &x : f.nodes)
+        for (unsigned d = 0; d < 3; ++d)
+          {
+            extent[d]     = std::min(extent[d], x[d]);
+            extent[3 + d] = std::max(extent[3 + d], x[d]);
+          }
+    double whole = 0;
+    for (unsigned d = 0; d < 3; ++d)
+      whole += std::pow(dealii::Utilities::MPI::max(extent[3 + d], comm) - dealii::Utilities::MPI::min(extent[d], comm), 2);
+    whole = std::sqrt(whole);
+
+    struct Candidate
+    {
+      dealii::Point<3>   x;
+      unsigned long long fiber, node, key; ///< key: owner and position among its nodes
+    };
+    std::vector<unsigned long long> chosen(vertices.size());
+    for (double h = cell_cm;; h *= 2)
+      {
+        std::map<unsigned, std::vector<double>> send; // x, y, z, fiber number, node, position
+        std::size_t                             position = 0;
+        for (const auto &f : fibers)
+          for (std::size_t i = 0; i < f.nodes.size(); ++i, ++position)
+            for (unsigned r = 0; r < n_ranks; ++r)
+              {
+                bool near = true;
+                for (unsigned d = 0; d < 3 && near; ++d)
+                  near = f.nodes[i][d] >= boxes[6 * r + d] - h && f.nodes[i][d] <= boxes[6 * r + 3 + d] + h;
+                if (near)
+                  send[r].insert(send[r].end(), {f.nodes[i][0], f.nodes[i][1], f.nodes[i][2], double(f.number),
+                                                 double(i), double(position)});
+              }
+        std::vector<Candidate> candidates;
+        for (const auto &[from, values] : dealii::Utilities::MPI::some_to_some(comm, send))
+          for (std::size_t k = 0; k + 5 < values.size(); k += 6)
+            candidates.push_back({dealii::Point<3>(values[k], values[k + 1], values[k + 2]),
+                                  (unsigned long long)(values[k + 3]), (unsigned long long)(values[k + 4]),
+                                  (static_cast<unsigned long long>(from) << 40) | (unsigned long long)(values[k + 5])});
+        std::vector<dealii::Point<3>> points;
+        for (const auto &c : candidates)
+          points.push_back(c.x);
+        bool found_all = true;
+        if (!points.empty())
+          {
+            const auto tree = dealii::pack_rtree_of_indices(points);
+            for (std::size_t v = 0; v < vertices.size() && found_all; ++v)
+              {
+                std::vector<unsigned int> hit;
+                tree.query(boost::geometry::index::nearest(vertices[v], 1), std::back_inserter(hit));
+                // Every candidate as near: the lowest fiber number and node
+                // wins, whichever ranks sent them.
+                const double reach = (vertices[v] - points[hit.front()]).norm() * (1 + 1e-12) + 1e-300;
+                dealii::Point<3> lo = vertices[v], hi = vertices[v];
+                for (unsigned d = 0; d < 3; ++d)
+                  {
+                    lo[d] -= reach;
+                    hi[d] += reach;
+                  }
+                hit.clear();
+                tree.query(boost::geometry::index::intersects(dealii::BoundingBox<3>(std::make_pair(lo, hi))),
+                           std::back_inserter(hit));
+                std::size_t best = hit.front();
+                for (const auto k : hit)
+                  {
+                    const double dk = (vertices[v] - points[k]).norm_square(), db = (vertices[v] - points[best]).norm_square();
+                    if (dk < db || (dk == db && std::tie(candidates[k].fiber, candidates[k].node) <
+                                                    std::tie(candidates[best].fiber, candidates[best].node)))
+                      best = k;
+                  }
+                chosen[v]  = candidates[best].key;
+                found_all  = (vertices[v] - points[best]).norm() <= h;
+              }
+          }
+        else
+          found_all = vertices.empty();
+        if (dealii::Utilities::MPI::min(int(found_all || h > whole), comm) == 1)
+          break;
+      }
+    std::vector<unsigned long long> needed(chosen);
+    std::sort(needed.begin(), needed.end());
+    needed.erase(std::unique(needed.begin(), needed.end()), needed.end());
+    std::vector<std::size_t> source(vertices.size());
+    for (std::size_t v = 0; v < vertices.size(); ++v)
+      source[v] = std::lower_bound(needed.begin(), needed.end(), chosen[v]) - needed.begin();
+    constexpr unsigned long long position_mask = (1ULL << 40) - 1;
+    vm_exchange = std::make_unique<NodeExchange>(
+      std::vector<std::size_t>(needed.begin(), needed.end()), [](const std::size_t key) { return unsigned(key >> 40); },
+      [](const std::size_t key) { return std::size_t(key & position_mask); }, comm);
+    conductor->set_bidomain_sources(source);
   }
 
   void EmgRecorder::start(const std::vector<SourceFiber> &fibers, const double fiber_conductivity,
@@ -214,7 +267,7 @@ namespace myocem::emg
     if (source == SourceModel::line_sources)
       conductor->set_line_sources(nodes);
     else
-      gather_bidomain_sources(fibers);
+      find_bidomain_sources(fibers);
     conductor->set_probe_points(layout.points(box, fat_cm));
     peak_to_peak_min.assign(layout.channel_names().size(), std::numeric_limits<double>::infinity());
     peak_to_peak_max.assign(layout.channel_names().size(), -std::numeric_limits<double>::infinity());
@@ -273,13 +326,9 @@ namespace myocem::emg
       }
     else
       {
-        // Vm of every node of the muscle, in the order of the fiber numbers.
-        std::vector<double> gathered(gathered_position.size()), ordered(gathered_position.size());
-        MPI_Allgatherv(vm.data(), int(vm.size()), MPI_DOUBLE, gathered.data(), vm_counts.data(),
-                       vm_displacements.data(), MPI_DOUBLE, comm);
-        for (std::size_t k = 0; k < gathered.size(); ++k)
-          ordered[gathered_position[k]] = gathered[k];
-        conductor->solve_bidomain(ordered);
+        // Vm of the nodes nearest to this rank's vertices, from their owners.
+        vm_exchange->exchange({&vm}, {&needed_vm});
+        conductor->solve_bidomain(needed_vm);
       }
     const auto phi = conductor->probe_values();
     solve_seconds += timer.wall_time();

@@ -258,18 +258,19 @@ namespace myocem::emg
     line_sources = locate(points, "source point");
   }
 
-  void VolumeConductor::set_bidomain_sources(const std::vector<dealii::Point<3>> &points)
+  std::vector<dealii::Point<3>> VolumeConductor::own_vertices() const
   {
-    // The source point nearest to each of this rank's vertices (every
-    // source point is known on every rank).
+    std::vector<dealii::Point<3>> points;
+    for_each_own_vertex(dofs, [&](const auto &cell, const unsigned v) { points.push_back(cell->vertex(v)); });
+    return points;
+  }
+
+  void VolumeConductor::set_bidomain_sources(const std::vector<std::size_t> &source)
+  {
     nearest_source.clear();
-    if (points.empty())
-      return;
-    const auto tree = dealii::pack_rtree_of_indices(points);
+    std::size_t i = 0;
     for_each_own_vertex(dofs, [&](const auto &cell, const unsigned v) {
-      std::vector<unsigned int> hit;
-      tree.query(boost::geometry::index::nearest(cell->vertex(v), 1), std::back_inserter(hit));
-      nearest_source.emplace_back(cell->vertex_dof_index(v, 0), hit.front());
+      nearest_source.emplace_back(cell->vertex_dof_index(v, 0), source.at(i++));
     });
   }
 

@@ -3,7 +3,7 @@
 
 #include <myocem/coupling/fiber_ownership.h>
 #include <myocem/coupling/fiber_to_tissue.h>
-#include <myocem/coupling/node_exchange.h>
+#include <myocem/base/node_exchange.h>
 #include <myocem/fibers/fiber_parameters.h>
 #include <myocem/io/vtu_writer.h>
 #include <myocem/mechanics/material_points.h>

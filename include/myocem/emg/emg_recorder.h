@@ -1,6 +1,7 @@
 #ifndef MYOCEM_EMG_EMG_RECORDER_H
 #define MYOCEM_EMG_EMG_RECORDER_H
 
+#include <myocem/base/node_exchange.h>
 #include <myocem/emg/electrodes.h>
 #include <myocem/emg/volume_conductor.h>
 #include <myocem/io/timeseries_writer.h>
@@ -111,8 +112,9 @@ namespace myocem::emg
 
   private:
     io::PolylineData skin_output() const;
-    /// The bidomain source: every rank's fiber nodes to every rank.
-    void gather_bidomain_sources(const std::vector<SourceFiber> &fibers);
+    /// The bidomain source: the fiber node nearest to each of this rank's
+    /// conductor vertices, and the exchange that brings their Vm. Collective.
+    void find_bidomain_sources(const std::vector<SourceFiber> &fibers);
 
     // Parameters
     double             interval_ms = 0, skin_interval_ms = 1;
@@ -134,8 +136,8 @@ namespace myocem::emg
     double                                                           conductance = 0; ///< mS cm
     double                                                           bulk_sigma_volume = 0; ///< sigma_i,bulk V, mS cm^2
     double                                                           total_reference_length = 0; ///< cm
-    std::vector<int>                                                 vm_counts, vm_displacements; ///< bidomain gather
-    std::vector<std::size_t>                                         gathered_position; ///< bidomain gather
+    std::unique_ptr<NodeExchange> vm_exchange; ///< bidomain: Vm of the nodes nearest to this rank's vertices
+    std::vector<double>           needed_vm;
     std::vector<double>                                              current;
     io::TimeseriesWriter                                             csv;
     std::unique_ptr<io::PolylineSeries>                              skin_series;

@@ -87,17 +87,21 @@ namespace myocem::emg
     /// RemotePointEvaluation): no rank needs the points of the others.
     /// Throws RunError naming the first point outside the mesh. Collective.
     void set_line_sources(const std::vector<dealii::Point<3>> &points);
-    /// The source points of the bidomain source, the same list on every
-    /// rank (every fiber node of the muscle): each vertex of this rank takes
-    /// Vm of the nearest one. Collective.
-    void set_bidomain_sources(const std::vector<dealii::Point<3>> &points);
+    /// The reference positions of the vertices whose potential this rank
+    /// owns, in the order that set_bidomain_sources() takes.
+    std::vector<dealii::Point<3>> own_vertices() const;
+    /// The bidomain source: vertex i of own_vertices() takes Vm from entry
+    /// @p source[i] of the list that solve_bidomain() is given (the fiber
+    /// node nearest to it, found by the caller).
+    void set_bidomain_sources(const std::vector<std::size_t> &source);
     /// Locates the probe points, at which probe_values() evaluates phi_e. Collective.
     void set_probe_points(const std::vector<dealii::Point<3>> &points);
 
     /// phi_e for point currents @p current_uA at this rank's line-source
     /// points (set_line_sources()); they go to the owners of their cells. Collective.
     void solve_line_sources(const std::vector<double> &current_uA);
-    /// phi_e for the membrane potential @p vm_mV at the bidomain source points. Collective.
+    /// phi_e for the membrane potential @p vm_mV of the bidomain sources
+    /// (set_bidomain_sources()). Collective.
     void solve_bidomain(const std::vector<double> &vm_mV);
 
     /// phi_e at the probe points, on every rank (mV). Collective.
@@ -160,7 +164,7 @@ namespace myocem::emg
     /// electrodes (every rank asks for all of them).
     std::unique_ptr<dealii::Utilities::MPI::RemotePointEvaluation<3>> line_sources, probes;
     /// (vertex dof of this rank, the source point nearest to it)
-    std::vector<std::pair<dealii::types::global_dof_index, unsigned int>> nearest_source;
+    std::vector<std::pair<dealii::types::global_dof_index, std::size_t>> nearest_source;
     unsigned                                  iterations = 0;
   };
 } // namespace myocem::emg

@@ -1,5 +1,5 @@
-#ifndef MYOCEM_COUPLING_NODE_EXCHANGE_H
-#define MYOCEM_COUPLING_NODE_EXCHANGE_H
+#ifndef MYOCEM_BASE_NODE_EXCHANGE_H
+#define MYOCEM_BASE_NODE_EXCHANGE_H
 
 #include <mpi.h>
 
@@ -8,16 +8,17 @@
 #include <initializer_list>
 #include <vector>
 
-namespace myocem::coupling
+namespace myocem
 {
   /**
-   * Point-to-point transfer of fiber-node values to the ranks that need
-   * them: each rank names the global fiber nodes its 3D quadrature points
-   * interpolate from, and gets their values from the ranks that own them,
-   * in that order. The pattern is set up once (one consensus exchange of
-   * the requests); every exchange() then sends each owner's values once to
-   * each rank that asked, with no rank touching the nodes of the whole
-   * muscle. Values of a rank's own nodes are copied, not sent.
+   * Point-to-point transfer of node values to the ranks that need them:
+   * each rank names the global nodes it needs (the fiber nodes its 3D
+   * quadrature points interpolate from, those nearest to its EMG
+   * conductor's vertices), and gets their values from the ranks that own
+   * them, in that order. The pattern is set up once (one consensus
+   * exchange of the requests); every exchange() then sends each owner's
+   * values once to each rank that asked, with no rank touching the nodes
+   * of the whole muscle. Values of a rank's own nodes are copied, not sent.
    */
   class NodeExchange
   {
@@ -58,6 +59,6 @@ namespace myocem::coupling
     mutable std::vector<std::vector<double>> send_buffers, receive_buffers;
     mutable std::vector<MPI_Request>         pending; ///< the requests of one exchange, sized once
   };
-} // namespace myocem::coupling
+} // namespace myocem
 
 #endif

@@ -1,11 +1,11 @@
 #include <myocem/base/memory_bytes.h>
-#include <myocem/coupling/node_exchange.h>
+#include <myocem/base/node_exchange.h>
 
 #include <deal.II/base/mpi.h>
 
 #include <map>
 
-namespace myocem::coupling
+namespace myocem
 {
   namespace
   {
@@ -124,4 +124,4 @@ namespace myocem::coupling
         bytes += sizeof(Peer) + bytes_of(p.positions);
     return bytes;
   }
-} // namespace myocem::coupling
+} // namespace myocem
