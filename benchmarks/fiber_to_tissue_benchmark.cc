@@ -9,7 +9,10 @@
 // BM_FiberToTissueSetup/n/search: the constructor for n x n fibers, with
 // the R-tree search (search 0) or with every fiber looked at for every
 // point (1).
-// BM_NearestFiberDirection/n: a0(X) at every point.
+// BM_FiberToTissueFromNearbyPieces/n: the same from the box-fiber catalog,
+// with the pieces of the fibers near the points (what a rank does).
+// BM_NearestFiberDirection/n/catalog: a0(X) at every point, from the list
+// of all fibers (catalog 0) or from the box-fiber catalog's cubes (1).
 // Both are done once per run, before the first step; they grow with the
 // number of points times the fibers each point has to look at.
 #include <myocem/coupling/fiber_to_tissue.h>
@@ -23,7 +26,7 @@ using namespace myocem;
 
 namespace
 {
-  std::vector<fibers::Fiber> cuboid_fibers(const unsigned per_direction)
+  fibers::BoxFibers cuboid_box(const unsigned per_direction)
   {
     fibers::BoxFibers box;
     box.length = 12;
@@ -31,7 +34,12 @@ namespace
     box.height = 2;
     box.n_y = box.n_z = per_direction;
     box.ds            = 0.05;
-    return fibers::make_box_fibers(box);
+    return box;
+  }
+
+  std::vector<fibers::Fiber> cuboid_fibers(const unsigned per_direction)
+  {
+    return fibers::make_box_fibers(cuboid_box(per_direction));
   }
 
   /// The 3 x 3 x 3 Gauss points of every cell of a 50 x 9 x 9 grid.
@@ -67,13 +75,28 @@ namespace
     state.counters["fibers"] = fibers.size();
   }
 
-  void BM_NearestFiberDirection(benchmark::State &state)
+  void BM_FiberToTissueFromNearbyPieces(benchmark::State &state)
   {
-    const auto fibers = cuboid_fibers(state.range(0));
-    const auto points = gauss_points();
+    const fibers::BoxFiberCatalog catalog(cuboid_box(state.range(0)));
+    const auto                    points = gauss_points();
     for (auto _ : state)
       {
-        const auto a0  = coupling::nearest_fiber_direction(fibers);
+        const auto op = coupling::FiberToTissue::from_nearby_pieces(catalog, points, 4, 1e-4);
+        benchmark::DoNotOptimize(op->needed_nodes().data());
+      }
+    state.counters["points"] = points.size();
+    state.counters["fibers"] = catalog.n_fibers();
+  }
+
+  void BM_NearestFiberDirection(benchmark::State &state)
+  {
+    const auto fibers  = cuboid_fibers(state.range(0));
+    const auto catalog = std::make_shared<const fibers::BoxFiberCatalog>(cuboid_box(state.range(0)));
+    const auto points  = gauss_points();
+    for (auto _ : state)
+      {
+        const auto a0  = state.range(1) ? coupling::nearest_fiber_direction(catalog) :
+                                          coupling::nearest_fiber_direction(fibers);
         double     sum = 0;
         for (const auto &x : points)
           sum += a0(x)[0];
@@ -88,6 +111,10 @@ BENCHMARK(BM_FiberToTissueSetup)
   ->ArgsProduct({{8, 16, 32}, {0, 1}})
   ->ArgNames({"n", "exhaustive"})
   ->Unit(benchmark::kSecond);
-BENCHMARK(BM_NearestFiberDirection)->Arg(8)->Arg(16)->Arg(32)->Unit(benchmark::kSecond);
+BENCHMARK(BM_FiberToTissueFromNearbyPieces)->Arg(8)->Arg(32)->Unit(benchmark::kSecond);
+BENCHMARK(BM_NearestFiberDirection)
+  ->ArgsProduct({{8, 16, 32}, {0, 1}})
+  ->ArgNames({"n", "catalog"})
+  ->Unit(benchmark::kSecond);
 
 BENCHMARK_MAIN();

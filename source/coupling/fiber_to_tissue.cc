@@ -424,7 +424,7 @@ namespace myocem::coupling
       std::size_t                         uses = 0;
     };
     const auto   cache = std::make_shared<Tiles>();
-    const double size  = 2 * catalog->spacing(); // cm, a tile's edge
+    const double size  = 4 * catalog->spacing(); // cm, a tile's edge
     const auto   build = [catalog, size](const std::array<long, 3> &key, const double margin, Tile &tile) {
       dealii::Point<3> lo, hi;
       for (unsigned d = 0; d < 3; ++d)

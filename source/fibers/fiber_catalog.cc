@@ -161,6 +161,27 @@ namespace myocem::fibers
       }
     runs->n_entries = entries.size();
     runs->tree      = dealii::pack_rtree(entries);
+    bool any        = false;
+    for (const auto &f : all)
+      for (const auto &x : f.nodes)
+        {
+          const dealii::BoundingBox<3> p(std::make_pair(point(x), point(x)));
+          if (any)
+            box.merge_with(p);
+          else
+            box = p;
+          any = true;
+        }
+    // Fibers of total length L filling a box of volume V lie some
+    // sqrt(V / L) apart.
+    const auto &[lo, hi] = box.get_boundary_points();
+    double      length = 0, volume = 1;
+    for (const auto &f : all)
+      length += f.arc_lengths().back();
+    for (unsigned d = 0; d < 3; ++d)
+      volume *= std::max(hi[d] - lo[d], 1e-3 * lo.distance(hi));
+    if (length > 0 && volume > 0)
+      typical_spacing = std::sqrt(volume / length);
   }
 
   ListFiberCatalog::~ListFiberCatalog() = default;
@@ -195,36 +216,9 @@ namespace myocem::fibers
     return out;
   }
 
-  dealii::BoundingBox<3> ListFiberCatalog::bounding_box() const
-  {
-    dealii::BoundingBox<3> b;
-    bool                   any = false;
-    for (const auto &f : all)
-      for (const auto &x : f.nodes)
-        {
-          const dealii::BoundingBox<3> p(std::make_pair(point(x), point(x)));
-          if (any)
-            b.merge_with(p);
-          else
-            b = p;
-          any = true;
-        }
-    return b;
-  }
+  dealii::BoundingBox<3> ListFiberCatalog::bounding_box() const { return box; }
 
-  double ListFiberCatalog::spacing() const
-  {
-    // Fibers of total length L filling a box of volume V lie some
-    // sqrt(V / L) apart.
-    const auto   b    = bounding_box();
-    const auto  &[lo, hi] = b.get_boundary_points();
-    double       length = 0, volume = 1;
-    for (const auto &f : all)
-      length += f.arc_lengths().back();
-    for (unsigned d = 0; d < 3; ++d)
-      volume *= std::max(hi[d] - lo[d], 1e-3 * lo.distance(hi));
-    return length > 0 ? std::sqrt(volume / length) : 1.0;
-  }
+  double ListFiberCatalog::spacing() const { return typical_spacing; }
 
   std::size_t ListFiberCatalog::memory_consumption() const
   {

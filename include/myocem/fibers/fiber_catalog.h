@@ -100,6 +100,8 @@ namespace myocem::fibers
     std::vector<Fiber>       all;
     std::vector<std::size_t> first; ///< global number of each fiber's node 0, and the total
     std::unique_ptr<Runs>    runs;  ///< an R-tree of boxes around runs of segments
+    dealii::BoundingBox<3>   box;   ///< of all nodes
+    double                   typical_spacing = 1;
   };
 
   /// Every fiber of @p catalog whole, as pieces (for tests and small problems).
