@@ -337,8 +337,12 @@ namespace myocem::studies
 
     // Whole fibers per rank, in contiguous blocks of the global numbering;
     // on each rank one solver per fiber type (each with its cell model).
-    const auto all = fiber_parameters.make_fibers();
-    Outputs    out{fibers::make_fiber_groups(all, model, model_type_1, fiber_parameters, stimulus, rank, ranks),
+    // Box fibers are made by their numbers, each on its own rank.
+    const auto               catalog = fiber_parameters.make_catalog();
+    std::vector<std::size_t> block;
+    for (std::size_t f = catalog->n_fibers() * rank / ranks; f < catalog->n_fibers() * (rank + 1) / ranks; ++f)
+      block.push_back(f);
+    Outputs out{fibers::make_fiber_groups(*catalog, block, model, model_type_1, fiber_parameters, stimulus),
                    {},
                    {"time_ms", "Vm_probe_1_mV", "Vm_probe_2_mV"},
                    io::PolylineSeries(context.output->path(), "fibers", comm, output_format)};
@@ -439,12 +443,12 @@ namespace myocem::studies
                        {{"Vm (mV)", {"Vm_probe_1_mV", "Vm_probe_2_mV"}}}, context.log);
         fiber_parameters.write_motor_units(context.output->path(), context.log);
       }
-    write_summary(out.groups, all, halvings, context);
+    write_summary(out.groups, *catalog, halvings, context);
     if (emg.enabled())
       emg.finish(context.is_root() ? context.summary : nullptr, context.log);
   }
 
-  void FiberStudy::write_summary(const std::vector<fibers::FiberGroup> &groups, const std::vector<fibers::Fiber> &all,
+  void FiberStudy::write_summary(const std::vector<fibers::FiberGroup> &groups, const fibers::FiberCatalog &catalog,
                                  const unsigned halvings, const RunContext &context) const
   {
     // Figures per fiber, gathered on rank 0 in global order: the conduction
@@ -468,7 +472,7 @@ namespace myocem::studies
       gathered.insert(gathered.end(), part.begin(), part.end());
     if (!context.is_root())
       return;
-    const std::size_t   n = all.size();
+    const std::size_t   n = catalog.n_fibers();
     std::vector<double> v_ref(n), t_end(n), active(n);
     for (std::size_t k = 0; k + 4 <= gathered.size(); k += 4)
       {
@@ -498,7 +502,7 @@ namespace myocem::studies
     context.summary->add("conduction_velocity_per_fiber_m_per_s", v_spatial);
     context.summary->add("stretch", stretch);
     context.summary->add("n_fibers", static_cast<double>(n));
-    context.summary->add("nodes_per_fiber", static_cast<double>(all.front().nodes.size()));
+    context.summary->add("nodes_per_fiber", static_cast<double>(catalog.n_nodes(0)));
     context.summary->add("step_halvings", static_cast<double>(halvings));
     fiber_parameters.add_motor_unit_summary(*context.summary);
   }

@@ -62,7 +62,7 @@ namespace myocem::studies
     /// Restores the checkpoint of the run in the output directory; returns its step.
     long restore_fiber_checkpoint(Outputs &out, unsigned &halvings, const RunContext &context) const;
     /// Conduction velocities, activation times and activated fractions per fiber.
-    void write_summary(const std::vector<fibers::FiberGroup> &groups, const std::vector<fibers::Fiber> &all,
+    void write_summary(const std::vector<fibers::FiberGroup> &groups, const fibers::FiberCatalog &catalog,
                        unsigned halvings, const RunContext &context) const;
 
     cell::CellModel                        model;        ///< of type II fibers
