@@ -5,6 +5,7 @@
 #include <deal.II/numerics/rtree.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -342,6 +343,38 @@ namespace myocem::coupling
           return false;
       return true;
     }
+
+    /// The union of the pieces of the catalog's fibers that meet any of
+    /// @p boxes, as maximal runs of consecutive segments.
+    std::vector<fibers::FiberPiece> pieces_meeting(const fibers::FiberCatalog          &catalog,
+                                                   const std::vector<dealii::BoundingBox<3>> &boxes)
+    {
+      std::vector<fibers::FiberPiece> all;
+      for (const auto &box : boxes)
+        for (auto &piece : catalog.pieces(box))
+          all.push_back(std::move(piece));
+      std::sort(all.begin(), all.end(), [](const fibers::FiberPiece &a, const fibers::FiberPiece &b) {
+        return a.fiber < b.fiber || (a.fiber == b.fiber && a.first < b.first);
+      });
+      std::vector<fibers::FiberPiece> merged;
+      for (auto &piece : all)
+        {
+          if (!merged.empty() && merged.back().fiber == piece.fiber)
+            {
+              auto             &run  = merged.back();
+              const std::size_t last = run.first + run.nodes.size() - 1; // its last node
+              // Sharing a node, the two runs have consecutive segments.
+              if (piece.first <= last)
+                {
+                  for (std::size_t i = last + 1 - piece.first; i < piece.nodes.size(); ++i)
+                    run.nodes.push_back(piece.nodes[i]);
+                  continue;
+                }
+            }
+          merged.push_back(std::move(piece));
+        }
+      return merged;
+    }
   } // namespace
 
   std::unique_ptr<FiberToTissue> FiberToTissue::from_nearby_pieces(const fibers::FiberCatalog         &catalog,
@@ -351,17 +384,37 @@ namespace myocem::coupling
     if (points.empty() || catalog.n_fibers() == 0)
       return std::make_unique<FiberToTissue>(std::vector<fibers::FiberPiece>(), catalog.n_nodes(), points, n_nearest,
                                              eps_cm);
-    dealii::BoundingBox<3> region(points);
-    const auto             everything = catalog.bounding_box();
-    // Every fiber point within distance h of a point lies in the region
-    // grown by h, and so in a piece: once the k-th nearest fiber of every
-    // point is within h, the rows are those of all fibers.
+    // The points in cubes of a few fiber spacings, each cube's points in a
+    // box of their own: a subdomain that is not a box (a partition cut on
+    // a diagonal, a space-filling curve's piece) then takes the fibers near
+    // its points, not those near its bounding box.
+    const double                                          cube = 4 * catalog.spacing();
+    std::map<std::array<long, 3>, dealii::BoundingBox<3>> regions;
+    for (const auto &x : points)
+      {
+        std::array<long, 3> key;
+        for (unsigned d = 0; d < 3; ++d)
+          key[d] = long(std::floor(x[d] / cube));
+        const dealii::BoundingBox<3> at(std::make_pair(x, x));
+        const auto [it, inserted] = regions.emplace(key, at);
+        if (!inserted)
+          it->second.merge_with(at);
+      }
+    const auto everything = catalog.bounding_box();
+    // Every fiber point within distance h of a point lies in that point's
+    // box grown by h, and so in a piece: once the k-th nearest fiber of
+    // every point is within h, the rows are those of all fibers.
     for (double h = catalog.spacing();; h *= 2)
       {
-        const auto around = grown(region, h);
-        const bool whole  = contains(around, everything);
-        auto       rows   = std::make_unique<FiberToTissue>(catalog.pieces(around), catalog.n_nodes(), points,
-                                                            n_nearest, eps_cm);
+        std::vector<dealii::BoundingBox<3>> around;
+        bool                                whole = false;
+        for (const auto &[key, box] : regions)
+          {
+            around.push_back(grown(box, h));
+            whole = whole || contains(around.back(), everything);
+          }
+        auto rows = std::make_unique<FiberToTissue>(pieces_meeting(catalog, around), catalog.n_nodes(), points,
+                                                    n_nearest, eps_cm);
         if (whole || rows->farthest <= h)
           return rows;
       }

@@ -201,6 +201,32 @@ TEST(FiberCatalog, NearbyPiecesGiveTheRowsOfAllFibers)
   check(catalog, all, dealii::Point<3>(2, 0.6, 0.6), dealii::Point<3>(2.4, 0.9, 0.9));
   check(catalog, all, dealii::Point<3>(8, 1.9, 0), dealii::Point<3>(8.3, 2.0, 0.1)); // a corner, beyond the grid
   check(catalog, all, dealii::Point<3>(5.9, 1, 1), dealii::Point<3>(6.1, 1.2, 1.2)); // the compartments meet
+  // Points along a diagonal (a partition cut on a diagonal): many cubes of
+  // points whose pieces overlap and are merged.
+  {
+    const auto                     dense_box = box_of(16, 16, 0.1, 1);
+    const fibers::BoxFiberCatalog catalog(dense_box);
+    const auto                     all = fibers::make_box_fibers(dense_box);
+    std::vector<dealii::Point<3>>  diagonal;
+    for (int i = 0; i < 400; ++i)
+      {
+        const double s = u(g);
+        diagonal.emplace_back(12 * s + 0.1 * u(g), 0.3 + 1.4 * s + 0.05 * u(g), 1.7 - 1.4 * s + 0.05 * u(g));
+      }
+    const coupling::FiberToTissue reference(all, diagonal);
+    const auto                    nearby = coupling::FiberToTissue::from_nearby_pieces(catalog, diagonal);
+    ASSERT_EQ(nearby->needed_nodes(), reference.needed_nodes());
+    std::vector<double> values(catalog.n_nodes()), a, b;
+    for (auto &v : values)
+      v = u(g);
+    reference.apply_to_all_nodes(values, a);
+    nearby->apply_to_all_nodes(values, b);
+    for (std::size_t p = 0; p < diagonal.size(); ++p)
+      EXPECT_NEAR(b[p], a[p], 1e-14) << "point " << p;
+    // Far fewer nodes than the diagonal's bounding box (nearly the whole
+    // muscle) holds.
+    EXPECT_LT(nearby->setup_geometry_bytes(), 24 * catalog.n_nodes() / 4);
+  }
   const auto                      arcs = curved_fibers();
   const fibers::ListFiberCatalog list(arcs);
   check(list, arcs, dealii::Point<3>(0.2, 1.2, 0), dealii::Point<3>(0.6, 1.6, 0.6));
