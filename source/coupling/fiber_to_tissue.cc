@@ -344,80 +344,75 @@ namespace myocem::coupling
       return true;
     }
 
-    /// The union of the pieces of the catalog's fibers that meet any of
-    /// @p boxes, as maximal runs of consecutive segments.
-    std::vector<fibers::FiberPiece> pieces_meeting(const fibers::FiberCatalog          &catalog,
-                                                   const std::vector<dealii::BoundingBox<3>> &boxes)
-    {
-      std::vector<fibers::FiberPiece> all;
-      for (const auto &box : boxes)
-        for (auto &piece : catalog.pieces(box))
-          all.push_back(std::move(piece));
-      std::sort(all.begin(), all.end(), [](const fibers::FiberPiece &a, const fibers::FiberPiece &b) {
-        return a.fiber < b.fiber || (a.fiber == b.fiber && a.first < b.first);
-      });
-      std::vector<fibers::FiberPiece> merged;
-      for (auto &piece : all)
-        {
-          if (!merged.empty() && merged.back().fiber == piece.fiber)
-            {
-              auto             &run  = merged.back();
-              const std::size_t last = run.first + run.nodes.size() - 1; // its last node
-              // Sharing a node, the two runs have consecutive segments.
-              if (piece.first <= last)
-                {
-                  for (std::size_t i = last + 1 - piece.first; i < piece.nodes.size(); ++i)
-                    run.nodes.push_back(piece.nodes[i]);
-                  continue;
-                }
-            }
-          merged.push_back(std::move(piece));
-        }
-      return merged;
-    }
   } // namespace
 
   std::unique_ptr<FiberToTissue> FiberToTissue::from_nearby_pieces(const fibers::FiberCatalog         &catalog,
                                                                    const std::vector<dealii::Point<3>> &points,
                                                                    const unsigned n_nearest, const double eps_cm)
   {
-    if (points.empty() || catalog.n_fibers() == 0)
-      return std::make_unique<FiberToTissue>(std::vector<fibers::FiberPiece>(), catalog.n_nodes(), points, n_nearest,
-                                             eps_cm);
-    // The points in cubes of a few fiber spacings, each cube's points in a
-    // box of their own: a subdomain that is not a box (a partition cut on
-    // a diagonal, a space-filling curve's piece) then takes the fibers near
-    // its points, not those near its bounding box.
-    const double                                          cube = 4 * catalog.spacing();
-    std::map<std::array<long, 3>, dealii::BoundingBox<3>> regions;
-    for (const auto &x : points)
+    auto result = std::make_unique<FiberToTissue>(std::vector<fibers::FiberPiece>(), catalog.n_nodes(),
+                                                  std::vector<dealii::Point<3>>(), n_nearest, eps_cm);
+    if (catalog.n_fibers() == 0)
+      {
+        result->row_start.assign(points.size() + 1, 0);
+        return result;
+      }
+    // The points in cubes of a few fiber spacings, each cube done on its
+    // own with the pieces of the fibers near its points: a subdomain that
+    // is not a box (a partition cut on a diagonal, a space-filling curve's
+    // piece) takes the fibers near its points, one cube's at a time.
+    const double                                            cube = 4 * catalog.spacing();
+    std::map<std::array<long, 3>, std::vector<std::size_t>> cubes;
+    for (std::size_t p = 0; p < points.size(); ++p)
       {
         std::array<long, 3> key;
         for (unsigned d = 0; d < 3; ++d)
-          key[d] = long(std::floor(x[d] / cube));
-        const dealii::BoundingBox<3> at(std::make_pair(x, x));
-        const auto [it, inserted] = regions.emplace(key, at);
-        if (!inserted)
-          it->second.merge_with(at);
+          key[d] = long(std::floor(points[p][d] / cube));
+        cubes[key].push_back(p);
       }
     const auto everything = catalog.bounding_box();
-    // Every fiber point within distance h of a point lies in that point's
-    // box grown by h, and so in a piece: once the k-th nearest fiber of
-    // every point is within h, the rows are those of all fibers.
-    for (double h = catalog.spacing();; h *= 2)
+    std::vector<std::vector<std::pair<std::size_t, double>>> rows(points.size()); // (global node, weight)
+    for (const auto &[key, members] : cubes)
       {
-        std::vector<dealii::BoundingBox<3>> around;
-        bool                                whole = false;
-        for (const auto &[key, box] : regions)
+        std::vector<dealii::Point<3>> mine;
+        for (const auto p : members)
+          mine.push_back(points[p]);
+        const dealii::BoundingBox<3> box(mine);
+        // Every fiber point within distance h of a point lies in the box
+        // grown by h, and so in a piece: once the k-th nearest fiber of
+        // every point is within h, its row is that of all fibers.
+        for (double h = catalog.spacing();; h *= 2)
           {
-            around.push_back(grown(box, h));
-            whole = whole || contains(around.back(), everything);
+            const auto          around = grown(box, h);
+            const FiberToTissue part(catalog.pieces(around), catalog.n_nodes(), mine, n_nearest, eps_cm);
+            if (!contains(around, everything) && part.farthest > h)
+              continue;
+            for (std::size_t i = 0; i < members.size(); ++i)
+              for (std::size_t j = part.row_start[i]; j < part.row_start[i + 1]; ++j)
+                rows[members[i]].emplace_back(part.nodes[part.columns[j]], part.weights[j]);
+            result->farthest       = std::max(result->farthest, part.farthest);
+            result->geometry_bytes = std::max(result->geometry_bytes, part.geometry_bytes);
+            break;
           }
-        auto rows = std::make_unique<FiberToTissue>(pieces_meeting(catalog, around), catalog.n_nodes(), points,
-                                                    n_nearest, eps_cm);
-        if (whole || rows->farthest <= h)
-          return rows;
       }
+    // The rows in the points' order, the columns renumbered to the needed nodes.
+    result->row_start.assign(1, 0);
+    for (const auto &row : rows)
+      {
+        for (const auto &[node, weight] : row)
+          {
+            result->columns.push_back(node);
+            result->weights.push_back(weight);
+          }
+        result->row_start.push_back(result->columns.size());
+      }
+    auto &nodes = result->nodes;
+    nodes       = result->columns;
+    std::sort(nodes.begin(), nodes.end());
+    nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+    for (auto &c : result->columns)
+      c = std::lower_bound(nodes.begin(), nodes.end(), c) - nodes.begin();
+    return result;
   }
 
   void FiberToTissue::apply_to_all_nodes(const std::vector<double> &node_values,

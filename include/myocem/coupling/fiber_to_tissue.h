@@ -65,9 +65,11 @@ namespace myocem::coupling
                   const std::vector<dealii::Point<3>> &points, unsigned n_nearest = 4, double eps_cm = 1e-4,
                   NearestFiberSearch search = NearestFiberSearch::boxes);
     /// The rows of all fibers of @p catalog from the pieces near @p points
-    /// alone: the region around the points grows until every point's k-th
-    /// nearest fiber lies within the margin taken, so that no farther fiber
-    /// could be nearer. A rank needs only the fibers near its own points.
+    /// alone, cube by cube (cubes of 4 fiber spacings): the margin around a
+    /// cube's points grows until every point's k-th nearest fiber lies
+    /// within it, so that no farther fiber could be nearer. A rank needs
+    /// only the fibers near its own points, one cube's at a time
+    /// (setup_geometry_bytes(): the most a cube held).
     static std::unique_ptr<FiberToTissue> from_nearby_pieces(const fibers::FiberCatalog         &catalog,
                                                              const std::vector<dealii::Point<3>> &points,
                                                              unsigned n_nearest = 4, double eps_cm = 1e-4);
@@ -87,7 +89,8 @@ namespace myocem::coupling
     /// The largest distance, over the points, to the farthest of their k
     /// nearest fibers (infinite where a point found fewer than k), cm.
     double farthest_nearest_fiber() const { return farthest; }
-    /// Bytes of the fiber pieces it was built from (held during the set-up only).
+    /// Bytes of the fiber pieces it was built from, held during the set-up
+    /// only (from_nearby_pieces(): the most one cube held).
     std::size_t setup_geometry_bytes() const { return geometry_bytes; }
 
   private:
