@@ -90,9 +90,9 @@ namespace myocem::fibers
   };
 
   /**
-   * The fibers of this rank (whole fibers, a contiguous block of the global
-   * numbering), one monodomain solver per fiber type with that type's cell
-   * model.
+   * The fibers of this rank (whole fibers: a contiguous block of the global
+   * numbering, or those its 3D subdomain claims), one monodomain solver per
+   * fiber type with that type's cell model.
    */
   struct FiberGroup
   {
