@@ -62,7 +62,7 @@ namespace myocem::fibers
 
   Fiber BoxFiberCatalog::fiber(const std::size_t f) const
   {
-    // The same arithmetic as make_box_fibers(), fiber by fiber.
+    // make_box_fibers() makes every fiber this way.
     const unsigned j = f % box.n_y, k = (f / box.n_y) % box.n_z, c = f / (std::size_t(box.n_y) * box.n_z);
     const double   piece = box.length / box.n_compartments;
     Fiber          fiber;

@@ -372,15 +372,6 @@ namespace myocem::fibers
     return {node_at(probes[0]), node_at(probes[1])};
   }
 
-  std::vector<FiberGroup> make_fiber_groups(const std::vector<Fiber> &all, const cell::CellModel &type_2_model,
-                                            const cell::CellModel &type_1_model, const FiberParameters &parameters,
-                                            const cell::Stimulus &stimulus, const unsigned rank,
-                                            const unsigned n_ranks)
-  {
-    return make_fiber_groups(all, type_2_model, type_1_model, parameters, stimulus,
-                             fiber_owners_in_blocks(all.size(), n_ranks), rank);
-  }
-
   std::vector<unsigned> fiber_owners_in_blocks(const std::size_t n_fibers, const unsigned n_ranks)
   {
     std::vector<unsigned> owner(n_fibers);
@@ -390,30 +381,6 @@ namespace myocem::fibers
     return owner;
   }
 
-  std::vector<FiberGroup> make_fiber_groups(const std::vector<Fiber> &all, const cell::CellModel &type_2_model,
-                                            const cell::CellModel &type_1_model, const FiberParameters &parameters,
-                                            const cell::Stimulus &stimulus, const std::vector<unsigned> &owner,
-                                            const unsigned rank)
-  {
-    std::vector<FiberGroup> groups;
-    for (unsigned type : {1u, 2u})
-      {
-        FiberGroup         g{type == 1 ? &type_1_model : &type_2_model, {}, nullptr};
-        std::vector<Fiber> mine;
-        for (std::size_t f = 0; f < all.size(); ++f)
-          if (owner[f] == rank && all[f].type == type)
-            {
-              g.global.push_back(f);
-              mine.push_back(all[f]);
-            }
-        if (mine.empty())
-          continue;
-        g.solver = std::make_unique<MonodomainSolver>(*g.model, mine, parameters.monodomain);
-        parameters.configure_stimulus(*g.solver, stimulus);
-        groups.push_back(std::move(g));
-      }
-    return groups;
-  }
   std::vector<FiberGroup> make_fiber_groups(const FiberCatalog &catalog, const std::vector<std::size_t> &owned,
                                             const cell::CellModel &type_2_model, const cell::CellModel &type_1_model,
                                             const FiberParameters &parameters, const cell::Stimulus &stimulus)

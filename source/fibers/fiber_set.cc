@@ -1,4 +1,5 @@
 #include <myocem/fibers/fiber_set.h>
+#include <myocem/fibers/fiber_catalog.h>
 
 #include <myocem/base/input_error.h>
 #include <myocem/base/output_directory.h>
@@ -23,24 +24,13 @@ namespace myocem::fibers
 
   std::vector<Fiber> make_box_fibers(const BoxFibers &box)
   {
-    std::vector<Fiber> fibers;
-    const double       piece    = box.length / box.n_compartments;
-    const unsigned     elements = static_cast<unsigned>(std::ceil(piece / box.ds - 1e-9));
-    for (unsigned c = 0; c < box.n_compartments; ++c)
-      for (unsigned k = 0; k < box.n_z; ++k)
-        for (unsigned j = 0; j < box.n_y; ++j)
-          {
-            Fiber f;
-            const double y = (j + 0.5) * box.width / box.n_y, z = (k + 0.5) * box.height / box.n_z;
-            for (unsigned i = 0; i <= elements; ++i)
-              f.nodes.push_back({{c * piece + piece * i / elements, y, z}});
-            f.nmj         = box.nmj_fraction * piece;
-            f.type        = box.type;
-            f.compartment = c;
-            fibers.push_back(f);
-          }
+    const BoxFiberCatalog catalog(box);
+    std::vector<Fiber>    fibers;
+    for (std::size_t f = 0; f < catalog.n_fibers(); ++f)
+      fibers.push_back(catalog.fiber(f));
     return fibers;
   }
+
   std::vector<Fiber> read_fiber_file(const std::string &path)
   {
     std::ifstream in(path);

@@ -101,18 +101,8 @@ namespace myocem::fibers
     std::unique_ptr<MonodomainSolver> solver;
   };
 
-  /// The solvers of this rank's fibers, one per fiber type: the fibers of
-  /// @p all in contiguous blocks of their numbering over @p n_ranks ranks.
-  std::vector<FiberGroup> make_fiber_groups(const std::vector<Fiber> &all, const cell::CellModel &type_2_model,
-                                            const cell::CellModel &type_1_model, const FiberParameters &parameters,
-                                            const cell::Stimulus &stimulus, unsigned rank, unsigned n_ranks);
   /// The owning rank of each of @p n_fibers fibers dealt out in blocks.
   std::vector<unsigned> fiber_owners_in_blocks(std::size_t n_fibers, unsigned n_ranks);
-  /// The same for the fibers f with @p owner[f] == @p rank.
-  std::vector<FiberGroup> make_fiber_groups(const std::vector<Fiber> &all, const cell::CellModel &type_2_model,
-                                            const cell::CellModel &type_1_model, const FiberParameters &parameters,
-                                            const cell::Stimulus &stimulus, const std::vector<unsigned> &owner,
-                                            unsigned rank);
   /// The solvers of the fibers @p owned (ascending) of @p catalog, one
   /// per fiber type.
   std::vector<FiberGroup> make_fiber_groups(const FiberCatalog &catalog, const std::vector<std::size_t> &owned,
