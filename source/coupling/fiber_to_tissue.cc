@@ -79,11 +79,8 @@ namespace myocem::coupling
             // every segment lies wholly in one box.
             for (std::size_t first = 0; first == 0 || first + 1 < nodes.size(); first += segments_per_box)
               {
-                const std::size_t      last = std::min(nodes.size() - 1, first + segments_per_box);
-                dealii::BoundingBox<3> box(std::make_pair(point(nodes[first]), point(nodes[first])));
-                for (std::size_t i = first + 1; i <= last; ++i)
-                  box.merge_with(dealii::BoundingBox<3>(std::make_pair(point(nodes[i]), point(nodes[i]))));
-                boxes.emplace_back(box, owner[p]);
+                const std::size_t last = std::min(nodes.size() - 1, first + segments_per_box);
+                boxes.emplace_back(fibers::bounding_box_of(nodes, first, last), owner[p]);
               }
           }
         tree = dealii::pack_rtree(boxes);
@@ -313,7 +310,13 @@ namespace myocem::coupling
           }
         row_start.push_back(columns.size());
       }
-    // Columns renumbered to the needed nodes alone; the products keep their order.
+    renumber_columns();
+  }
+
+  void FiberToTissue::renumber_columns()
+  {
+    // Columns (global node numbers) renumbered to the needed nodes alone;
+    // the products keep their order.
     nodes = columns;
     std::sort(nodes.begin(), nodes.end());
     nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
@@ -395,7 +398,7 @@ namespace myocem::coupling
             break;
           }
       }
-    // The rows in the points' order, the columns renumbered to the needed nodes.
+    // The rows in the points' order.
     result->row_start.assign(1, 0);
     for (const auto &row : rows)
       {
@@ -406,12 +409,7 @@ namespace myocem::coupling
           }
         result->row_start.push_back(result->columns.size());
       }
-    auto &nodes = result->nodes;
-    nodes       = result->columns;
-    std::sort(nodes.begin(), nodes.end());
-    nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
-    for (auto &c : result->columns)
-      c = std::lower_bound(nodes.begin(), nodes.end(), c) - nodes.begin();
+    result->renumber_columns();
     return result;
   }
 

@@ -60,15 +60,19 @@ namespace myocem::fibers
   std::size_t BoxFiberCatalog::first_node(const std::size_t f) const { return f * (elements + 1); }
   std::size_t BoxFiberCatalog::fiber_of_node(const std::size_t node) const { return node / (elements + 1); }
 
+  Point BoxFiberCatalog::node(const unsigned c, const unsigned j, const unsigned k, const unsigned i) const
+  {
+    const double piece = box.length / box.n_compartments;
+    return {{c * piece + piece * i / elements, (j + 0.5) * box.width / box.n_y, (k + 0.5) * box.height / box.n_z}};
+  }
+
   Fiber BoxFiberCatalog::fiber(const std::size_t f) const
   {
-    // make_box_fibers() makes every fiber this way.
     const unsigned j = f % box.n_y, k = (f / box.n_y) % box.n_z, c = f / (std::size_t(box.n_y) * box.n_z);
-    const double   piece = box.length / box.n_compartments;
     Fiber          fiber;
-    const double   y = (j + 0.5) * box.width / box.n_y, z = (k + 0.5) * box.height / box.n_z;
     for (unsigned i = 0; i <= elements; ++i)
-      fiber.nodes.push_back({{c * piece + piece * i / elements, y, z}});
+      fiber.nodes.push_back(node(c, j, k, i));
+    const double   piece = box.length / box.n_compartments;
     fiber.nmj         = box.nmj_fraction * piece;
     fiber.type        = box.type;
     fiber.compartment = c;
@@ -93,10 +97,10 @@ namespace myocem::fibers
       for (long k = k0; k <= k1; ++k)
         for (long j = j0; j <= j1; ++j)
           {
-            const double y = (j + 0.5) * box.width / box.n_y, z = (k + 0.5) * box.height / box.n_z;
-            if (y < lo[1] || y > hi[1] || z < lo[2] || z > hi[2])
+            const auto at = [&](const long i) { return node(c, j, k, i); };
+            const auto x  = [&](const long i) { return at(i)[0]; };
+            if (at(0)[1] < lo[1] || at(0)[1] > hi[1] || at(0)[2] < lo[2] || at(0)[2] > hi[2])
               continue;
-            const auto x = [&](const long i) { return c * piece + piece * i / elements; };
             // Segment i runs from x(i) to x(i + 1): those meeting [lo, hi].
             long first = std::max(0L, long(std::floor((lo[0] - c * piece) / piece * elements)) - 1);
             while (first < long(elements) && x(first + 1) < lo[0])
@@ -112,11 +116,10 @@ namespace myocem::fibers
             p.first        = first;
             p.first_global = first_node(f) + first;
             for (long i = first; i <= last + 1; ++i)
-              p.nodes.push_back({{x(i), y, z}});
+              p.nodes.push_back(at(i));
             out.push_back(std::move(p));
           }
-    std::sort(out.begin(), out.end(), [](const FiberPiece &a, const FiberPiece &b) { return a.fiber < b.fiber; });
-    return out;
+    return out; // c, k, j ascending: by fiber number
   }
 
   dealii::BoundingBox<3> BoxFiberCatalog::bounding_box() const
@@ -152,11 +155,8 @@ namespace myocem::fibers
         first.push_back(first.back() + nodes.size());
         for (std::size_t s = 0; s + 1 < nodes.size(); s += Runs::segments_per_run)
           {
-            const std::size_t      end = std::min(nodes.size() - 1, s + Runs::segments_per_run);
-            dealii::BoundingBox<3> b(std::make_pair(point(nodes[s]), point(nodes[s])));
-            for (std::size_t i = s + 1; i <= end; ++i)
-              b.merge_with(dealii::BoundingBox<3>(std::make_pair(point(nodes[i]), point(nodes[i]))));
-            entries.emplace_back(b, std::make_pair(f, unsigned(s)));
+            const std::size_t end = std::min(nodes.size() - 1, s + Runs::segments_per_run);
+            entries.emplace_back(bounding_box_of(nodes, s, end), std::make_pair(f, unsigned(s)));
           }
       }
     runs->n_entries = entries.size();
@@ -229,16 +229,12 @@ namespace myocem::fibers
     return bytes;
   }
 
-  std::vector<FiberPiece> all_pieces(const FiberCatalog &catalog)
+  dealii::BoundingBox<3> bounding_box_of(const std::vector<Point> &nodes, const std::size_t first,
+                                         const std::size_t last)
   {
-    std::vector<FiberPiece> out(catalog.n_fibers());
-    for (std::size_t f = 0; f < out.size(); ++f)
-      {
-        out[f].fiber        = f;
-        out[f].first        = 0;
-        out[f].first_global = catalog.first_node(f);
-        out[f].nodes        = catalog.fiber(f).nodes;
-      }
-    return out;
+    dealii::BoundingBox<3> box(std::make_pair(point(nodes[first]), point(nodes[first])));
+    for (std::size_t i = first + 1; i <= last; ++i)
+      box.merge_with(dealii::BoundingBox<3>(std::make_pair(point(nodes[i]), point(nodes[i]))));
+    return box;
   }
 } // namespace myocem::fibers

@@ -15,7 +15,7 @@ for n in 1 2 4 8; do
   "$mpiexec" --allow-run-as-root --oversubscribe -np $n "$myocem" "$source_dir/prm/scaling/weak_$n.prm" \
     -o "$work/weak_$n" > "$work/weak_$n.log" 2>&1 || { cat "$work/weak_$n.log"; exit 1; }
 done
-python3 - "$work" <<'PY'
+python3 - "$work" "$source_dir" <<'PY'
 import json, sys
 work = sys.argv[1]
 s = {n: json.load(open(f"{work}/weak_{n}/summary.json")) for n in (1, 2, 4, 8)}
@@ -37,8 +37,13 @@ if not (0 < e[2] <= e[4]) or max(e[4], e[8]) > 1.25 * min(e[4], e[8]):
 g = {n: v["max_rank_setup_fiber_bytes"] for n, v in s.items()}
 if max(g[4], g[8]) > 1.25 * min(g[4], g[8]):
     failed.append("the fiber geometry per rank at set-up grows with the muscle")
-# All fibers' nodes at 24 B each: what every rank held before.
-if g[8] >= 24 * 20608:
+# All fibers' nodes at 24 B each (3 coordinates), from weak_8.prm: what
+# every rank held before.
+import re
+prm = open(f"{sys.argv[2]}/prm/scaling/weak_8.prm").read()
+entry = lambda name: float(re.search(rf"set {name}\s*=\s*([0-9.]+)", prm).group(1))
+nodes = entry("Fibers in y") * entry("Fibers in z") * (round(entry("Length") / entry("Node spacing")) + 1)
+if g[8] >= 24 * nodes:
     failed.append("a rank holds as much fiber geometry as the whole muscle has")
 if failed:
     sys.exit("weak_scaling_test: " + "; ".join(failed))

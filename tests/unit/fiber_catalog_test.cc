@@ -5,6 +5,8 @@
 #include <myocem/coupling/fiber_to_tissue.h>
 #include <myocem/fibers/fiber_catalog.h>
 
+#include "nearest_segment.h"
+
 #include <deal.II/base/mpi.h>
 #include <deal.II/distributed/tria.h>
 #include <deal.II/grid/grid_generator.h>
@@ -225,7 +227,7 @@ TEST(FiberCatalog, NearbyPiecesGiveTheRowsOfAllFibers)
       EXPECT_NEAR(b[p], a[p], 1e-14) << "point " << p;
     // Far fewer nodes than the diagonal's bounding box (nearly the whole
     // muscle) holds.
-    EXPECT_LT(nearby->setup_geometry_bytes(), 24 * catalog.n_nodes() / 4);
+    EXPECT_LT(nearby->setup_geometry_bytes(), sizeof(fibers::Point) * catalog.n_nodes() / 4);
   }
   const auto                      arcs = curved_fibers();
   const fibers::ListFiberCatalog list(arcs);
@@ -243,29 +245,11 @@ TEST(FiberCatalog, DirectionFromNearbyPiecesIsThatOfAllFibers)
   const auto                             arcs   = curved_fibers();
   const auto                             nearby = coupling::nearest_fiber_direction(
     std::shared_ptr<const fibers::FiberCatalog>(std::make_shared<fibers::ListFiberCatalog>(arcs)));
-  const auto brute_force = [&](const dealii::Point<3> &x) {
-    double               best = 1e300;
-    dealii::Tensor<1, 3> t;
-    for (const auto &f : arcs)
-      for (std::size_t i = 0; i + 1 < f.nodes.size(); ++i)
-        {
-          const dealii::Point<3> a(f.nodes[i][0], f.nodes[i][1], f.nodes[i][2]),
-            b(f.nodes[i + 1][0], f.nodes[i + 1][1], f.nodes[i + 1][2]);
-          const double s = std::clamp(((x - a) * (b - a)) / (b - a).norm_square(), 0.0, 1.0);
-          const double d = (x - (a + s * (b - a))).norm();
-          if (d < best)
-            {
-              best = d;
-              t    = (b - a) / (b - a).norm();
-            }
-        }
-    return t;
-  };
   for (int i = 0; i < 500; ++i)
     {
       const dealii::Point<3> x(-5 + 10 * u(g), -5 + 10 * u(g), -0.5 + 1.5 * u(g));
       // A point nearest to a node between two segments may take either one.
-      EXPECT_GT(nearby(x) * brute_force(x), 0.99) << x;
+      EXPECT_GT(nearby(x) * nearest_segment_tangent(arcs, x), 0.99) << x;
     }
   const auto box = box_of(4, 4, 0.1, 3);
   const auto cat = coupling::nearest_fiber_direction(std::make_shared<const fibers::BoxFiberCatalog>(box));

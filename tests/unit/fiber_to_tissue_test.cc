@@ -4,6 +4,8 @@
 #include <myocem/coupling/fiber_to_tissue.h>
 #include <myocem/fibers/fiber_set.h>
 
+#include "nearest_segment.h"
+
 #include <deal.II/distributed/tria.h>
 #include <deal.II/grid/grid_generator.h>
 
@@ -268,21 +270,7 @@ TEST(FiberToTissue, FiberDirectionFollowsCurvedFibersLikeABruteForceSearch)
   for (int i = 0; i < 300; ++i)
     {
       const dealii::Point<3> x(3 + 3.5 * std::sin(1.7 * i), 1 + 1.2 * std::cos(0.9 * i), 1.2 + std::sin(2.3 * i));
-      double                 best = std::numeric_limits<double>::max();
-      dealii::Tensor<1, 3>   expected;
-      for (const auto &f : all)
-        for (std::size_t j = 0; j + 1 < f.nodes.size(); ++j)
-          {
-            const dealii::Point<3> a(f.nodes[j][0], f.nodes[j][1], f.nodes[j][2]),
-              b(f.nodes[j + 1][0], f.nodes[j + 1][1], f.nodes[j + 1][2]);
-            const double t = std::clamp(((x - a) * (b - a)) / (b - a).norm_square(), 0.0, 1.0);
-            const double d = (x - (a + t * (b - a))).norm();
-            if (d < best)
-              {
-                best     = d;
-                expected = (b - a) / (b - a).norm();
-              }
-          }
+      const auto expected = nearest_segment_tangent(all, x);
       const auto got = a0(x);
       // A point nearest to a node between two segments may take either one.
       EXPECT_GT(got * expected, 0.99) << "point " << i;

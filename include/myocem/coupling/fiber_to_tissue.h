@@ -94,6 +94,9 @@ namespace myocem::coupling
     std::size_t setup_geometry_bytes() const { return geometry_bytes; }
 
   private:
+    /// Columns from global node numbers to positions in the needed nodes.
+    void renumber_columns();
+
     std::vector<std::size_t> row_start;
     std::vector<std::size_t> columns; ///< positions in nodes
     std::vector<double>      weights;

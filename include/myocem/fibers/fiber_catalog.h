@@ -74,6 +74,9 @@ namespace myocem::fibers
     std::size_t             memory_consumption() const override;
 
   private:
+    /// Node i of the fiber in compartment c at grid place (j, k).
+    Point node(unsigned c, unsigned j, unsigned k, unsigned i) const;
+
     BoxFibers box;
     unsigned  elements; ///< per fiber
   };
@@ -104,8 +107,9 @@ namespace myocem::fibers
     double                   typical_spacing = 1;
   };
 
-  /// Every fiber of @p catalog whole, as pieces (for tests and small problems).
-  std::vector<FiberPiece> all_pieces(const FiberCatalog &catalog);
+  /// The bounding box of nodes [first, last] of a polyline (the boxes
+  /// around runs of segments that the nearest-fiber searches use).
+  dealii::BoundingBox<3> bounding_box_of(const std::vector<Point> &nodes, std::size_t first, std::size_t last);
 } // namespace myocem::fibers
 
 #endif
