@@ -20,11 +20,12 @@ target_compile_definitions(myocem-unit-tests PRIVATE
 include(GoogleTest)
 gtest_discover_tests(myocem-unit-tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 # The fiber ownership's directory and the catalog's searches on several
-# ranks: the owners and rows must be those of the lists over all fibers.
+# ranks: the owners and rows must be those of the lists over all fibers
+# (and the Gauss point mean's rows those of its definition).
 foreach(ranks 3 4)
   add_test(NAME unit/fiber_ownership.mpi-${ranks}
     COMMAND ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe -np ${ranks}
-      $<TARGET_FILE:myocem-unit-tests> --gtest_filter=FiberCatalog.*:FiberOwnership.DirectoryGivesTheOwnersOfTheWholeList:FiberOwnership.NodeWorkFromTheCatalogIsThatOfAllFibers)
+      $<TARGET_FILE:myocem-unit-tests> --gtest_filter=FiberCatalog.*:GaussPointMean.*:FiberOwnership.DirectoryGivesTheOwnersOfTheWholeList:FiberOwnership.NodeWorkFromTheCatalogIsThatOfAllFibers)
   set_tests_properties(unit/fiber_ownership.mpi-${ranks} PROPERTIES LABELS unit PROCESSORS 2 TIMEOUT 300)
 endforeach()
 

@@ -4,6 +4,7 @@
 #include <myocem/base/timer_section.h>
 #include <myocem/coupling/coupled_muscle.h>
 #include <myocem/coupling/fiber_ownership.h>
+#include <myocem/coupling/gauss_point_mean.h>
 #include <myocem/base/node_exchange.h>
 
 #include <deal.II/base/mpi.h>
@@ -82,7 +83,9 @@ namespace myocem::coupling
         }
     points = std::make_unique<mechanics::MaterialPoints>(solver, reference);
     // The rows from the fibers near this rank's quadrature points alone.
-    homogenization = FiberToTissue::from_nearby_pieces(*catalog, solver.quadrature_points(), parameters.n_nearest_fibers);
+    homogenization = parameters.gauss_point_mean ?
+                       gauss_point_mean(*catalog, solver) :
+                       FiberToTissue::from_nearby_pieces(*catalog, solver.quadrature_points(), parameters.n_nearest_fibers);
     // The nodes these points need come from their owners.
     std::map<std::size_t, std::size_t> local_first; // global first node of a local fiber -> its first material point
     for (const auto &lf : local)
@@ -365,6 +368,11 @@ namespace myocem::coupling
   {
     const double bytes = sizeof(double) * (3.0 * exchange->n_sent() + 12.0 * points->n_evaluated_for_others());
     return dealii::Utilities::MPI::max(bytes, comm);
+  }
+
+  std::size_t CoupledMuscle::points_without_fiber_nodes() const
+  {
+    return dealii::Utilities::MPI::sum(homogenization->n_points_without_nodes(), comm);
   }
 
   double CoupledMuscle::max_rank_setup_fiber_bytes() const

@@ -313,6 +313,22 @@ namespace myocem::coupling
     renumber_columns();
   }
 
+  std::size_t FiberToTissue::n_points_without_nodes() const
+  {
+    std::size_t n = 0;
+    for (std::size_t p = 0; p + 1 < row_start.size(); ++p)
+      n += row_start[p + 1] == row_start[p];
+    return n;
+  }
+
+  std::vector<std::size_t> FiberToTissue::row_nodes(const std::size_t point) const
+  {
+    std::vector<std::size_t> out;
+    for (std::size_t k = row_start[point]; k < row_start[point + 1]; ++k)
+      out.push_back(nodes[columns[k]]);
+    return out;
+  }
+
   void FiberToTissue::renumber_columns()
   {
     // Columns (global node numbers) renumbered to the needed nodes alone;
@@ -398,19 +414,37 @@ namespace myocem::coupling
             break;
           }
       }
+    result->set_rows(rows);
+    return result;
+  }
+
+  std::unique_ptr<FiberToTissue>
+  FiberToTissue::from_rows(const std::vector<std::vector<std::pair<std::size_t, double>>> &rows,
+                           const std::size_t n_all_nodes, const std::size_t setup_geometry_bytes)
+  {
+    auto result = std::make_unique<FiberToTissue>(std::vector<fibers::FiberPiece>(), n_all_nodes,
+                                                  std::vector<dealii::Point<3>>());
+    result->set_rows(rows);
+    result->geometry_bytes = setup_geometry_bytes;
+    return result;
+  }
+
+  void FiberToTissue::set_rows(const std::vector<std::vector<std::pair<std::size_t, double>>> &rows)
+  {
     // The rows in the points' order.
-    result->row_start.assign(1, 0);
+    row_start.assign(1, 0);
+    columns.clear();
+    weights.clear();
     for (const auto &row : rows)
       {
         for (const auto &[node, weight] : row)
           {
-            result->columns.push_back(node);
-            result->weights.push_back(weight);
+            columns.push_back(node);
+            weights.push_back(weight);
           }
-        result->row_start.push_back(result->columns.size());
+        row_start.push_back(columns.size());
       }
-    result->renumber_columns();
-    return result;
+    renumber_columns();
   }
 
   void FiberToTissue::apply_to_all_nodes(const std::vector<double> &node_values,

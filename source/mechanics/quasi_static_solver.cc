@@ -341,6 +341,8 @@ namespace myocem::mechanics
 
   QuasiStaticSolver::~QuasiStaticSolver() = default;
 
+  const Quadrature<3> &QuasiStaticSolver::get_cell_quadrature() const { return cell_quadrature; }
+
   void QuasiStaticSolver::setup()
   {
     make_reference_mesh(parameters, triangulation);

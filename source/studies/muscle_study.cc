@@ -160,6 +160,15 @@ namespace myocem::studies
       "then saw 2.5 L velo_max of the physical rate (L the row's length in cm, velo_max in um/ms), "
       "0.3 for a 12 cm row with the group's 2016 velo_max of 0.01 um/ms (doc/paper_comparison.md). "
       "0: isometric cells however the fibers move.");
+    prm.declare_entry(
+      "Homogenization", "nearest fibers", dealii::Patterns::Selection("nearest fibers|Gauss point mean"),
+      "How gamma reaches the 3D quadrature points. nearest fibers: interpolated from the fibers nearest "
+      "to each point (Muscle/Nearest fibers), independent of the mesh. Gauss point mean: the geometric "
+      "homogenization of the paper's code, each fiber node assigned once to the Gauss point of its 3D cell "
+      "nearest to it in the cell's unit coordinates, a Gauss point taking the mean over its nodes and 0 if "
+      "it has none; the result then depends on how the fibers lie in the cells (with one fiber per cell "
+      "column only the middle Gauss points are active; the paper's code had 3 x 3 fibers per cell column). "
+      "The run reports how many quadrature points no fiber node reaches.");
     prm.leave_subsection();
     prm.enter_subsection("Output");
     prm.declare_entry("Output interval", "0", dealii::Patterns::Double(0),
@@ -241,6 +250,7 @@ namespace myocem::studies
     prm.enter_subsection("Paper compatibility");
     diffusion_on_reference = prm.get("Diffusion geometry") == "reference";
     cell_velocity_factor   = prm.get_double("Cell velocity factor");
+    gauss_point_mean       = prm.get("Homogenization") == "Gauss point mean";
     paper_compatibility::apply_cooperativity_bracket(prm, file, {&model, &model_type_1});
     prm.leave_subsection();
     prm.enter_subsection("Output");
@@ -427,6 +437,7 @@ namespace myocem::studies
     cp.fiber_output_list   = fiber_output_list;
     cp.diffusion_on_reference = diffusion_on_reference;
     cp.cell_velocity_factor   = cell_velocity_factor;
+    cp.gauss_point_mean       = gauss_point_mean;
     cp.setup_direction_bytes  = *direction_bytes;
     {
       // The fiber solvers, the homogenization rows and the exchange plan.
@@ -435,6 +446,15 @@ namespace myocem::studies
                                                            stimulus, cp, context.comm);
     }
     p.muscle->set_timer(timer);
+    if (gauss_point_mean)
+      {
+        // Points that no fiber node reaches get no active stress.
+        const std::size_t empty = p.muscle->points_without_fiber_nodes();
+        const std::size_t all   = dealii::Utilities::MPI::sum(p.solver->quadrature_points().size(), context.comm);
+        if (context.log)
+          *context.log << "Gauss point mean: " << empty << " of " << all
+                       << " quadrature points have no fiber node (gamma = 0 there)\n";
+      }
     p.muscle->initialize();
     return p;
   }
@@ -559,6 +579,8 @@ namespace myocem::studies
         out.add("newton_iterations_per_step", double(r.newton_iterations) / std::max(1u, r.steps));
         out.add("step_halvings", double(r.step_halvings));
         add_parallel_summary(out, r.parallel);
+        if (gauss_point_mean) // the points whose gamma stays 0
+          out.add("quadrature_points_without_fiber_nodes", double(r.parallel.points_without_fiber_nodes));
         fiber_parameters.add_motor_unit_summary(out);
         if (laplace_fibers)
           {
@@ -616,6 +638,7 @@ namespace myocem::studies
     c.max_rank_fibers                  = p.muscle->max_rank_fibers();
     c.max_rank_setup_fiber_bytes       = p.muscle->max_rank_setup_fiber_bytes();
     c.n_dofs                           = p.solver->n_dofs();
+    c.points_without_fiber_nodes       = p.muscle->points_without_fiber_nodes();
     const unsigned solves              = p.solver->n_linear_solves();
     c.linear_iterations_per_solve      = solves > 0 ? double(p.solver->n_linear_iterations()) / solves : 0.0;
     return c;

@@ -95,6 +95,13 @@ namespace myocem::coupling
       /// fiber, as the model section describes. The conduction velocity is
       /// reported in deformed length either way.
       bool diffusion_on_reference = false;
+      /// How gamma, its stretch sensitivity and the increment reach the
+      /// quadrature points: false, the default, interpolated from the
+      /// nearest fibers (FiberToTissue, independent of the mesh); true, the
+      /// mean over the fiber nodes nearest to each Gauss point of their
+      /// cell, 0 where there are none (gauss_point_mean(), the geometric
+      /// homogenization of the paper's code).
+      bool gauss_point_mean = false;
       /// The half-sarcomeres see this times the rate of their length (and
       /// move their distortions by this times its increments): 1, the
       /// default, the physical rate; below 1, the weaker coupling of the
@@ -215,6 +222,11 @@ namespace myocem::coupling
     /// catalog, the ownership directory and the pieces of the fibers near
     /// its points (those of its own fibers are in max_rank_fiber_bytes()).
     double max_rank_setup_fiber_bytes() const;
+    /// The quadrature points of all ranks that no fiber node reaches (their
+    /// gamma is 0): none with the nearest-fiber interpolation, those of
+    /// cells or Gauss points without fiber nodes with the Gauss point mean.
+    /// Collective.
+    std::size_t points_without_fiber_nodes() const;
 
   private:
     struct LocalFiber

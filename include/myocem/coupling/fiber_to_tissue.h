@@ -9,7 +9,7 @@
 
 #include <functional>
 #include <memory>
-
+#include <utility>
 #include <vector>
 
 namespace myocem::coupling
@@ -74,6 +74,12 @@ namespace myocem::coupling
                                                              const std::vector<dealii::Point<3>> &points,
                                                              unsigned n_nearest = 4, double eps_cm = 1e-4);
 
+    /// Rows given as (global node, weight) per point (the Gauss point mean
+    /// of gauss_point_mean() builds them), @p n_all_nodes nodes in all.
+    static std::unique_ptr<FiberToTissue>
+    from_rows(const std::vector<std::vector<std::pair<std::size_t, double>>> &rows, std::size_t n_all_nodes,
+              std::size_t setup_geometry_bytes);
+
     /// Values at the points from the values at the needed nodes, in the
     /// order of needed_nodes().
     void apply(const std::vector<double> &needed_values, std::vector<double> &point_values) const;
@@ -85,6 +91,11 @@ namespace myocem::coupling
     const std::vector<std::size_t> &needed_nodes() const { return nodes; }
     std::size_t                     n_nodes() const { return total_nodes; }
     std::size_t                     n_points() const { return row_start.size() - 1; }
+    /// The points whose row is empty (their value is 0).
+    std::size_t                     n_points_without_nodes() const;
+    /// The global numbers of the nodes in point @p point's row, in the
+    /// row's order (for tests).
+    std::vector<std::size_t>        row_nodes(std::size_t point) const;
     std::size_t                     memory_consumption() const;
     /// The largest distance, over the points, to the farthest of their k
     /// nearest fibers (infinite where a point found fewer than k), cm.
@@ -96,6 +107,8 @@ namespace myocem::coupling
   private:
     /// Columns from global node numbers to positions in the needed nodes.
     void renumber_columns();
+    /// The matrix from rows of (global node, weight), renumbered.
+    void set_rows(const std::vector<std::vector<std::pair<std::size_t, double>>> &rows);
 
     std::vector<std::size_t> row_start;
     std::vector<std::size_t> columns; ///< positions in nodes

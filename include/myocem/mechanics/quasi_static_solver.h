@@ -28,6 +28,8 @@ namespace dealii
 {
   class ParameterHandler;
   class SolverControl;
+  template <int dim>
+  class Quadrature;
 } // namespace dealii
 
 namespace myocem
@@ -244,6 +246,9 @@ namespace myocem::mechanics
     /// Reference positions of the quadrature points of the locally owned
     /// cells, cell after cell: the order of set_active_stress_at_points().
     const std::vector<dealii::Point<3>> &quadrature_points() const { return q_points; }
+    /// The quadrature of every cell (quadrature_points() are its points
+    /// mapped to the locally owned cells, in the order of the active cells).
+    const dealii::Quadrature<3> &get_cell_quadrature() const;
     void set_active_stress_at_points(const std::vector<double> &gamma);
     /// gamma that depends on the fiber stretch lambda_f at each point within
     /// the load step, linearized: gamma + slope (lambda_f - lambda_ref);

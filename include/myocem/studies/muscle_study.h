@@ -56,6 +56,8 @@ namespace myocem::studies
       double max_rank_fiber_bytes = 0, max_rank_exchange_bytes_per_step = 0, linear_iterations_per_solve = 0;
       double max_rank_setup_fiber_bytes = 0;
       std::size_t n_dofs = 0, max_rank_fibers = 0;
+      /// Quadrature points of all ranks that no fiber node reaches.
+      std::size_t points_without_fiber_nodes = 0;
     };
     /// Collective.
     static ParallelCosts parallel_costs(const Prepared &prepared);
@@ -110,6 +112,7 @@ namespace myocem::studies
     io::SeriesFormat            output_format       = io::SeriesFormat::vtu;
     bool                        diffusion_on_reference = false; ///< Paper compatibility/Diffusion geometry
     double                      cell_velocity_factor   = 1;     ///< Paper compatibility/Cell velocity factor
+    bool                        gauss_point_mean       = false; ///< Paper compatibility/Homogenization
     bool     stop_at_zero_overlap = false, force_velocity = false, direction_from_fibers = true;
     double   activation_time = 300, velocity_window = 10, vmax_guess = 2;
     std::vector<double> velocity_fractions;
