@@ -375,6 +375,13 @@ namespace myocem::coupling
     return dealii::Utilities::MPI::sum(homogenization->n_points_without_nodes(), comm);
   }
 
+  std::size_t CoupledMuscle::fiber_nodes_outside_cells() const
+  {
+    if (!parameters.gauss_point_mean)
+      return 0;
+    return homogenization->n_nodes() - dealii::Utilities::MPI::sum(homogenization->n_entries(), comm);
+  }
+
   double CoupledMuscle::max_rank_setup_fiber_bytes() const
   {
     return dealii::Utilities::MPI::max(double(setup_fiber_bytes), comm);

@@ -451,9 +451,15 @@ namespace myocem::studies
         // Points that no fiber node reaches get no active stress.
         const std::size_t empty = p.muscle->points_without_fiber_nodes();
         const std::size_t all   = dealii::Utilities::MPI::sum(p.solver->quadrature_points().size(), context.comm);
+        const std::size_t lost  = p.muscle->fiber_nodes_outside_cells();
         if (context.log)
-          *context.log << "Gauss point mean: " << empty << " of " << all
-                       << " quadrature points have no fiber node (gamma = 0 there)\n";
+          {
+            *context.log << "Gauss point mean: " << empty << " of " << all
+                         << " quadrature points have no fiber node (gamma = 0 there)\n";
+            if (lost > 0)
+              *context.log << "Warning: " << lost
+                           << " fiber nodes lie in no 3D cell; their gamma reaches no quadrature point\n";
+          }
       }
     p.muscle->initialize();
     return p;

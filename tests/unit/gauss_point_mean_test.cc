@@ -28,13 +28,14 @@ namespace
     std::unique_ptr<mechanics::QuasiStaticSolver> solver;
     std::shared_ptr<fibers::BoxFiberCatalog>      catalog;
 
-    explicit BoxWithFibers(const unsigned per_cell)
+    /// The mesh @p cells_x cm long (the fibers 4 cm).
+    explicit BoxWithFibers(const unsigned per_cell, const unsigned cells_x = 4)
     {
       mechanics::QuasiStaticSolver::Parameters g;
-      g.length  = 4;
+      g.length  = cells_x;
       g.width   = 2;
       g.height  = 2;
-      g.cells_x = 4;
+      g.cells_x = cells_x;
       g.cells_y = g.cells_z = 2;
       solver                = std::make_unique<mechanics::QuasiStaticSolver>(material, g, MPI_COMM_WORLD);
       fibers::BoxFibers box;
@@ -93,7 +94,12 @@ namespace
         }
     EXPECT_EQ(row, b.solver->quadrature_points().size());
     dealii::Utilities::MPI::sum(times_assigned, MPI_COMM_WORLD, times_assigned);
-    EXPECT_EQ(std::count(times_assigned.begin(), times_assigned.end(), 1u), long(times_assigned.size()));
+    for (std::size_t n = 0; n < times_assigned.size(); ++n)
+      {
+        // Every node inside the mesh once, those beyond its end never.
+        const bool inside = b.node(n)[0] <= b.solver->specimen_length() + 1e-12;
+        EXPECT_EQ(times_assigned[n], inside ? 1u : 0u) << "node " << n;
+      }
     return per_cell;
   }
 } // namespace
@@ -128,4 +134,17 @@ TEST(GaussPointMean, ThreeByThreeFibersPerCellColumnReachEveryGaussPoint)
   rows->apply_to_all_nodes(x, values);
   for (std::size_t p = 0; p < values.size(); ++p)
     EXPECT_NEAR(values[p], b.solver->quadrature_points()[p][0], 1.0 / 6 + 1e-12);
+}
+
+TEST(GaussPointMean, NodesBeyondTheMeshReachNoPoint)
+{
+  // The 4 cm fibers in a 3 cm mesh: the nodes beyond x = 3 are in no row
+  // (check_rows()), and the entries of the rows are the nodes inside.
+  const BoxWithFibers b(1, 3);
+  const auto          rows    = coupling::gauss_point_mean(*b.catalog, *b.solver);
+  EXPECT_EQ(check_rows(b, *rows), 3);
+  const std::size_t   entries = dealii::Utilities::MPI::sum(rows->n_entries(), MPI_COMM_WORLD);
+  const std::size_t   fibers  = b.catalog->n_fibers();
+  EXPECT_EQ(entries, fibers * 61); // x = 0, 0.05, ..., 3 of the 81 nodes
+  EXPECT_EQ(rows->n_nodes() - entries, fibers * 20);
 }

@@ -227,6 +227,11 @@ namespace myocem::coupling
     /// cells or Gauss points without fiber nodes with the Gauss point mean.
     /// Collective.
     std::size_t points_without_fiber_nodes() const;
+    /// The fiber nodes of the muscle that no quadrature point takes its
+    /// value from: with the Gauss point mean, those in no 3D cell (a fiber
+    /// that leaves the mesh); 0 with the nearest-fiber interpolation, which
+    /// does not assign nodes. Collective.
+    std::size_t fiber_nodes_outside_cells() const;
 
   private:
     struct LocalFiber

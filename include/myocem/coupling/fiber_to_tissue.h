@@ -96,6 +96,9 @@ namespace myocem::coupling
     /// The global numbers of the nodes in point @p point's row, in the
     /// row's order (for tests).
     std::vector<std::size_t>        row_nodes(std::size_t point) const;
+    /// The entries of all rows (with the Gauss point mean, where every node
+    /// is in one row at most: the nodes that reach a point).
+    std::size_t                     n_entries() const { return columns.size(); }
     std::size_t                     memory_consumption() const;
     /// The largest distance, over the points, to the farthest of their k
     /// nearest fibers (infinite where a point found fewer than k), cm.
