@@ -1,5 +1,6 @@
 #include <myocem/fibers/fiber_catalog.h>
 
+#include <myocem/base/input_error.h>
 #include <myocem/base/memory_bytes.h>
 
 #include <deal.II/boost_adaptors/bounding_box.h>
@@ -9,6 +10,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
+#include <fstream>
 #include <map>
 
 namespace myocem::fibers
@@ -44,6 +47,28 @@ namespace myocem::fibers
           out.push_back(std::move(piece));
           s = e + 1;
         }
+    }
+
+    /// Fibers of total length @p length filling @p box lie some
+    /// sqrt(V / L) apart (1 where that is undefined).
+    double spacing_of(const dealii::BoundingBox<3> &box, const double length)
+    {
+      const auto &[lo, hi] = box.get_boundary_points();
+      double      volume   = 1;
+      for (unsigned d = 0; d < 3; ++d)
+        volume *= std::max(hi[d] - lo[d], 1e-3 * lo.distance(hi));
+      return length > 0 && volume > 0 ? std::sqrt(volume / length) : 1.0;
+    }
+
+    /// @p x merged into @p box (the box of @p x alone while @p any is false).
+    void merge(dealii::BoundingBox<3> &box, bool &any, const Point &x)
+    {
+      const dealii::BoundingBox<3> p(std::make_pair(point(x), point(x)));
+      if (any)
+        box.merge_with(p);
+      else
+        box = p;
+      any = true;
     }
   } // namespace
 
@@ -164,24 +189,11 @@ namespace myocem::fibers
     bool any        = false;
     for (const auto &f : all)
       for (const auto &x : f.nodes)
-        {
-          const dealii::BoundingBox<3> p(std::make_pair(point(x), point(x)));
-          if (any)
-            box.merge_with(p);
-          else
-            box = p;
-          any = true;
-        }
-    // Fibers of total length L filling a box of volume V lie some
-    // sqrt(V / L) apart.
-    const auto &[lo, hi] = box.get_boundary_points();
-    double      length = 0, volume = 1;
+        merge(box, any, x);
+    double length = 0;
     for (const auto &f : all)
       length += f.arc_lengths().back();
-    for (unsigned d = 0; d < 3; ++d)
-      volume *= std::max(hi[d] - lo[d], 1e-3 * lo.distance(hi));
-    if (length > 0 && volume > 0)
-      typical_spacing = std::sqrt(volume / length);
+    typical_spacing = spacing_of(box, length);
   }
 
   ListFiberCatalog::~ListFiberCatalog() = default;
@@ -226,6 +238,131 @@ namespace myocem::fibers
                         runs->n_entries * sizeof(Runs::Entry);
     for (const auto &f : all)
       bytes += sizeof(f) + bytes_of(f.nodes);
+    return bytes;
+  }
+
+  // ----------------------------------------------------------------- file
+
+  struct FileFiberCatalog::Index
+  {
+    /// Runs this long get a box of their own in the tree: a box per 128
+    /// nodes, where the nodes themselves take 24 B each.
+    static constexpr std::size_t segments_per_run = 128;
+    /// Bytes of fiber nodes kept after they were read: the fibers near a
+    /// rank's subdomain, which its cells and cubes ask for again and again,
+    /// up to a bound that does not depend on the muscle (the oldest go
+    /// first).
+    static constexpr std::size_t cache_bytes = std::size_t(64) << 20;
+    using Entry = std::pair<dealii::BoundingBox<3>, std::pair<unsigned, unsigned>>; // (fiber, first segment)
+    std::vector<std::streamoff>  offsets; ///< of each fiber's `fiber` line
+    dealii::RTree<Entry>         tree;
+    std::size_t                  n_entries = 0;
+    std::ifstream                in;
+    std::map<std::size_t, Fiber> cache;
+    std::deque<std::size_t>      cache_order; ///< oldest first
+    std::size_t                  cached_bytes = 0;
+  };
+
+  FileFiberCatalog::FileFiberCatalog(const std::string &file)
+    : path(file)
+    , index(std::make_unique<Index>())
+  {
+    index->in.open(path);
+    if (!index->in)
+      throw InputError(path + ": the fiber file cannot be opened");
+    first.push_back(0);
+    std::vector<Index::Entry> entries;
+    bool                      any    = false;
+    double                    length = 0;
+    read_fibers(index->in, path, 0, [&](Fiber &&f, const std::streamoff offset) {
+      const auto  n     = static_cast<unsigned>(index->offsets.size());
+      const auto &nodes = f.nodes;
+      index->offsets.push_back(offset);
+      first.push_back(first.back() + nodes.size());
+      for (std::size_t s = 0; s + 1 < nodes.size(); s += Index::segments_per_run)
+        entries.emplace_back(bounding_box_of(nodes, s, std::min(nodes.size() - 1, s + Index::segments_per_run)),
+                             std::make_pair(n, unsigned(s)));
+      for (const auto &x : nodes)
+        merge(box, any, x);
+      length += f.arc_lengths().back();
+      return true;
+    });
+    if (index->offsets.empty())
+      throw InputError(path + ": no fibers in the file");
+    index->n_entries = entries.size();
+    index->tree      = dealii::pack_rtree(entries);
+    typical_spacing  = spacing_of(box, length);
+  }
+
+  FileFiberCatalog::~FileFiberCatalog() = default;
+
+  std::size_t FileFiberCatalog::n_fibers() const { return index->offsets.size(); }
+  std::size_t FileFiberCatalog::n_nodes() const { return first.back(); }
+  std::size_t FileFiberCatalog::n_nodes(const std::size_t f) const { return first[f + 1] - first[f]; }
+  std::size_t FileFiberCatalog::first_node(const std::size_t f) const { return first[f]; }
+  std::size_t FileFiberCatalog::fiber_of_node(const std::size_t node) const
+  {
+    return std::size_t(std::upper_bound(first.begin(), first.end(), node) - first.begin()) - 1;
+  }
+
+  const Fiber &FileFiberCatalog::cached(const std::size_t f) const
+  {
+    Index &x = *index;
+    if (const auto it = x.cache.find(f); it != x.cache.end())
+      return it->second;
+    x.in.clear();
+    x.in.seekg(x.offsets[f]);
+    Fiber read;
+    read_fibers(x.in, path, x.offsets[f], [&](Fiber &&fiber, std::streamoff) {
+      read = std::move(fiber);
+      return false;
+    });
+    if (read.nodes.size() != n_nodes(f))
+      throw InputError(path + ": the fiber file changed while the run read it");
+    const std::size_t bytes = bytes_of(read.nodes);
+    while (!x.cache.empty() && x.cached_bytes + bytes > Index::cache_bytes)
+      {
+        x.cached_bytes -= bytes_of(x.cache.at(x.cache_order.front()).nodes);
+        x.cache.erase(x.cache_order.front());
+        x.cache_order.pop_front();
+      }
+    x.cached_bytes += bytes;
+    x.cache_order.push_back(f);
+    return x.cache.emplace(f, std::move(read)).first->second;
+  }
+
+  Fiber FileFiberCatalog::fiber(const std::size_t f) const { return cached(f); }
+
+  std::vector<FiberPiece> FileFiberCatalog::pieces(const dealii::BoundingBox<3> &region) const
+  {
+    std::map<std::size_t, std::vector<std::size_t>> runs; // first segments of the runs that meet it, per fiber
+    for (auto it = index->tree.qbegin(boost::geometry::index::intersects(region)); it != index->tree.qend(); ++it)
+      runs[it->second.first].push_back(it->second.second);
+    std::vector<FiberPiece> out;
+    for (const auto &[f, starts] : runs)
+      {
+        const Fiber             &fiber = cached(f); // read once per fiber and call
+        std::vector<std::size_t> segments;
+        for (const std::size_t s0 : starts)
+          for (std::size_t s = s0; s < std::min(fiber.nodes.size() - 1, s0 + Index::segments_per_run); ++s)
+            if (segment_meets(fiber.nodes[s], fiber.nodes[s + 1], region))
+              segments.push_back(s);
+        std::sort(segments.begin(), segments.end());
+        add_runs(fiber, f, first[f], segments, out);
+      }
+    return out;
+  }
+
+  dealii::BoundingBox<3> FileFiberCatalog::bounding_box() const { return box; }
+
+  double FileFiberCatalog::spacing() const { return typical_spacing; }
+
+  std::size_t FileFiberCatalog::memory_consumption() const
+  {
+    std::size_t bytes = sizeof(*this) + path.capacity() + bytes_of(first) + sizeof(Index) +
+                        bytes_of(index->offsets) + index->n_entries * sizeof(Index::Entry);
+    for (const auto &[f, fiber] : index->cache)
+      bytes += sizeof(f) + sizeof(fiber) + bytes_of(fiber.nodes);
     return bytes;
   }
 

@@ -148,6 +148,7 @@ namespace myocem::fibers
     box.type                    = prm.get_integer("Fiber type");
     resting_sarcomere_length_um = prm.get_double("Resting sarcomere length");
     file_fibers.clear();
+    file_catalog.reset();
     from_laplace = prm.get("Geometry") == "laplace";
     prm.enter_subsection("Laplace");
     laplace.n_fibers      = prm.get_integer("Number of fibers");
@@ -202,7 +203,7 @@ namespace myocem::fibers
         if (prm.get("Fiber file").empty())
           throw InputError(file.where(entry) + "entry '" + entry + "': Geometry = file needs a fiber file");
         file.require_readable(entry, path);
-        file_fibers = read_fiber_file(path);
+        file_catalog = std::make_shared<const FileFiberCatalog>(path);
       }
     discharge_times.clear();
     if (!prm.get("Motor unit discharge times file").empty())
@@ -290,7 +291,7 @@ namespace myocem::fibers
   void FiberParameters::check_box(const ParameterFile &file) const
   {
     const double piece = box.length / box.n_compartments;
-    file.check(!file_fibers.empty() || (box.ds > 0 && box.ds <= 0.5 * piece), "Fibers/Node spacing",
+    file.check(!file_fibers.empty() || file_catalog || (box.ds > 0 && box.ds <= 0.5 * piece), "Fibers/Node spacing",
                "must be > 0 and give at least two elements per compartment fiber");
   }
 
@@ -314,7 +315,12 @@ namespace myocem::fibers
 
   std::vector<Fiber> FiberParameters::make_fibers() const
   {
-    auto fibers = file_fibers.empty() ? make_box_fibers(box) : file_fibers;
+    std::vector<Fiber> fibers;
+    if (file_catalog)
+      for (std::size_t f = 0; f < file_catalog->n_fibers(); ++f)
+        fibers.push_back(file_catalog->fiber(f));
+    else
+      fibers = file_fibers.empty() ? make_box_fibers(box) : file_fibers;
     if (pool.n_units > 0)
       MotorNeuronPool(pool).assign_territories(fibers);
     return fibers;
@@ -322,13 +328,17 @@ namespace myocem::fibers
 
   std::shared_ptr<const FiberCatalog> FiberParameters::make_catalog() const
   {
-    if (file_fibers.empty() && pool.n_units == 0)
+    if (pool.n_units == 0 && file_catalog)
+      return file_catalog;
+    if (pool.n_units == 0 && file_fibers.empty())
       return std::make_shared<const BoxFiberCatalog>(box);
     return std::make_shared<const ListFiberCatalog>(make_fibers());
   }
 
   std::size_t FiberParameters::n_fibers() const
   {
+    if (file_catalog)
+      return file_catalog->n_fibers();
     return file_fibers.empty() ? std::size_t(box.n_y) * box.n_z * box.n_compartments : file_fibers.size();
   }
 

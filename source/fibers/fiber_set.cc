@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 namespace myocem::fibers
@@ -31,22 +32,33 @@ namespace myocem::fibers
     return fibers;
   }
 
-  std::vector<Fiber> read_fiber_file(const std::string &path)
+  std::size_t read_fibers(std::istream &in, const std::string &path, const std::streamoff start,
+                          const std::function<bool(Fiber &&, std::streamoff)> &each)
   {
-    std::ifstream in(path);
-    if (!in)
-      throw InputError(path + ": the fiber file cannot be opened");
-    std::vector<Fiber>  fibers;
-    std::vector<double> junctions;
-    std::string         line;
-    unsigned            number = 0;
-    const auto          close_fiber = [&](unsigned at) {
-      if (!fibers.empty() && fibers.back().nodes.size() < 2)
+    std::size_t    count = 0;
+    Fiber          current;
+    double         junction = 0.5;
+    std::streamoff header   = -1; // where the open fiber's line starts; -1: no fiber open
+    std::streamoff offset   = start;
+    std::string    line;
+    unsigned       number = 0;
+    // Hands the open fiber on; false when @p each wants no more.
+    const auto close_fiber = [&](const unsigned at) {
+      if (header < 0)
+        return true;
+      if (current.nodes.size() < 2)
         throw InputError(path + ":" + std::to_string(at) + ": a fiber needs at least two nodes");
+      current.nmj             = junction * current.arc_lengths().back();
+      const std::streamoff at_header = header;
+      header                  = -1;
+      ++count;
+      return each(std::move(current), at_header);
     };
     while (std::getline(in, line))
       {
         ++number;
+        const std::streamoff line_start = offset;
+        offset += std::streamoff(line.size()) + 1; // getline drops the '\n' alone
         const std::string where = path + ":" + std::to_string(number) + ": ";
         line                    = line.substr(0, line.find('#'));
         std::istringstream words(line);
@@ -55,9 +67,10 @@ namespace myocem::fibers
           continue;
         if (first == "fiber")
           {
-            close_fiber(number);
-            Fiber       f;
-            double      junction = 0.5;
+            if (!close_fiber(number))
+              return count;
+            current  = Fiber();
+            junction = 0.5;
             std::string item;
             while (words >> item)
               {
@@ -68,13 +81,13 @@ namespace myocem::fibers
                 try
                   {
                     if (key == "type")
-                      f.type = std::stoul(value);
+                      current.type = std::stoul(value);
                     else if (key == "junction")
                       junction = std::stod(value);
                     else if (key == "compartment")
-                      f.compartment = std::stoul(value);
+                      current.compartment = std::stoul(value);
                     else if (key == "motor_unit")
-                      f.motor_unit = std::stoul(value);
+                      current.motor_unit = std::stoul(value);
                     else
                       throw InputError(where + "unknown key '" + key +
                                        "' (known: type, junction, compartment, motor_unit)");
@@ -84,34 +97,40 @@ namespace myocem::fibers
                     throw InputError(where + "the value of '" + key + "' is not a number: '" + value + "'");
                   }
               }
-            if (f.type != 1 && f.type != 2)
+            if (current.type != 1 && current.type != 2)
               throw InputError(where + "the fiber type must be 1 or 2");
             if (!(junction >= 0 && junction <= 1))
               throw InputError(where + "the junction must lie between 0 and 1 (a fraction of the length)");
-            fibers.push_back(f);
-            junctions.push_back(junction);
+            header = line_start;
             continue;
           }
-        if (fibers.empty())
+        if (header < 0)
           throw InputError(where + "a node before the first 'fiber' line");
         Point              p;
         std::istringstream coordinates(line);
         std::string        rest;
         if (!(coordinates >> p[0] >> p[1] >> p[2]) || (coordinates >> rest))
           throw InputError(where + "expected three coordinates 'x y z' in cm");
-        if (!fibers.back().nodes.empty())
-          {
-            const Point &q = fibers.back().nodes.back();
-            if (p == q)
-              throw InputError(where + "a node repeats the one before it");
-          }
-        fibers.back().nodes.push_back(p);
+        if (!current.nodes.empty() && p == current.nodes.back())
+          throw InputError(where + "a node repeats the one before it");
+        current.nodes.push_back(p);
       }
     close_fiber(number);
+    return count;
+  }
+
+  std::vector<Fiber> read_fiber_file(const std::string &path)
+  {
+    std::ifstream in(path);
+    if (!in)
+      throw InputError(path + ": the fiber file cannot be opened");
+    std::vector<Fiber> fibers;
+    read_fibers(in, path, 0, [&](Fiber &&f, std::streamoff) {
+      fibers.push_back(std::move(f));
+      return true;
+    });
     if (fibers.empty())
       throw InputError(path + ": no fibers in the file");
-    for (std::size_t f = 0; f < fibers.size(); ++f)
-      fibers[f].nmj = junctions[f] * fibers[f].arc_lengths().back();
     return fibers;
   }
 

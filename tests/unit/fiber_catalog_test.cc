@@ -4,6 +4,7 @@
 #include <myocem/coupling/fiber_ownership.h>
 #include <myocem/coupling/fiber_to_tissue.h>
 #include <myocem/fibers/fiber_catalog.h>
+#include <myocem/base/input_error.h>
 
 #include "nearest_segment.h"
 
@@ -15,6 +16,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <map>
 #include <random>
 #include <set>
@@ -317,4 +320,102 @@ TEST(FiberOwnership, NodeWorkFromTheCatalogIsThatOfAllFibers)
       total += catalog(cell);
     }
   EXPECT_GT(total, 0.03 * fibers::BoxFiberCatalog(box).n_nodes() - 1e-9); // every node counted (some twice, on faces)
+}
+
+namespace
+{
+  /// Arcs like curved_fibers(), @p nodes_per_fiber nodes each (several
+  /// runs of the file catalog's tree), with varied types, junctions,
+  /// compartments and motor units, written to a file of this rank's own.
+  std::string write_long_arcs(const unsigned nodes_per_fiber, const std::string &name)
+  {
+    std::vector<fibers::Fiber> all;
+    for (int r = 0; r < 5; ++r)
+      for (int k = 0; k < 3; ++k)
+        {
+          fibers::Fiber f;
+          const double  radius = 1 + 0.5 * r;
+          for (unsigned i = 0; i < nodes_per_fiber; ++i)
+            {
+              const double a = 1.5 * M_PI * i / (nodes_per_fiber - 1);
+              f.nodes.push_back({{radius * std::cos(a), radius * std::sin(a), 0.3 * k}});
+            }
+          f.type        = 1 + (r + k) % 2;
+          f.compartment = k;
+          f.motor_unit  = 3 * r + k;
+          f.nmj         = (0.2 + 0.1 * r) * f.arc_lengths().back();
+          all.push_back(f);
+        }
+    const std::string path =
+      name + "_" + std::to_string(dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD)) + ".txt";
+    fibers::write_fiber_file(path, all, "FiberCatalog test fibers");
+    return path;
+  }
+} // namespace
+
+TEST(FiberCatalog, FileCatalogReadsTheFibersOfTheListAgain)
+{
+  const std::string              path = write_long_arcs(400, "file_catalog_arcs");
+  const auto                     all  = fibers::read_fiber_file(path);
+  const fibers::ListFiberCatalog list(all);
+  const fibers::FileFiberCatalog file(path);
+  ASSERT_EQ(file.n_fibers(), all.size());
+  EXPECT_EQ(file.n_nodes(), list.n_nodes());
+  EXPECT_EQ(file.spacing(), list.spacing());
+  EXPECT_EQ(file.bounding_box().get_boundary_points(), list.bounding_box().get_boundary_points());
+  // Out of order, so that fibers come from the file and from the cache.
+  for (const std::size_t f : {7, 0, 14, 7, 3, 14, 1, 2, 4, 5, 6, 8, 9, 10, 11, 12, 13})
+    {
+      const auto fiber = file.fiber(f);
+      EXPECT_EQ(fiber.nodes, all[f].nodes);
+      EXPECT_EQ(fiber.nmj, all[f].nmj);
+      EXPECT_EQ(fiber.type, all[f].type);
+      EXPECT_EQ(fiber.compartment, all[f].compartment);
+      EXPECT_EQ(fiber.motor_unit, all[f].motor_unit);
+      EXPECT_EQ(file.first_node(f), list.first_node(f));
+      EXPECT_EQ(file.n_nodes(f), list.n_nodes(f));
+    }
+  for (std::size_t node = 0; node < list.n_nodes(); node += 37)
+    EXPECT_EQ(file.fiber_of_node(node), list.fiber_of_node(node));
+  std::mt19937 g(11);
+  for (int trial = 0; trial < 200; ++trial)
+    expect_pieces_of_brute_force(file, all, random_box(g, dealii::Point<3>(-3.5, -3.5, -0.2),
+                                                       dealii::Point<3>(3.5, 3.5, 0.8)));
+  std::remove(path.c_str());
+}
+
+TEST(FiberCatalog, FileCatalogHoldsNoNodesOnceBuilt)
+{
+  // Four times the nodes: the list grows by their 24 B each and more, the
+  // file's index by a box per 128 of them, below 1 B per node.
+  const std::string sparse = write_long_arcs(200, "file_catalog_sparse"), dense = write_long_arcs(800, "file_catalog_dense");
+  const fibers::ListFiberCatalog list_sparse(fibers::read_fiber_file(sparse)), list_dense(fibers::read_fiber_file(dense));
+  const fibers::FileFiberCatalog file_sparse(sparse), file_dense(dense);
+  const double added_nodes = double(list_dense.n_nodes() - list_sparse.n_nodes());
+  EXPECT_GE((list_dense.memory_consumption() - list_sparse.memory_consumption()) / added_nodes,
+            sizeof(fibers::Point));
+  EXPECT_LT((file_dense.memory_consumption() - file_sparse.memory_consumption()) / added_nodes, 1.0);
+  EXPECT_LT(10 * file_dense.memory_consumption(), list_dense.memory_consumption());
+  std::remove(sparse.c_str());
+  std::remove(dense.c_str());
+}
+
+TEST(FiberCatalog, FileCatalogNamesTheLineOfABadNode)
+{
+  const std::string path = "file_catalog_bad_" +
+                           std::to_string(dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD)) + ".txt";
+  {
+    std::ofstream out(path);
+    out << "fiber type=2\n0 0 0\n1 0 0\nfiber\n0 1 0\n1 x 0\n";
+  }
+  try
+    {
+      fibers::FileFiberCatalog catalog(path);
+      ADD_FAILURE() << "a bad node was accepted";
+    }
+  catch (const InputError &e)
+    {
+      EXPECT_NE(std::string(e.what()).find(path + ":6:"), std::string::npos) << e.what();
+    }
+  std::remove(path.c_str());
 }

@@ -6,6 +6,7 @@
 #include <deal.II/base/bounding_box.h>
 
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace myocem::fibers
@@ -25,8 +26,9 @@ namespace myocem::fibers
    * The fibers of a muscle, looked up by number or by region, so that a
    * rank can take the fibers it owns and the pieces of fibers near its
    * subdomain without the geometry of all fibers: box fibers are computed
-   * from their number (BoxFiberCatalog, nothing stored), fibers from a file,
-   * a Laplace potential or with motor-unit territories are kept in full on
+   * from their number (BoxFiberCatalog, nothing stored), fibers from a file
+   * are read again from it where needed (FileFiberCatalog), fibers from a
+   * Laplace potential or with motor-unit territories are kept in full on
    * every rank (ListFiberCatalog; their territories and tracing are set up
    * over all fibers at once).
    */
@@ -104,6 +106,45 @@ namespace myocem::fibers
     std::vector<std::size_t> first; ///< global number of each fiber's node 0, and the total
     std::unique_ptr<Runs>    runs;  ///< an R-tree of boxes around runs of segments
     dealii::BoundingBox<3>   box;   ///< of all nodes
+    double                   typical_spacing = 1;
+  };
+
+  /**
+   * Fibers from a fiber file (read_fiber_file()'s format), read again
+   * where they are needed instead of kept: the constructor reads the file
+   * once, checking it as read_fiber_file() does, and keeps per fiber where
+   * its `fiber` line starts, its node numbers and a box around every run
+   * of 128 segments (below 1 B per node, where the nodes take 24); fiber()
+   * and pieces() read the fibers they need from the file and keep the
+   * latest of them, 64 MiB of nodes at most, whatever the muscle's size.
+   * The same fibers, numbers and pieces as a ListFiberCatalog of the file.
+   */
+  class FileFiberCatalog : public FiberCatalog
+  {
+  public:
+    /// Throws InputError naming the file and line of what is wrong.
+    explicit FileFiberCatalog(const std::string &path);
+    ~FileFiberCatalog() override;
+    std::size_t             n_fibers() const override;
+    std::size_t             n_nodes() const override;
+    std::size_t             n_nodes(std::size_t fiber) const override;
+    std::size_t             first_node(std::size_t fiber) const override;
+    std::size_t             fiber_of_node(std::size_t node) const override;
+    Fiber                   fiber(std::size_t fiber) const override;
+    std::vector<FiberPiece> pieces(const dealii::BoundingBox<3> &box) const override;
+    dealii::BoundingBox<3>  bounding_box() const override;
+    double                  spacing() const override;
+    std::size_t             memory_consumption() const override;
+
+  private:
+    struct Index;
+    /// Fiber @p f from the cache or the file.
+    const Fiber &cached(std::size_t f) const;
+
+    std::string              path;
+    std::vector<std::size_t> first; ///< global number of each fiber's node 0, and the total
+    std::unique_ptr<Index>   index; ///< file offsets, an R-tree of the fibers' boxes, the cache
+    dealii::BoundingBox<3>   box;
     double                   typical_spacing = 1;
   };
 

@@ -51,8 +51,9 @@ namespace myocem::fibers
     /// How many fibers make_fibers() gives, without making them.
     std::size_t n_fibers() const;
     /// The fibers of make_fibers() by number and region: box fibers
-    /// computed one by one (nothing over all fibers), other fibers (a
-    /// file, a Laplace potential, motor-unit territories) kept in full.
+    /// computed one by one, those of a fiber file read from it where they
+    /// are needed (nothing over all nodes), fibers of a Laplace potential or
+    /// with motor-unit territories kept in full.
     std::shared_ptr<const FiberCatalog> make_catalog() const;
 
     /// With a motor neuron pool: checks it against the fibers and makes
@@ -77,7 +78,8 @@ namespace myocem::fibers
     std::pair<std::size_t, std::size_t> probe_nodes(const Fiber &fiber) const;
 
     BoxFibers                               box;
-    std::vector<Fiber>                      file_fibers; ///< from the fiber file, if one is given
+    std::vector<Fiber>                      file_fibers; ///< traced through a Laplace potential, if so
+    std::shared_ptr<const FileFiberCatalog> file_catalog; ///< Geometry = file: the fiber file's index
     std::map<unsigned, std::vector<double>> discharge_times; ///< per motor unit, if a file or the pool gives them
     MotorNeuronPool::Parameters             pool;            ///< n_units 0: no pool
     bool                                    from_laplace = false; ///< Geometry = laplace: the study traces them

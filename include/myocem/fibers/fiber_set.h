@@ -3,6 +3,8 @@
 
 #include <array>
 #include <string>
+#include <functional>
+#include <iosfwd>
 #include <vector>
 
 namespace myocem::fibers
@@ -58,6 +60,13 @@ namespace myocem::fibers
    * Errors name the file and line; throws InputError.
    */
   std::vector<Fiber> read_fiber_file(const std::string &path);
+  /// The fibers of a fiber file one by one, as read_fiber_file() reads
+  /// them, from @p in positioned at the byte @p start of the file (at a
+  /// `fiber` line, or 0): each is passed to @p each with the byte at which
+  /// its `fiber` line starts, until @p each returns false. Line numbers in
+  /// the messages count from @p start. Returns the number of fibers passed.
+  std::size_t read_fibers(std::istream &in, const std::string &path, std::streamoff start,
+                          const std::function<bool(Fiber &&, std::streamoff)> &each);
 
   /// Writes @p fibers in the format that read_fiber_file() reads (17
   /// significant digits: read back, the fibers are the same), atomically.
