@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Checkpoint and restart: a run killed with SIGKILL at a random moment (also
 # while it writes) and one stopped with SIGTERM both go on with --restart
-# and reproduce the uninterrupted run: summary.json to 1e-12 relative,
+# and reproduce the uninterrupted run: summary.json to 1e-12 relative (but
+# max_rank_fiber_bytes, see compare()),
 # timeseries.csv and the .pvd series byte for byte.
 #   restart_test.sh MYOCEM SOURCE_DIR WORK_DIR RANKS
 set -uo pipefail
@@ -11,7 +12,13 @@ rm -rf "$work" && mkdir -p "$work"
 source "$(dirname "$0")/helpers.sh"
 run() { run_myocem "$prm" "$@"; }
 compare() { # compare DIR: against the uninterrupted run
-  numdiff -q -r 1e-12 -a 1e-14 "$work/whole/summary.json" "$1/summary.json" ||
+  # All keys but max_rank_fiber_bytes: it counts the work arrays of the
+  # adaptive 0D steps, which keep the size of the largest set of fine
+  # nodes the run has met, and a run restarted late has met fewer (seen
+  # once in a dozen runs under load: 120 B of 2.65 MB).
+  grep -v '"max_rank_fiber_bytes"' "$work/whole/summary.json" > "$work/whole.summary"
+  grep -v '"max_rank_fiber_bytes"' "$1/summary.json" > "$1.summary"
+  numdiff -q -r 1e-12 -a 1e-14 "$work/whole.summary" "$1.summary" ||
     { echo "$1/summary.json differs:"; diff "$work/whole/summary.json" "$1/summary.json"; exit 1; }
   for f in timeseries.csv body.pvd fibers.pvd fibers_00002.pvtu body_00003.0.vtu; do
     cmp -s "$work/whole/$f" "$1/$f" || { echo "$1/$f differs"; exit 1; }
