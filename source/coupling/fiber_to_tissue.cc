@@ -188,14 +188,6 @@ namespace myocem::coupling
       }
     };
 
-    std::size_t piece_bytes(const std::vector<fibers::FiberPiece> &pieces)
-    {
-      std::size_t bytes = sizeof(pieces) + sizeof(fibers::FiberPiece) * pieces.size();
-      for (const auto &p : pieces)
-        bytes += sizeof(fibers::Point) * p.nodes.size();
-      return bytes;
-    }
-
     std::vector<fibers::FiberPiece> whole_fibers(const std::vector<fibers::Fiber> &fibers)
     {
       std::vector<fibers::FiberPiece> pieces(fibers.size());
@@ -228,7 +220,7 @@ namespace myocem::coupling
                                const std::vector<dealii::Point<3>> &points, const unsigned n_nearest,
                                const double eps_cm, const NearestFiberSearch search)
     : total_nodes(n_all_nodes)
-    , geometry_bytes(piece_bytes(pieces))
+    , geometry_bytes(fibers::piece_bytes(pieces))
   {
     const PieceGroups groups(pieces);
     struct Candidate
@@ -545,7 +537,7 @@ namespace myocem::coupling
         return;
       std::size_t bytes = 0;
       for (const auto &[key, tile] : cache->tiles)
-        bytes += piece_bytes(tile.pieces);
+        bytes += fibers::piece_bytes(tile.pieces);
       *peak_bytes = std::max(*peak_bytes, bytes);
     };
     return [cache, size, build, nearest_segment, count](const dealii::Point<3> &x) {

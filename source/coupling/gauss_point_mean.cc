@@ -50,14 +50,6 @@ namespace myocem::coupling
         }
       return best;
     }
-
-    std::size_t bytes_of(const std::vector<fibers::FiberPiece> &pieces)
-    {
-      std::size_t bytes = 0;
-      for (const auto &piece : pieces)
-        bytes += sizeof(piece) + piece.nodes.size() * sizeof(fibers::Point);
-      return bytes;
-    }
   } // namespace
 
   std::unique_ptr<FiberToTissue> gauss_point_mean(const fibers::FiberCatalog       &catalog,
@@ -82,7 +74,7 @@ namespace myocem::coupling
             }
           const dealii::BoundingBox<3> box(std::make_pair(lo, hi));
           const auto                   pieces = catalog.pieces(box);
-          geometry_bytes                      = std::max(geometry_bytes, bytes_of(pieces));
+          geometry_bytes                      = std::max(geometry_bytes, fibers::piece_bytes(pieces));
           for (const auto &piece : pieces)
             for (std::size_t i = 0; i < piece.nodes.size(); ++i)
               {

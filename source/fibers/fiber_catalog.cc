@@ -49,6 +49,52 @@ namespace myocem::fibers
         }
     }
 
+    /// A box around a run of segments of a fiber: (fiber, first segment).
+    using RunEntry = std::pair<dealii::BoundingBox<3>, std::pair<unsigned, unsigned>>;
+
+    /// The boxes around the runs of @p run_length segments of fiber @p f,
+    /// appended to @p entries.
+    void add_run_boxes(const std::vector<Point> &nodes, const unsigned f, const std::size_t run_length,
+                       std::vector<RunEntry> &entries)
+    {
+      for (std::size_t s = 0; s + 1 < nodes.size(); s += run_length)
+        entries.emplace_back(bounding_box_of(nodes, s, std::min(nodes.size() - 1, s + run_length)),
+                             std::make_pair(f, unsigned(s)));
+    }
+
+    /// The pieces of the fibers whose runs of @p run_length segments in
+    /// @p tree meet @p region: the runs grouped by fiber, each fiber taken
+    /// once from @p fiber_of (a reference valid until its next call), its
+    /// segments in those runs that meet @p region cut into maximal runs.
+    template <typename FiberOf>
+    std::vector<FiberPiece> pieces_in_runs(const dealii::RTree<RunEntry> &tree, const std::size_t run_length,
+                                           const std::vector<std::size_t> &first,
+                                           const dealii::BoundingBox<3> &region, const FiberOf &fiber_of)
+    {
+      std::map<std::size_t, std::vector<std::size_t>> runs; // first segments of the runs that meet it, per fiber
+      for (auto it = tree.qbegin(boost::geometry::index::intersects(region)); it != tree.qend(); ++it)
+        runs[it->second.first].push_back(it->second.second);
+      std::vector<FiberPiece> out;
+      for (const auto &[f, starts] : runs)
+        {
+          const Fiber             &fiber = fiber_of(f);
+          std::vector<std::size_t> segments;
+          for (const std::size_t s0 : starts)
+            for (std::size_t s = s0; s < std::min(fiber.nodes.size() - 1, s0 + run_length); ++s)
+              if (segment_meets(fiber.nodes[s], fiber.nodes[s + 1], region))
+                segments.push_back(s);
+          std::sort(segments.begin(), segments.end());
+          add_runs(fiber, f, first[f], segments, out);
+        }
+      return out;
+    }
+
+    /// The fiber that holds global node @p node, from the first node numbers.
+    std::size_t fiber_holding(const std::vector<std::size_t> &first, const std::size_t node)
+    {
+      return std::size_t(std::upper_bound(first.begin(), first.end(), node) - first.begin()) - 1;
+    }
+
     /// Fibers of total length @p length filling @p box lie some
     /// sqrt(V / L) apart (1 where that is undefined).
     double spacing_of(const dealii::BoundingBox<3> &box, const double length)
@@ -163,7 +209,7 @@ namespace myocem::fibers
   struct ListFiberCatalog::Runs
   {
     static constexpr std::size_t segments_per_run = 16;
-    using Entry = std::pair<dealii::BoundingBox<3>, std::pair<unsigned, unsigned>>; // (fiber, first segment)
+    using Entry = RunEntry;
     dealii::RTree<Entry> tree;
     std::size_t          n_entries = 0;
   };
@@ -178,11 +224,7 @@ namespace myocem::fibers
       {
         const auto &nodes = all[f].nodes;
         first.push_back(first.back() + nodes.size());
-        for (std::size_t s = 0; s + 1 < nodes.size(); s += Runs::segments_per_run)
-          {
-            const std::size_t end = std::min(nodes.size() - 1, s + Runs::segments_per_run);
-            entries.emplace_back(bounding_box_of(nodes, s, end), std::make_pair(f, unsigned(s)));
-          }
+        add_run_boxes(nodes, f, Runs::segments_per_run, entries);
       }
     runs->n_entries = entries.size();
     runs->tree      = dealii::pack_rtree(entries);
@@ -202,30 +244,13 @@ namespace myocem::fibers
   std::size_t ListFiberCatalog::n_nodes() const { return first.back(); }
   std::size_t ListFiberCatalog::n_nodes(const std::size_t f) const { return all[f].nodes.size(); }
   std::size_t ListFiberCatalog::first_node(const std::size_t f) const { return first[f]; }
-  std::size_t ListFiberCatalog::fiber_of_node(const std::size_t node) const
-  {
-    return std::size_t(std::upper_bound(first.begin(), first.end(), node) - first.begin()) - 1;
-  }
+  std::size_t ListFiberCatalog::fiber_of_node(const std::size_t node) const { return fiber_holding(first, node); }
   Fiber ListFiberCatalog::fiber(const std::size_t f) const { return all[f]; }
 
   std::vector<FiberPiece> ListFiberCatalog::pieces(const dealii::BoundingBox<3> &region) const
   {
-    std::map<std::size_t, std::vector<std::size_t>> segments; // per fiber
-    for (auto it = runs->tree.qbegin(boost::geometry::index::intersects(region)); it != runs->tree.qend(); ++it)
-      {
-        const auto [f, s0] = it->second;
-        const auto &nodes  = all[f].nodes;
-        for (std::size_t s = s0; s < std::min(nodes.size() - 1, std::size_t(s0) + Runs::segments_per_run); ++s)
-          if (segment_meets(nodes[s], nodes[s + 1], region))
-            segments[f].push_back(s);
-      }
-    std::vector<FiberPiece> out;
-    for (auto &[f, s] : segments)
-      {
-        std::sort(s.begin(), s.end());
-        add_runs(all[f], f, first[f], s, out);
-      }
-    return out;
+    return pieces_in_runs(runs->tree, Runs::segments_per_run, first, region,
+                          [this](const std::size_t f) -> const Fiber & { return all[f]; });
   }
 
   dealii::BoundingBox<3> ListFiberCatalog::bounding_box() const { return box; }
@@ -253,7 +278,7 @@ namespace myocem::fibers
     /// up to a bound that does not depend on the muscle (the oldest go
     /// first).
     static constexpr std::size_t cache_bytes = std::size_t(64) << 20;
-    using Entry = std::pair<dealii::BoundingBox<3>, std::pair<unsigned, unsigned>>; // (fiber, first segment)
+    using Entry = RunEntry;
     std::vector<std::streamoff>  offsets; ///< of each fiber's `fiber` line
     dealii::RTree<Entry>         tree;
     std::size_t                  n_entries = 0;
@@ -279,9 +304,7 @@ namespace myocem::fibers
       const auto &nodes = f.nodes;
       index->offsets.push_back(offset);
       first.push_back(first.back() + nodes.size());
-      for (std::size_t s = 0; s + 1 < nodes.size(); s += Index::segments_per_run)
-        entries.emplace_back(bounding_box_of(nodes, s, std::min(nodes.size() - 1, s + Index::segments_per_run)),
-                             std::make_pair(n, unsigned(s)));
+      add_run_boxes(nodes, n, Index::segments_per_run, entries);
       for (const auto &x : nodes)
         merge(box, any, x);
       length += f.arc_lengths().back();
@@ -300,10 +323,7 @@ namespace myocem::fibers
   std::size_t FileFiberCatalog::n_nodes() const { return first.back(); }
   std::size_t FileFiberCatalog::n_nodes(const std::size_t f) const { return first[f + 1] - first[f]; }
   std::size_t FileFiberCatalog::first_node(const std::size_t f) const { return first[f]; }
-  std::size_t FileFiberCatalog::fiber_of_node(const std::size_t node) const
-  {
-    return std::size_t(std::upper_bound(first.begin(), first.end(), node) - first.begin()) - 1;
-  }
+  std::size_t FileFiberCatalog::fiber_of_node(const std::size_t node) const { return fiber_holding(first, node); }
 
   const Fiber &FileFiberCatalog::cached(const std::size_t f) const
   {
@@ -335,22 +355,9 @@ namespace myocem::fibers
 
   std::vector<FiberPiece> FileFiberCatalog::pieces(const dealii::BoundingBox<3> &region) const
   {
-    std::map<std::size_t, std::vector<std::size_t>> runs; // first segments of the runs that meet it, per fiber
-    for (auto it = index->tree.qbegin(boost::geometry::index::intersects(region)); it != index->tree.qend(); ++it)
-      runs[it->second.first].push_back(it->second.second);
-    std::vector<FiberPiece> out;
-    for (const auto &[f, starts] : runs)
-      {
-        const Fiber             &fiber = cached(f); // read once per fiber and call
-        std::vector<std::size_t> segments;
-        for (const std::size_t s0 : starts)
-          for (std::size_t s = s0; s < std::min(fiber.nodes.size() - 1, s0 + Index::segments_per_run); ++s)
-            if (segment_meets(fiber.nodes[s], fiber.nodes[s + 1], region))
-              segments.push_back(s);
-        std::sort(segments.begin(), segments.end());
-        add_runs(fiber, f, first[f], segments, out);
-      }
-    return out;
+    // Each fiber read (or found in the cache) once per call.
+    return pieces_in_runs(index->tree, Index::segments_per_run, first, region,
+                          [this](const std::size_t f) -> const Fiber & { return cached(f); });
   }
 
   dealii::BoundingBox<3> FileFiberCatalog::bounding_box() const { return box; }
@@ -363,6 +370,14 @@ namespace myocem::fibers
                         bytes_of(index->offsets) + index->n_entries * sizeof(Index::Entry);
     for (const auto &[f, fiber] : index->cache)
       bytes += sizeof(f) + sizeof(fiber) + bytes_of(fiber.nodes);
+    return bytes;
+  }
+
+  std::size_t piece_bytes(const std::vector<FiberPiece> &pieces)
+  {
+    std::size_t bytes = sizeof(pieces) + sizeof(FiberPiece) * pieces.size();
+    for (const auto &p : pieces)
+      bytes += sizeof(Point) * p.nodes.size();
     return bytes;
   }
 

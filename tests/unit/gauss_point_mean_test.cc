@@ -144,7 +144,9 @@ TEST(GaussPointMean, NodesBeyondTheMeshReachNoPoint)
   const auto          rows    = coupling::gauss_point_mean(*b.catalog, *b.solver);
   EXPECT_EQ(check_rows(b, *rows), 3);
   const std::size_t   entries = dealii::Utilities::MPI::sum(rows->n_entries(), MPI_COMM_WORLD);
-  const std::size_t   fibers  = b.catalog->n_fibers();
-  EXPECT_EQ(entries, fibers * 61); // x = 0, 0.05, ..., 3 of the 81 nodes
-  EXPECT_EQ(rows->n_nodes() - entries, fibers * 20);
+  std::size_t         inside  = 0;
+  for (std::size_t n = 0; n < b.catalog->n_nodes(); ++n)
+    inside += b.node(n)[0] <= b.solver->specimen_length() + 1e-12;
+  EXPECT_LT(inside, b.catalog->n_nodes()); // some nodes do lie beyond
+  EXPECT_EQ(entries, inside);
 }

@@ -148,6 +148,9 @@ namespace myocem::fibers
     double                   typical_spacing = 1;
   };
 
+  /// Bytes that @p pieces hold (the set-up geometry the runs report).
+  std::size_t piece_bytes(const std::vector<FiberPiece> &pieces);
+
   /// The bounding box of nodes [first, last] of a polyline (the boxes
   /// around runs of segments that the nearest-fiber searches use).
   dealii::BoundingBox<3> bounding_box_of(const std::vector<Point> &nodes, std::size_t first, std::size_t last);
