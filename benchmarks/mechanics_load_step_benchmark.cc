@@ -12,7 +12,8 @@
 //
 //  - PeakActivation: from the prestretched state to gamma = 1 at the centre.
 //
-// Arguments: cells along x (24: 12.5 k dofs, 48: 88 k dofs, 78: 359 k dofs;
+// Arguments: cells along x (24: 12.5 k dofs, 48: 88 k dofs, 78: 359 k dofs,
+// 96: 660 k dofs;
 // the y and z counts are a sixth), linear solver (0 direct, 1 iterative).
 // The counter linear_iterations_per_solve is the GMRES iterations per
 // Newton iteration (0: direct).
@@ -58,6 +59,18 @@ namespace
       p.adaptive_linear_tolerance = std::atoi(adaptive) != 0;
     // SCHUR=mass: the lumped pressure mass over mu for the Schur complement
     // (default: the least-squares commutator).
+    // MG=geometric: geometric multigrid on K instead of the AMG V-cycle, the
+    // box being 6 x 1 x 1 cells refined as a whole (cells along x = 6 * 2^n:
+    // 24, 48, 96), so that it has the levels.
+    if (const char *mg = std::getenv("MG"))
+      if (std::string(mg) == "geometric")
+        {
+          p.displacement_preconditioner = QuasiStaticSolver::DisplacementPreconditioner::geometric_multigrid;
+          p.cells_x = 6;
+          p.cells_y = p.cells_z = 1;
+          for (unsigned cells = 6; cells < unsigned(state.range(0)); cells *= 2)
+            ++p.box_refinements;
+        }
     if (const char *schur = std::getenv("SCHUR"))
       if (std::string(schur) == "mass")
         p.schur_approximation = QuasiStaticSolver::SchurApproximation::pressure_mass;
@@ -153,11 +166,11 @@ namespace
 } // namespace
 
 BENCHMARK(BM_Prestretch)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({78, 0})->Args({78, 1})
-  ->Iterations(1)->Unit(benchmark::kSecond);
+  ->Args({96, 1})->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(BM_TwitchStep)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Iterations(20)->Unit(benchmark::kMillisecond);
-// 24: 12.5 k dofs, 48: 88 k, 78: 359 k.
+// 24: 12.5 k dofs, 48: 88 k, 78: 359 k, 96: 660 k.
 BENCHMARK(BM_PeakActivation)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({78, 0})->Args({78, 1})
-  ->Iterations(1)->Unit(benchmark::kSecond);
+  ->Args({96, 1})->Iterations(1)->Unit(benchmark::kSecond);
 
 int main(int argc, char **argv)
 {

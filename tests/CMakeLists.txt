@@ -29,6 +29,13 @@ foreach(ranks 3 4)
   set_tests_properties(unit/fiber_ownership.mpi-${ranks} PROPERTIES LABELS unit PROCESSORS 2 TIMEOUT 300)
 endforeach()
 
+# Geometric multigrid's levels, prolongations and coarse operators on
+# several ranks: the direct solver's states.
+add_test(NAME unit/geometric_multigrid.mpi-3
+  COMMAND ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe -np 3
+    $<TARGET_FILE:myocem-unit-tests> --gtest_filter=GeometricMultigrid.ReachesTheDirectSolversState)
+set_tests_properties(unit/geometric_multigrid.mpi-3 PROPERTIES LABELS unit PROCESSORS 2 TIMEOUT 300)
+
 set(MPI_FLAGS --allow-run-as-root --oversubscribe)
 
 file(GLOB regression_prms ${CMAKE_CURRENT_SOURCE_DIR}/regression/*.prm)

@@ -4,6 +4,8 @@
 #ifndef MYOCEM_SOURCE_MECHANICS_BLOCK_PRECONDITIONER_H
 #define MYOCEM_SOURCE_MECHANICS_BLOCK_PRECONDITIONER_H
 
+#include "displacement_multigrid.h"
+
 #include <deal.II/base/index_set.h>
 #include <deal.II/lac/solver_control.h>
 #include <deal.II/lac/trilinos_precondition.h>
@@ -43,8 +45,9 @@ namespace myocem::mechanics
    *
    * With exact blocks GMRES would converge in two iterations; the count
    * then depends only on how well the V-cycles and the Schur complement
-   * approximation stand in for K and S. With @p exact_K the V-cycle on K is
-   * replaced by a direct solve (a diagnostic: doc/scaling.md).
+   * approximation stand in for K and S. With @p multigrid (initialized for
+   * K) its geometric V-cycle takes the AMG V-cycle's place; with @p exact_K
+   * a direct solve does (a diagnostic: doc/scaling.md).
    */
   class BlockPreconditioner
   {
@@ -53,7 +56,8 @@ namespace myocem::mechanics
                         const TrilinosWrappers::SparseMatrix *pressure_coupling,
                         const std::vector<std::vector<double>> &rigid_body_modes, const IndexSet &owned,
                         const IndexSet &owned_u, const IndexSet &owned_p, types::global_dof_index n_u,
-                        const std::vector<double> &scaled_mass, MPI_Comm comm, bool exact_K)
+                        const std::vector<double> &scaled_mass, MPI_Comm comm, bool exact_K,
+                        const DisplacementMultigrid *multigrid = nullptr)
       : tangent(tangent)
       , K(K)
       , Bt(pressure_coupling)
@@ -61,6 +65,7 @@ namespace myocem::mechanics
       , owned_p(owned_p)
       , n_u(n_u)
       , scaled_mass(scaled_mass)
+      , multigrid(multigrid)
       , src_u(owned_u, comm)
       , dst_u(owned_u, comm)
     {
@@ -88,7 +93,7 @@ namespace myocem::mechanics
             control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Mumps"));
           exact->initialize(K);
         }
-      else
+      else if (!multigrid)
         amg.initialize(K, list);
       if (Bt)
         set_up_commutator(comm);
@@ -129,6 +134,8 @@ namespace myocem::mechanics
       src_u.compress(VectorOperation::insert);
       if (exact)
         exact->solve(dst_u, src_u);
+      else if (multigrid)
+        multigrid->vmult(dst_u, src_u);
       else
         amg.vmult(dst_u, src_u);
       for (const auto i : owned_u)
@@ -180,6 +187,7 @@ namespace myocem::mechanics
     const IndexSet                       &owned_u, &owned_p;
     const types::global_dof_index         n_u;
     const std::vector<double>            &scaled_mass;
+    const DisplacementMultigrid          *multigrid; // null: the AMG V-cycle
     std::unique_ptr<Epetra_MultiVector>   modes;
     TrilinosWrappers::PreconditionAMG     amg;
     SolverControl                                   control; // unused by a direct solver

@@ -54,9 +54,11 @@ namespace myocem::mechanics
     else
       {
         const bool commutator = parameters.schur_approximation == SchurApproximation::least_squares_commutator;
-        preconditioner        = std::make_unique<BlockPreconditioner>(
+        if (multigrid)
+          multigrid->initialize(tangent_uu, constraints, zero_update_faces());
+        preconditioner = std::make_unique<BlockPreconditioner>(
           tangent, tangent_uu, commutator ? &tangent_up : nullptr, rigid_body_modes, owned, owned_u, owned_p, n_u,
-          lumped_pressure_mass, comm, parameters.exact_displacement_block);
+          lumped_pressure_mass, comm, parameters.exact_displacement_block, multigrid.get());
       }
     factorized = true;
     ++factorizations;

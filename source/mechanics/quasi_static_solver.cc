@@ -9,6 +9,7 @@
 #include <myocem/mechanics/quasi_static_solver.h>
 
 #include "block_preconditioner.h"
+#include "displacement_multigrid.h"
 #include "sparse_direct_solver.h"
 #include "quasi_static_common.h"
 
@@ -63,6 +64,11 @@ namespace myocem::mechanics
     prm.declare_entry("Height", "2", Patterns::Double(0), "Of the box in z, cm.");
     prm.declare_entry("Cells", "4, 2, 2", Patterns::List(Patterns::Integer(1), 3, 3),
                       "Hexahedra of the box along x, y, z (Taylor-Hood Q2-Q1 elements).");
+    prm.declare_entry("Box refinements", "0", Patterns::Integer(0, 6),
+                      "Times the box of Cells is refined as a whole (each halves the cells in every "
+                      "direction): 6 x 1 x 1 Cells refined 2 times are the 24 x 4 x 4 hexahedra of Cells "
+                      "24, 4, 4, with the levels that geometric multigrid needs (Mechanics/Displacement "
+                      "block preconditioner).");
     prm.declare_entry("Boundary conditions", "sliding ends", Patterns::Selection("sliding ends|clamped ends"),
                       "sliding ends: the paper's (end faces constrain the displacement along the fibers "
                       "only, symmetry on the two symmetry faces; a homogeneous stretch is exact); clamped "
@@ -147,6 +153,14 @@ namespace myocem::mechanics
                       "least squares commutator: (B D^-1 B^T)^-1 B D^-1 K D^-1 B^T (B D^-1 B^T)^-1 with "
                       "D = |diag(K)|, built from the tangent, two AMG V-cycles on B D^-1 B^T per application "
                       "(iteration counts in doc/scaling.md).");
+    prm.declare_entry("Displacement block preconditioner", "algebraic multigrid",
+                      Patterns::Selection("algebraic multigrid|geometric multigrid"),
+                      "The iterative solver's V-cycle on the displacement block K. algebraic multigrid: "
+                      "Trilinos ML, smoothed aggregation with the rigid-body modes; geometric multigrid: "
+                      "the levels of a mesh refined as a whole (Geometry/Box refinements, the fusiform "
+                      "shape's or a mesh file's refinements), Galerkin coarse operators P^T K P, Chebyshev-"
+                      "Jacobi smoothing, a direct solve on the coarse mesh (iteration counts in "
+                      "doc/scaling.md).");
     prm.declare_entry("Pressure element", "Q1", Patterns::Selection("Q1|P1 discontinuous"),
                       "Q1: Taylor-Hood Q2-Q1 (the original work); P1 discontinuous: Q2-P1, incompressible "
                       "in the mean of every cell.");
@@ -194,12 +208,15 @@ namespace myocem::mechanics
     p.cells_x        = std::stoi(cells[0]);
     p.cells_y        = std::stoi(cells[1]);
     p.cells_z        = std::stoi(cells[2]);
+    p.box_refinements = prm.get_integer("Box refinements");
     p.clamped_ends   = prm.get("Boundary conditions") == "clamped ends";
     if (!prm.get("Mesh file").empty())
       {
         p.mesh_file = file.resolve_path(prm.get("Mesh file"));
         file.require_readable("Geometry/Mesh file", p.mesh_file);
       }
+    file.check(p.box_refinements == 0 || (p.mesh_file.empty() && prm.get("Shape") == "box"),
+               "Geometry/Box refinements", "refines the box only: must be 0 with a Mesh file or another Shape");
     if (prm.get("Shape") == "fusiform")
       {
         file.check(p.mesh_file.empty(), "Geometry/Shape", "must be box when a `Mesh file` is given");
@@ -263,6 +280,9 @@ namespace myocem::mechanics
     p.schur_approximation    = prm.get("Schur complement approximation") == "pressure mass"
                                  ? SchurApproximation::pressure_mass
                                  : SchurApproximation::least_squares_commutator;
+    p.displacement_preconditioner = prm.get("Displacement block preconditioner") == "geometric multigrid"
+                                      ? DisplacementPreconditioner::geometric_multigrid
+                                      : DisplacementPreconditioner::algebraic_multigrid;
     prm.leave_subsection();
     file.check(p.newton_tolerance > 0, "Mechanics/Newton tolerance", "must be > 0");
     file.check(p.start_face != p.end_face, "Geometry/End face id", "must differ from the start face id");
@@ -302,10 +322,13 @@ namespace myocem::mechanics
     if (parameters.fusiform)
       make_fusiform_muscle(*parameters.fusiform, mesh);
     else if (parameters.mesh_file.empty())
-      GridGenerator::subdivided_hyper_rectangle(mesh, {parameters.cells_x, parameters.cells_y, parameters.cells_z},
+      {
+        GridGenerator::subdivided_hyper_rectangle(mesh, {parameters.cells_x, parameters.cells_y, parameters.cells_z},
                                                 Point<3>(0, 0, 0),
                                                 Point<3>(parameters.length, parameters.width, parameters.height),
                                                 /*colorize=*/true);
+        mesh.refine_global(parameters.box_refinements);
+      }
     else
       {
         GridIn<3>     grid_in(mesh);
@@ -332,7 +355,11 @@ namespace myocem::mechanics
     : material(m)
     , parameters(p)
     , comm(c)
-    , triangulation(c)
+    , triangulation(c, Triangulation<3>::none,
+                    p.linear_solver == LinearSolver::iterative &&
+                        p.displacement_preconditioner == DisplacementPreconditioner::geometric_multigrid
+                      ? parallel::distributed::Triangulation<3>::construct_multigrid_hierarchy
+                      : parallel::distributed::Triangulation<3>::default_setting)
     , fe(FE_Q<3>(2), 3, *pressure_element(p.discontinuous_pressure), 1)
     , dof_handler(triangulation)
   {
@@ -455,6 +482,8 @@ namespace myocem::mechanics
           }
         else
           assemble_pressure_mass(); // the Schur complement's approximation -M_p / mu
+        if (parameters.displacement_preconditioner == DisplacementPreconditioner::geometric_multigrid)
+          multigrid = std::make_unique<DisplacementMultigrid>(dof_handler, n_u, owned_u, comm);
       }
 
     // Reference x of the owned dofs of u_x (the predictor), the owned u_x
@@ -580,20 +609,11 @@ namespace myocem::mechanics
     end_u    = end_displacement;
     std::map<types::global_dof_index, double> values;
     const Functions::ZeroFunction<3>          zero(4);
-    VectorTools::interpolate_boundary_values(dof_handler, parameters.start_face, zero, values, component(0));
-    if (!free_end)
-      VectorTools::interpolate_boundary_values(dof_handler, parameters.end_face,
-                                               Functions::ConstantFunction<3>(end_displacement, 4), values,
-                                               component(0));
-    if (parameters.clamped_ends)
-      for (const unsigned face : {parameters.start_face, parameters.end_face})
-        for (const unsigned c : {1u, 2u})
-          VectorTools::interpolate_boundary_values(dof_handler, face, zero, values, component(c));
-    else
-      {
-        VectorTools::interpolate_boundary_values(dof_handler, parameters.symmetry_face_y, zero, values, component(1));
-        VectorTools::interpolate_boundary_values(dof_handler, parameters.symmetry_face_z, zero, values, component(2));
-      }
+    const Functions::ConstantFunction<3>      end_value(end_displacement, 4);
+    for (const auto &[face, c] : zero_update_faces())
+      VectorTools::interpolate_boundary_values(dof_handler, face,
+                                               face == parameters.end_face && c == 0 ? end_value : zero, values,
+                                               component(c));
     constraints.clear();
     constraints.reinit(relevant);
     for (const auto &[dof, value] : values)
@@ -604,6 +624,23 @@ namespace myocem::mechanics
       }
     constraints.close();
     solution.compress(VectorOperation::insert);
+  }
+
+  std::vector<std::pair<types::boundary_id, unsigned>> QuasiStaticSolver::zero_update_faces() const
+  {
+    std::vector<std::pair<types::boundary_id, unsigned>> faces{{parameters.start_face, 0}};
+    if (!end_free)
+      faces.emplace_back(parameters.end_face, 0); // the prescribed end displacement
+    if (parameters.clamped_ends)
+      for (const unsigned face : {parameters.start_face, parameters.end_face})
+        for (const unsigned c : {1u, 2u})
+          faces.emplace_back(face, c);
+    else
+      {
+        faces.emplace_back(parameters.symmetry_face_y, 1);
+        faces.emplace_back(parameters.symmetry_face_z, 2);
+      }
+    return faces;
   }
 
   void QuasiStaticSolver::update_ghosts()

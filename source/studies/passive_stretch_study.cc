@@ -73,10 +73,8 @@ namespace myocem::studies
     for (const unsigned level : refinements)
       {
         mechanics::QuasiStaticSolver::Parameters g = geometry;
-        g.cells_x <<= level;
-        g.cells_y <<= level;
-        g.cells_z <<= level;
-        g.global_refinements = level; // of a mesh file
+        g.box_refinements += level;   // the box refined as a whole: the same mesh as level times the cells,
+        g.global_refinements = level; // with the levels geometric multigrid needs; of a mesh file
         stress.clear();
         double dofs = 0, balance = 0;
         for (const int direction : {+1, -1})

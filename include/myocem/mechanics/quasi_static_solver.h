@@ -43,6 +43,7 @@ namespace myocem::mechanics
   struct FusiformMuscle;
 
   class BlockPreconditioner;
+  class DisplacementMultigrid;
 
   class SparseDirectSolver;
 
@@ -93,12 +94,20 @@ namespace myocem::mechanics
       least_squares_commutator ///< (B D^-1 B^T)^-1 B D^-1 K D^-1 B^T (B D^-1 B^T)^-1, D = |diag(K)|
     };
 
+    /// The iterative solver's preconditioner of the displacement block K.
+    enum class DisplacementPreconditioner
+    {
+      algebraic_multigrid, ///< a Trilinos ML V-cycle (smoothed aggregation, rigid-body modes)
+      geometric_multigrid  ///< a V-cycle on the levels of the uniformly refined mesh (Galerkin coarse operators)
+    };
+
     struct Parameters
     {
       std::string mesh_file; ///< Gmsh .msh (cm); empty: the box below
       double      length = 4, width = 2, height = 2; ///< cm
       unsigned    cells_x = 4, cells_y = 2, cells_z = 2;
       unsigned    global_refinements = 0; ///< of a mesh file
+      unsigned    box_refinements    = 0; ///< of the box of cells_x x cells_y x cells_z
       unsigned    start_face = 0, end_face = 1, symmetry_face_y = 2, symmetry_face_z = 4; ///< boundary ids
       /// Extra work of a cell for the p4est partition, in units of a cell's
       /// own 3D work (e.g. the fiber nodes it holds); empty: every cell
@@ -145,6 +154,7 @@ namespace myocem::mechanics
       /// Q2-P1 with a discontinuous linear pressure instead of Taylor-Hood Q2-Q1.
       bool         discontinuous_pressure = false;
       SchurApproximation schur_approximation = SchurApproximation::least_squares_commutator;
+      DisplacementPreconditioner displacement_preconditioner = DisplacementPreconditioner::algebraic_multigrid;
       /// A diagnostic of the iterative solver (benchmarks only, not a .prm
       /// entry): the displacement block of the preconditioner solved exactly
       /// (MUMPS) instead of by one AMG V-cycle, so that the GMRES iterations
@@ -278,6 +288,9 @@ namespace myocem::mechanics
   private:
     void     setup();
     void     make_constraints(double end_displacement, bool end_free);
+    /// The (boundary id, displacement component) pairs on which the Newton
+    /// updates are zero.
+    std::vector<std::pair<dealii::types::boundary_id, unsigned>> zero_update_faces() const;
     unsigned newton(const std::string &what, std::ostream *log);
     unsigned newton_iterations(const std::string &what, std::ostream *log, bool reuse);
     /// Assembles the residual (always) and the tangent.
@@ -333,6 +346,7 @@ namespace myocem::mechanics
     bool                                            end_free = false;
     std::unique_ptr<SparseDirectSolver>             direct; ///< kept with its analysis of the pattern
     std::unique_ptr<BlockPreconditioner>            preconditioner;
+    std::unique_ptr<DisplacementMultigrid>          multigrid; ///< DisplacementPreconditioner::geometric_multigrid
     bool                                            factorized     = false;
     unsigned                                        factorizations = 0, linear_iterations = 0, linear_solves = 0;
     dealii::TimerOutput                            *timer          = nullptr;

@@ -1,0 +1,115 @@
+// The iterative 3D solver with geometric multigrid on the displacement block
+// (Mechanics/Displacement block preconditioner = geometric multigrid): the
+// states of the direct solver, and GMRES counts that stay as the mesh is
+// refined. Also run on 3 ranks (tests/CMakeLists.txt).
+#include <myocem/base/input_error.h>
+#include <myocem/mechanics/material.h>
+#include <myocem/mechanics/quasi_static_solver.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+
+using namespace myocem::mechanics;
+
+namespace
+{
+  using Solver = QuasiStaticSolver::LinearSolver;
+  using Block  = QuasiStaticSolver::DisplacementPreconditioner;
+
+  /// The 12 x 2 x 2 cm cuboid as 6 x 1 x 1 cells refined @p refinements
+  /// times, on the iterative solver with geometric multigrid.
+  QuasiStaticSolver::Parameters refined_cuboid(const unsigned refinements)
+  {
+    QuasiStaticSolver::Parameters p;
+    p.length                      = 12; // cm
+    p.cells_x                     = 6;
+    p.cells_y = p.cells_z         = 1;
+    p.box_refinements             = refinements;
+    p.linear_solver               = Solver::iterative;
+    p.displacement_preconditioner = Block::geometric_multigrid;
+    return p;
+  }
+
+  /// γ rising linearly from 0 at the ends to @p peak at the centre (x = 6 cm).
+  std::function<double(const dealii::Point<3> &)> central_gamma(const double peak)
+  {
+    return [peak](const dealii::Point<3> &x) { return peak * (1 - std::fabs(x[0] - 6.0) / 6.0); };
+  }
+
+  double iterations_per_solve(const QuasiStaticSolver &solver)
+  {
+    return double(solver.n_linear_iterations()) / solver.n_linear_solves();
+  }
+} // namespace
+
+TEST(GeometricMultigrid, ReachesTheDirectSolversState)
+{
+  // Both ends clamped (every component of two faces), stretched, then γ
+  // peaking at the centre: non-homogeneous, with the fiber term and the
+  // active stress in K. And the paper's sliding ends (one component per
+  // face) under an end force, the end face free, γ growing along x. Every
+  // solve to 1e-10, so that the states are the direct solver's.
+  const TransverselyIsotropicMuscle m;
+  double                            clamped_stress[2], end_displacement[2];
+  for (const bool multigrid : {false, true})
+    {
+      auto p             = refined_cuboid(1);
+      p.clamped_ends     = true;
+      p.linear_solver    = multigrid ? Solver::iterative : Solver::direct;
+      p.linear_tolerance = 1e-10;
+      QuasiStaticSolver clamped(m, p);
+      clamped.solve_stretch(1.1);
+      for (const double gamma : {0.5, 1.0})
+        {
+          clamped.set_active_stress(central_gamma(gamma));
+          clamped.solve_stretch(1.1);
+        }
+      clamped_stress[multigrid] = clamped.nominal_stress();
+      if (multigrid)
+        EXPECT_GT(clamped.n_linear_solves(), 0u);
+
+      p.clamped_ends = false;
+      QuasiStaticSolver sliding(m, p);
+      sliding.set_active_stress([](const dealii::Point<3> &x) { return 0.02 * x[0]; });
+      const double force = m.uniaxial_nominal_stress(1.15) * sliding.cross_section();
+      for (int k = 1; k <= 4; ++k)
+        sliding.solve_end_force(force * k / 4.0);
+      end_displacement[multigrid] = sliding.end_displacement();
+    }
+  EXPECT_NEAR(clamped_stress[1], clamped_stress[0], 1e-8 * std::fabs(clamped_stress[0]));
+  EXPECT_NEAR(end_displacement[1], end_displacement[0], 1e-8 * std::fabs(end_displacement[0]));
+}
+
+TEST(GeometricMultigrid, IterationsStayAsTheMeshIsRefined)
+{
+  // The homogeneous prestretch to 1.2 with the pressure mass for the Schur
+  // complement, which is all but exact there (doc/scaling.md): the GMRES
+  // iterations are then those of the V-cycle on K. From 2.0 k to 12.5 k
+  // dofs they stay, where those of the AMG V-cycle grow.
+  const TransverselyIsotropicMuscle m;
+  double                            geometric[2], algebraic[2];
+  for (const unsigned refinements : {1u, 2u})
+    for (const Block block : {Block::geometric_multigrid, Block::algebraic_multigrid})
+      {
+        auto p                        = refined_cuboid(refinements);
+        p.displacement_preconditioner = block;
+        p.schur_approximation         = QuasiStaticSolver::SchurApproximation::pressure_mass;
+        QuasiStaticSolver solver(m, p);
+        solver.solve_stretch(1.2);
+        EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(1.2),
+                    1e-7 * m.uniaxial_nominal_stress(1.2));
+        (block == Block::geometric_multigrid ? geometric : algebraic)[refinements - 1] = iterations_per_solve(solver);
+      }
+  std::cout << "GMRES iterations per solve, 2.0 k / 12.5 k dofs: geometric multigrid " << geometric[0] << " / "
+            << geometric[1] << ", algebraic " << algebraic[0] << " / " << algebraic[1] << std::endl;
+  EXPECT_LE(geometric[1], 1.1 * geometric[0]);
+  EXPECT_LT(geometric[1], algebraic[1]);
+}
+
+TEST(GeometricMultigrid, NeedsAMeshRefinedAsAWhole)
+{
+  const TransverselyIsotropicMuscle m;
+  EXPECT_THROW(QuasiStaticSolver(m, refined_cuboid(0)), myocem::InputError);
+}
