@@ -356,9 +356,7 @@ namespace myocem::mechanics
     , parameters(p)
     , comm(c)
     , triangulation(c, Triangulation<3>::none,
-                    p.linear_solver == LinearSolver::iterative &&
-                        p.displacement_preconditioner == DisplacementPreconditioner::geometric_multigrid
-                      ? parallel::distributed::Triangulation<3>::construct_multigrid_hierarchy
+                    multigrid_levels() ? parallel::distributed::Triangulation<3>::construct_multigrid_hierarchy
                       : parallel::distributed::Triangulation<3>::default_setting)
     , fe(FE_Q<3>(2), 3, *pressure_element(p.discontinuous_pressure), 1)
     , dof_handler(triangulation)
@@ -369,6 +367,12 @@ namespace myocem::mechanics
   QuasiStaticSolver::~QuasiStaticSolver() = default;
 
   const Quadrature<3> &QuasiStaticSolver::get_cell_quadrature() const { return cell_quadrature; }
+
+  bool QuasiStaticSolver::multigrid_levels() const
+  {
+    return parameters.linear_solver == LinearSolver::iterative &&
+           parameters.displacement_preconditioner == DisplacementPreconditioner::geometric_multigrid;
+  }
 
   void QuasiStaticSolver::setup()
   {
@@ -394,7 +398,10 @@ namespace myocem::mechanics
                        " cells, and " + std::to_string(idle_ranks) + " of the " +
                        std::to_string(Utilities::MPI::n_mpi_processes(comm)) +
                        " MPI ranks would own none of them; run on fewer ranks, or give the mesh more cells "
-                       "('Cells' of a box, 'Cells along' of a fusiform muscle, a finer mesh file)");
+                       "('Cells' of a box, 'Cells along' of a fusiform muscle, a finer mesh file)" +
+                       (multigrid_levels() ? std::string("; for geometric multigrid the partition keeps the 8 "
+                                                         "children of a cell on one rank")
+                                           : std::string()));
     // Extent along x and the ids that the boundary conditions need.
     x_min = std::numeric_limits<double>::max();
     x_max = -x_min;
@@ -482,7 +489,7 @@ namespace myocem::mechanics
           }
         else
           assemble_pressure_mass(); // the Schur complement's approximation -M_p / mu
-        if (parameters.displacement_preconditioner == DisplacementPreconditioner::geometric_multigrid)
+        if (multigrid_levels())
           multigrid = std::make_unique<DisplacementMultigrid>(dof_handler, n_u, owned_u, comm);
       }
 

@@ -287,6 +287,8 @@ namespace myocem::mechanics
 
   private:
     void     setup();
+    /// Whether the mesh keeps its levels, for geometric multigrid.
+    bool     multigrid_levels() const;
     void     make_constraints(double end_displacement, bool end_free);
     /// The (boundary id, displacement component) pairs on which the Newton
     /// updates are zero.
