@@ -92,7 +92,7 @@ namespace myocem::mechanics
         auto        jacobi = std::make_shared<TrilinosWrappers::PreconditionJacobi>();
         jacobi->initialize(A); // D^-1
         Smoother::AdditionalData data;
-        data.degree              = 3;
+        data.degree              = 3; // 2 and 4: the same time per solve at 88 k dofs (doc/scaling.md)
         data.smoothing_range     = 20;
         data.eig_cg_n_iterations = 12;
         data.preconditioner      = jacobi;
