@@ -27,14 +27,23 @@ if(EXISTS ${REFERENCE}.numdiff)
 endif()
 # The per-rank costs (max_rank_*) depend on the rank count and on the
 # layout of every class that holds fiber data; tests/scaling checks them.
-# Both files are compared without them.
+# Both files are compared without them, and without the keys that
+# REFERENCE.ignore names, one per line (the solver's own counts, where a
+# test compares another linear solver with the reference's).
+set(ignored "\"max_rank_")
+if(EXISTS ${REFERENCE}.ignore)
+  file(STRINGS ${REFERENCE}.ignore keys)
+  foreach(key ${keys})
+    string(APPEND ignored "|\"${key}\"")
+  endforeach()
+endif()
 foreach(name reference output)
   if(name STREQUAL reference)
     file(STRINGS ${REFERENCE}.summary.json lines)
   else()
     file(STRINGS ${OUTPUT}/summary.json lines)
   endif()
-  list(FILTER lines EXCLUDE REGEX "\"max_rank_")
+  list(FILTER lines EXCLUDE REGEX "${ignored}")
   string(REPLACE ";" "\n" text "${lines}")
   file(WRITE ${OUTPUT}/compared_${name}.json "${text}\n")
 endforeach()

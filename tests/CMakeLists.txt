@@ -1,7 +1,8 @@
 # The test suite, driven by ctest:
 #  - unit/        GoogleTest unit tests (one executable, each test a ctest test)
 #  - regression/  a .prm and the reference summary.json it must reproduce,
-#                 compared with numdiff (tolerances in NAME.numdiff, if any);
+#                 compared with numdiff (tolerances in NAME.numdiff, if any;
+#                 keys left out in NAME.ignore, if any);
 #                 NAME.mpi-N.prm runs on N MPI ranks against NAME's reference
 #  - input_errors/ a .prm that must be refused: exit status 2, the message
 #                 given on its first line (# expect: REGEX), no output written

@@ -32,8 +32,8 @@ namespace myocem::mechanics
         ++not_on_finest;
     if (n_levels < 2 || Utilities::MPI::sum(not_on_finest, comm) > 0)
       throw InputError("Mechanics: entry 'Displacement block preconditioner': geometric multigrid needs a mesh "
-                       "refined as a whole at least once (Geometry/Box refinements for the box; the fusiform "
-                       "shape and a mesh file are refined as a whole by their refinements); this mesh has " +
+                       "refined as a whole at least once (Geometry/Box refinements for the box, Geometry/Mesh "
+                       "file refinements for a mesh file; the fusiform shape has no levels); this mesh has " +
                        std::to_string(n_levels) + " level(s)" +
                        (n_levels >= 2 ? std::string(" and cells on coarser levels") : std::string()));
     fine_level = n_levels - 1;
@@ -67,20 +67,27 @@ namespace myocem::mechanics
   {
     fine = &K;
     // The constrained dofs of every level: those of the same faces and
-    // components as on the active mesh.
-    level_boundary.assign(n_levels(), IndexSet());
-    for (unsigned l = 0; l < n_levels(); ++l)
-      level_boundary[l].set_size(dof_u.n_dofs(l));
-    for (const auto &[boundary, component] : zero)
+    // components as on the active mesh. The prolongations depend on the
+    // mesh and on these alone, so they are kept while these stay.
+    const bool new_faces = zero != zero_faces;
+    if (new_faces)
       {
-        std::vector<bool> mask(3, false);
-        mask[component] = true;
-        MGTools::make_boundary_list(dof_u, std::set<types::boundary_id>{boundary}, level_boundary,
-                                    ComponentMask(mask));
+        zero_faces = zero;
+        level_boundary.assign(n_levels(), IndexSet());
+        for (unsigned l = 0; l < n_levels(); ++l)
+          level_boundary[l].set_size(dof_u.n_dofs(l));
+        for (const auto &[boundary, component] : zero)
+          {
+            std::vector<bool> mask(3, false);
+            mask[component] = true;
+            MGTools::make_boundary_list(dof_u, std::set<types::boundary_id>{boundary}, level_boundary,
+                                        ComponentMask(mask));
+          }
       }
     for (unsigned l = fine_level; l >= 1; --l)
       {
-        make_prolongation(l, constraints);
+        if (new_faces)
+          make_prolongation(l, constraints);
         // K_{l-1} = P_l^T K_l P_l
         TrilinosWrappers::SparseMatrix KP;
         matrix(l).mmult(KP, prolongation[l]);

@@ -86,6 +86,7 @@ namespace myocem::mechanics
     FESystem<3>                                  fe_u; ///< Q2^3, the u part of the mixed element
     DoFHandler<3>                                dof_u;
     unsigned                                     fine_level = 0;
+    std::vector<ZeroDisplacement>                zero_faces;     ///< those of the prolongations below
     std::vector<IndexSet>                        level_boundary; ///< constrained level dofs of dof_u
     std::vector<TrilinosWrappers::SparseMatrix>  prolongation;   ///< [l], l >= 1
     std::vector<TrilinosWrappers::SparseMatrix>  level_matrix;   ///< [l], l < fine_level

@@ -78,6 +78,10 @@ namespace myocem::mechanics
                       "box of Length x Width x Height with Cells (or the Shape). Its physical surface tags are "
                       "the boundary ids below, its physical volume tags the material ids (Material/Models by "
                       "volume).");
+    prm.declare_entry("Mesh file refinements", "0", Patterns::Integer(0, 4),
+                      "Times the Mesh file's hexahedra are refined as a whole (each into 8; straight edges, "
+                      "the fiber direction field taken from the file's hexahedron): the levels that "
+                      "geometric multigrid needs (Mechanics/Displacement block preconditioner).");
     prm.declare_entry("Shape", "box", Patterns::Selection("box|fusiform"),
                       "Without a mesh file: box (Length x Width x Height) or fusiform, the built-in spindle "
                       "with tendons of subsection Fusiform (volume tags 1 muscle, 2 tendon; surface tags 0 "
@@ -157,8 +161,8 @@ namespace myocem::mechanics
                       Patterns::Selection("algebraic multigrid|geometric multigrid"),
                       "The iterative solver's V-cycle on the displacement block K. algebraic multigrid: "
                       "Trilinos ML, smoothed aggregation with the rigid-body modes; geometric multigrid: "
-                      "the levels of a mesh refined as a whole (Geometry/Box refinements, the fusiform "
-                      "shape's or a mesh file's refinements), Galerkin coarse operators P^T K P, Chebyshev-"
+                      "the levels of a mesh refined as a whole (Geometry/Box refinements or Mesh file "
+                      "refinements; not the fusiform shape), Galerkin coarse operators P^T K P, Chebyshev-"
                       "Jacobi smoothing, a direct solve on the coarse mesh (iteration counts in "
                       "doc/scaling.md).");
     prm.declare_entry("Pressure element", "Q1", Patterns::Selection("Q1|P1 discontinuous"),
@@ -215,6 +219,9 @@ namespace myocem::mechanics
         p.mesh_file = file.resolve_path(prm.get("Mesh file"));
         file.require_readable("Geometry/Mesh file", p.mesh_file);
       }
+    p.global_refinements = prm.get_integer("Mesh file refinements");
+    file.check(p.global_refinements == 0 || !p.mesh_file.empty(), "Geometry/Mesh file refinements",
+               "refines a Mesh file only: must be 0 without one");
     file.check(p.box_refinements == 0 || (p.mesh_file.empty() && prm.get("Shape") == "box"),
                "Geometry/Box refinements", "refines the box only: must be 0 with a Mesh file or another Shape");
     if (prm.get("Shape") == "fusiform")

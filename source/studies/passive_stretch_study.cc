@@ -73,8 +73,11 @@ namespace myocem::studies
     for (const unsigned level : refinements)
       {
         mechanics::QuasiStaticSolver::Parameters g = geometry;
-        g.box_refinements += level;   // the box refined as a whole: the same mesh as level times the cells,
-        g.global_refinements = level; // with the levels geometric multigrid needs; of a mesh file
+        // The box or the mesh file refined as a whole (for the box the same
+        // mesh as 2^level times the cells), with the levels that geometric
+        // multigrid needs.
+        g.box_refinements += level;
+        g.global_refinements += level;
         stress.clear();
         double dofs = 0, balance = 0;
         for (const int direction : {+1, -1})
