@@ -197,6 +197,12 @@ foreach(ranks 1 2)
       ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/mpi-${ranks} ${ranks})
   set_tests_properties(checkpoint/restart.mpi-${ranks} PROPERTIES LABELS checkpoint PROCESSORS ${ranks} TIMEOUT 600)
 endforeach()
+# The same with the iterative 3D solver and geometric multigrid, on 2 ranks.
+add_test(NAME checkpoint/restart_multigrid.mpi-2
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/restart_test.sh $<TARGET_FILE:myocem-bin>
+    ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/multigrid-mpi-2 2
+    ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/twitch_checkpoints_multigrid.prm)
+set_tests_properties(checkpoint/restart_multigrid.mpi-2 PROPERTIES LABELS checkpoint PROCESSORS 2 TIMEOUT 600)
 # The fiber study, on 1 and 2 ranks.
 foreach(ranks 1 2)
   add_test(NAME checkpoint/fiber_restart.mpi-${ranks}

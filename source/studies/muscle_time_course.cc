@@ -83,8 +83,12 @@ namespace myocem::studies
       Checkpoint c;
       c.step      = steps_done;
       c.rank_data = muscle.checkpoint_data();
-      const std::vector<double> scalars{previous_stress, result.integral, result.min_ls, result.max_ls,
-                                        result.max_residual, double(result.newton_iterations)};
+      // With the 3D solver's GMRES counts, so that a restarted run reports
+      // the uninterrupted run's linear_iterations_per_solve.
+      const std::vector<double> scalars{previous_stress,     result.integral,
+                                        result.min_ls,       result.max_ls,
+                                        result.max_residual, double(result.newton_iterations),
+                                        double(solver.n_linear_iterations()), double(solver.n_linear_solves())};
       c.manifest["loop"]      = exact_numbers(scalars);
       c.manifest["peak"]      = exact_numbers(peak.save());
       c.manifest["csv_bytes"] = std::to_string(csv.is_open() ? csv.flush() : 0);
@@ -105,6 +109,7 @@ namespace myocem::studies
         result.max_ls      = scalars.at(3);
         result.max_residual = scalars.at(4);
         result.newton_iterations = unsigned(scalars.at(5));
+        solver.set_linear_counts(unsigned(scalars.at(6)), unsigned(scalars.at(7)));
         peak.restore(parse_exact_numbers(c.manifest.at("peak")));
         fibers_vtu.restore_entries(parse_series_entries(c.manifest.at("fibers_vtu")));
         body_vtu.restore_entries(parse_series_entries(c.manifest.at("body_vtu")));

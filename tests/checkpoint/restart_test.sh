@@ -4,10 +4,11 @@
 # and reproduce the uninterrupted run: summary.json to 1e-12 relative (but
 # max_rank_fiber_bytes, see compare()),
 # timeseries.csv and the .pvd series byte for byte.
-#   restart_test.sh MYOCEM SOURCE_DIR WORK_DIR RANKS
+#   restart_test.sh MYOCEM SOURCE_DIR WORK_DIR RANKS [PRM]
+# PRM: the twitch to run (default tests/checkpoint/twitch_checkpoints.prm).
 set -uo pipefail
 myocem=$1 source_dir=$2 work=$3 ranks=$4
-prm=$source_dir/tests/checkpoint/twitch_checkpoints.prm
+prm=${5:-$source_dir/tests/checkpoint/twitch_checkpoints.prm}
 rm -rf "$work" && mkdir -p "$work"
 source "$(dirname "$0")/helpers.sh"
 run() { run_myocem "$prm" "$@"; }

@@ -234,6 +234,13 @@ namespace myocem::mechanics
     unsigned n_linear_iterations() const { return linear_iterations; }
     /// Linear solves so far (one per Newton iteration).
     unsigned n_linear_solves() const { return linear_solves; }
+    /// Sets the two counts above (a restart from a checkpoint: those of the
+    /// run up to it).
+    void set_linear_counts(const unsigned iterations, const unsigned solves)
+    {
+      linear_iterations = iterations;
+      linear_solves     = solves;
+    }
 
     /// The displacement-pressure state and the end-face condition, in
     /// memory (to branch a run). The next solve after a restore factorizes
