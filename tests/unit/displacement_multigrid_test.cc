@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "central_activation.h"
+
 #include <cmath>
 #include <iostream>
 
@@ -32,12 +34,6 @@ namespace
     return p;
   }
 
-  /// γ rising linearly from 0 at the ends to @p peak at the centre (x = 6 cm).
-  std::function<double(const dealii::Point<3> &)> central_gamma(const double peak)
-  {
-    return [peak](const dealii::Point<3> &x) { return peak * (1 - std::fabs(x[0] - 6.0) / 6.0); };
-  }
-
   double iterations_per_solve(const QuasiStaticSolver &solver)
   {
     return double(solver.n_linear_iterations()) / solver.n_linear_solves();
@@ -60,15 +56,9 @@ TEST(GeometricMultigrid, ReachesTheDirectSolversState)
       p.linear_solver    = multigrid ? Solver::iterative : Solver::direct;
       p.linear_tolerance = 1e-10;
       QuasiStaticSolver clamped(m, p);
-      clamped.solve_stretch(1.1);
-      for (const double gamma : {0.5, 1.0})
-        {
-          clamped.set_active_stress(central_gamma(gamma));
-          clamped.solve_stretch(1.1);
-        }
+      stretch_and_activate_centre(clamped);
       clamped_stress[multigrid] = clamped.nominal_stress();
-      if (multigrid)
-        EXPECT_GT(clamped.n_linear_solves(), 0u);
+      EXPECT_EQ(clamped.n_linear_iterations() > 0, multigrid); // GMRES ran where it was asked for
 
       p.clamped_ends = false;
       QuasiStaticSolver sliding(m, p);

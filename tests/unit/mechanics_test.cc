@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "central_activation.h"
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -205,12 +207,6 @@ namespace
     p.linear_solver       = QuasiStaticSolver::LinearSolver::iterative;
     return p;
   }
-
-  /// γ rising linearly from 0 at the ends to @p peak at the centre (x = 6 cm).
-  std::function<double(const dealii::Point<3> &)> central_gamma(const double peak)
-  {
-    return [peak](const dealii::Point<3> &x) { return peak * (1 - std::fabs(x[0] - 6.0) / 6.0); };
-  }
 } // namespace
 
 TEST(Mechanics, LeastSquaresCommutatorFollowsANonHomogeneousTangent)
@@ -232,12 +228,7 @@ TEST(Mechanics, LeastSquaresCommutatorFollowsANonHomogeneousTangent)
     p.exact_displacement_block = iterative;
     p.adaptive_linear_tolerance = false; // every solve to 1e-8: the approximation's quality alone
     QuasiStaticSolver solver(m, p);
-    solver.solve_stretch(1.1);
-    for (const double gamma : {0.5, 1.0})
-      {
-        solver.set_active_stress(central_gamma(gamma));
-        solver.solve_stretch(1.1);
-      }
+    stretch_and_activate_centre(solver);
     stress[name]               = solver.nominal_stress();
     iterations_per_solve[name] = iterative ? double(solver.n_linear_iterations()) / solver.n_linear_solves() : 0;
   };
