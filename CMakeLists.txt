@@ -57,6 +57,16 @@ if(MYOCEM_NATIVE)
 endif()
 set_source_files_properties(${MYOCEM_GENERATED_SOURCES} ${CMAKE_SOURCE_DIR}/source/cell/time_integrator.cc
   PROPERTIES COMPILE_OPTIONS "${MYOCEM_KERNEL_FLAGS}")
+# The 3D tangent's cell blocks (source/mechanics/quasi_static_assembly.cc):
+# dense loops over the u dofs, vectorized by -O3 and the machine's vector
+# width; without -ffast-math, so that a NaN of a failed state reaches
+# Newton's test (doc/performance.md).
+set(MYOCEM_ASSEMBLY_FLAGS -O3)
+if(MYOCEM_NATIVE)
+  list(APPEND MYOCEM_ASSEMBLY_FLAGS -march=native)
+endif()
+set_source_files_properties(${CMAKE_SOURCE_DIR}/source/mechanics/quasi_static_assembly.cc
+  PROPERTIES COMPILE_OPTIONS "${MYOCEM_ASSEMBLY_FLAGS}")
 
 # -------------------------------------------------------------------- library
 file(GLOB_RECURSE MYOCEM_SOURCES CONFIGURE_DEPENDS

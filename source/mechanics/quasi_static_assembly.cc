@@ -117,7 +117,7 @@ namespace myocem::mechanics
     std::vector<unsigned>     comp(n_dofs);
     std::vector<Tensor<1, 3>> grad(n_dofs);
     std::vector<double>       value(n_dofs);
-    std::vector<Tensor<2, 3>> grad_u(n_q), B(n_dofs);
+    std::vector<Tensor<2, 3>> grad_u(n_q);
     std::vector<double>       p(n_q);
     for (unsigned i = 0; i < n_dofs; ++i)
       {
@@ -127,6 +127,15 @@ namespace myocem::mechanics
         else
           p_local.push_back(i);
       }
+    // The tangent's cell blocks (row-major) and the products A : grad(phi_j).
+    const unsigned      nu = u_local.size(), np = p_local.size();
+    std::vector<double> local_uu(with_matrix ? nu * nu : 0), local_up(with_matrix ? nu * np : 0),
+      AB(with_matrix ? 9 * nu : 0);
+    if (with_matrix)
+      cell_matrix = 0; // the p-p block stays zero
+    std::vector<unsigned> rows_of_component[3]; // positions in u_local
+    for (unsigned a = 0; a < nu; ++a)
+      rows_of_component[comp[u_local[a]]].push_back(a);
     if (with_uu)
       cell_uu.reinit(u_local.size(), u_local.size());
     if (with_up)
@@ -141,7 +150,11 @@ namespace myocem::mechanics
         fe_values[displacement].get_function_gradients(ghosted, grad_u);
         fe_values[pressure].get_function_values(ghosted, p);
         cell_residual = 0;
-        cell_matrix   = 0;
+        if (with_matrix)
+          {
+            std::fill(local_uu.begin(), local_uu.end(), 0.0);
+            std::fill(local_up.begin(), local_up.end(), 0.0);
+          }
         for (unsigned q = 0; q < n_q; ++q, ++point)
           {
             // P(F) = F (S(C) - p J C^-1) at the point. With the tangent,
@@ -171,30 +184,80 @@ namespace myocem::mechanics
               cell_residual[i] += (comp[i] < 3 ? grad[i] * P[comp[i]] : -(j - 1.0) * value[i]) * dx;
             if (!with_matrix)
               continue;
-            // B_j = A : grad(phi_j), for each displacement dof j.
-            for (unsigned jd = 0; jd < n_dofs; ++jd)
-              if (comp[jd] < 3)
-                for (unsigned a = 0; a < 3; ++a)
-                  for (unsigned b = 0; b < 3; ++b)
-                    {
-                      double sum = 0;
-                      for (unsigned d = 0; d < 3; ++d)
-                        sum += A[a][b][comp[jd]][d] * grad[jd][d];
-                      B[jd][a][b] = sum;
-                    }
-            for (unsigned i = 0; i < n_dofs; ++i)
-              for (unsigned jd = 0; jd < n_dofs; ++jd)
+            // The cell's u-u, u-p and p-u blocks, as dense products whose
+            // inner loops run over the u dofs contiguously (vectorized),
+            // not dof pair by dof pair:
+            //   K_uu(i, j) += grad_i · (A : grad_j)[comp_i] dx,
+            //   K_up(i, k) = K_pu(k, i) += -(grad_i · J F^-T[comp_i]) phi_k dx.
+            // AB[c][d][j] = (A : grad(phi_j))[c][d]: row c of B_j.
+            for (unsigned c = 0; c < 3; ++c)
+              for (unsigned d = 0; d < 3; ++d)
                 {
-                  double k = 0;
-                  if (comp[i] < 3 && comp[jd] < 3)
-                    k = grad[i] * B[jd][comp[i]];
-                  else if (comp[i] < 3) // d R_u / d p = -J F^-T : grad(phi)
-                    k = -(grad[i] * JFinvT[comp[i]]) * value[jd];
-                  else if (comp[jd] < 3) // d R_p / d u = -(J F^-T : grad(phi)) phi_p
-                    k = -(grad[jd] * JFinvT[comp[jd]]) * value[i];
-                  cell_matrix(i, jd) += k * dx;
+                  double *row = &AB[(3 * c + d) * nu];
+                  for (unsigned b = 0; b < nu; ++b)
+                    {
+                      const unsigned      jd = u_local[b], e = comp[jd];
+                      const Tensor<1, 3> &g  = grad[jd];
+                      row[b] = A[c][d][e][0] * g[0] + A[c][d][e][1] * g[1] + A[c][d][e][2] * g[2];
+                    }
                 }
+            // Four rows of one component at a time share the loads of AB.
+            for (unsigned c = 0; c < 3; ++c)
+              {
+                const double            *r0 = &AB[(3 * c) * nu], *r1 = r0 + nu, *r2 = r1 + nu;
+                const auto              &rows = rows_of_component[c];
+                std::size_t              k    = 0;
+                for (; k + 4 <= rows.size(); k += 4)
+                  {
+                    double  g[4][3];
+                    double *out[4];
+                    for (unsigned m = 0; m < 4; ++m)
+                      {
+                        const Tensor<1, 3> &gm = grad[u_local[rows[k + m]]];
+                        for (unsigned d = 0; d < 3; ++d)
+                          g[m][d] = gm[d] * dx;
+                        out[m] = &local_uu[rows[k + m] * nu];
+                      }
+                    for (unsigned b = 0; b < nu; ++b)
+                      {
+                        const double x0 = r0[b], x1 = r1[b], x2 = r2[b];
+                        out[0][b] += g[0][0] * x0 + g[0][1] * x1 + g[0][2] * x2;
+                        out[1][b] += g[1][0] * x0 + g[1][1] * x1 + g[1][2] * x2;
+                        out[2][b] += g[2][0] * x0 + g[2][1] * x1 + g[2][2] * x2;
+                        out[3][b] += g[3][0] * x0 + g[3][1] * x1 + g[3][2] * x2;
+                      }
+                  }
+                for (; k < rows.size(); ++k)
+                  {
+                    const Tensor<1, 3> &gm = grad[u_local[rows[k]]];
+                    const double        g0 = gm[0] * dx, g1 = gm[1] * dx, g2 = gm[2] * dx;
+                    double             *out = &local_uu[rows[k] * nu];
+                    for (unsigned b = 0; b < nu; ++b)
+                      out[b] += g0 * r0[b] + g1 * r1[b] + g2 * r2[b];
+                  }
+              }
+            for (unsigned a = 0; a < nu; ++a)
+              {
+                const unsigned i        = u_local[a];
+                const double   coupling = -(grad[i] * JFinvT[comp[i]]) * dx;
+                for (unsigned k = 0; k < np; ++k)
+                  local_up[a * np + k] += coupling * value[p_local[k]];
+              }
           }
+        // Into the cell matrix (cell dof order); the p-u block is the
+        // transpose of the u-p block, the p-p block zero.
+        if (with_matrix)
+          for (unsigned a = 0; a < nu; ++a)
+            {
+              const unsigned i = u_local[a];
+              for (unsigned b = 0; b < nu; ++b)
+                cell_matrix(i, u_local[b]) = local_uu[a * nu + b];
+              for (unsigned k = 0; k < np; ++k)
+                {
+                  cell_matrix(i, p_local[k]) = local_up[a * np + k];
+                  cell_matrix(p_local[k], i) = local_up[a * np + k];
+                }
+            }
         // A dead load on a released end face: - ∫ t0 δu_x dA.
         if (end_free && traction != 0)
           for (const auto f : cell->face_indices())
