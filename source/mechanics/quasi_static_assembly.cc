@@ -117,8 +117,7 @@ namespace myocem::mechanics
     std::vector<unsigned>     comp(n_dofs);
     std::vector<Tensor<1, 3>> grad(n_dofs);
     std::vector<double>       value(n_dofs);
-    std::vector<Tensor<2, 3>> grad_u(n_q);
-    std::vector<double>       p(n_q);
+    Vector<double>            local_values(n_dofs);
     for (unsigned i = 0; i < n_dofs; ++i)
       {
         comp[i] = fe.system_to_component_index(i).first;
@@ -147,8 +146,7 @@ namespace myocem::mechanics
           continue;
         fe_values.reinit(cell);
         cell->get_dof_indices(dof_indices);
-        fe_values[displacement].get_function_gradients(ghosted, grad_u);
-        fe_values[pressure].get_function_values(ghosted, p);
+        cell->get_dof_values(ghosted, local_values); // u and p of the cell, read once
         cell_residual = 0;
         if (with_matrix)
           {
@@ -157,29 +155,39 @@ namespace myocem::mechanics
           }
         for (unsigned q = 0; q < n_q; ++q, ++point)
           {
+            // The shape data (every shape function of the system is
+            // primitive: one nonzero component), then F = I + grad u and p
+            // from them and the cell's values.
+            Tensor<2, 3> grad_u;
+            double       p = 0;
+            for (unsigned i = 0; i < n_dofs; ++i)
+              if (comp[i] < 3)
+                {
+                  grad[i] = fe_values.shape_grad(i, q);
+                  grad_u[comp[i]] += local_values[i] * grad[i];
+                }
+              else
+                {
+                  value[i] = fe_values.shape_value(i, q);
+                  p += local_values[i] * value[i];
+                }
             // P(F) = F (S(C) - p J C^-1) at the point. With the tangent,
             // dP/dF by automatic differentiation over the nine components of
             // F, contracted with the shape gradients below instead of being
             // differentiated through all dofs of the cell; without it, in
             // plain numbers (the residual alone is assembled at every Newton
             // iteration and line-search trial, the tangent rarely).
-            Tensor<2, 3> P, F_value;
+            Tensor<2, 3> P, F_value = grad_u;
             Tensor<4, 3> A; // dP_ab / dF_cd
             for (unsigned a = 0; a < 3; ++a)
-              for (unsigned b = 0; b < 3; ++b)
-                F_value[a][b] = (a == b ? 1.0 : 0.0) + grad_u[q][a][b];
+              F_value[a][a] += 1.0;
             if (with_matrix)
-              first_piola_with_tangent(F_value, p[q], point, P, A);
+              first_piola_with_tangent(F_value, p, point, P, A);
             else
-              P = first_piola(F_value, p[q], point);
+              P = first_piola(F_value, p, point);
             const double       j      = determinant(F_value);
             const Tensor<2, 3> JFinvT = with_matrix ? j * transpose(invert(F_value)) : Tensor<2, 3>(); // dJ/dF
             const double       dx     = fe_values.JxW(q);
-            for (unsigned i = 0; i < n_dofs; ++i)
-              if (comp[i] < 3)
-                grad[i] = fe_values.shape_grad_component(i, q, comp[i]);
-              else
-                value[i] = fe_values.shape_value_component(i, q, 3);
             for (unsigned i = 0; i < n_dofs; ++i)
               cell_residual[i] += (comp[i] < 3 ? grad[i] * P[comp[i]] : -(j - 1.0) * value[i]) * dx;
             if (!with_matrix)
