@@ -132,9 +132,6 @@ namespace myocem::mechanics
       AB(with_matrix ? 9 * nu : 0);
     if (with_matrix)
       cell_matrix = 0; // the p-p block stays zero
-    std::vector<unsigned> rows_of_component[3]; // positions in u_local
-    for (unsigned a = 0; a < nu; ++a)
-      rows_of_component[comp[u_local[a]]].push_back(a);
     if (with_uu)
       cell_uu.reinit(u_local.size(), u_local.size());
     if (with_up)
@@ -209,40 +206,15 @@ namespace myocem::mechanics
                       row[b] = A[c][d][e][0] * g[0] + A[c][d][e][1] * g[1] + A[c][d][e][2] * g[2];
                     }
                 }
-            // Four rows of one component at a time share the loads of AB.
-            for (unsigned c = 0; c < 3; ++c)
+            for (unsigned a = 0; a < nu; ++a)
               {
-                const double            *r0 = &AB[(3 * c) * nu], *r1 = r0 + nu, *r2 = r1 + nu;
-                const auto              &rows = rows_of_component[c];
-                std::size_t              k    = 0;
-                for (; k + 4 <= rows.size(); k += 4)
-                  {
-                    double  g[4][3];
-                    double *out[4];
-                    for (unsigned m = 0; m < 4; ++m)
-                      {
-                        const Tensor<1, 3> &gm = grad[u_local[rows[k + m]]];
-                        for (unsigned d = 0; d < 3; ++d)
-                          g[m][d] = gm[d] * dx;
-                        out[m] = &local_uu[rows[k + m] * nu];
-                      }
-                    for (unsigned b = 0; b < nu; ++b)
-                      {
-                        const double x0 = r0[b], x1 = r1[b], x2 = r2[b];
-                        out[0][b] += g[0][0] * x0 + g[0][1] * x1 + g[0][2] * x2;
-                        out[1][b] += g[1][0] * x0 + g[1][1] * x1 + g[1][2] * x2;
-                        out[2][b] += g[2][0] * x0 + g[2][1] * x1 + g[2][2] * x2;
-                        out[3][b] += g[3][0] * x0 + g[3][1] * x1 + g[3][2] * x2;
-                      }
-                  }
-                for (; k < rows.size(); ++k)
-                  {
-                    const Tensor<1, 3> &gm = grad[u_local[rows[k]]];
-                    const double        g0 = gm[0] * dx, g1 = gm[1] * dx, g2 = gm[2] * dx;
-                    double             *out = &local_uu[rows[k] * nu];
-                    for (unsigned b = 0; b < nu; ++b)
-                      out[b] += g0 * r0[b] + g1 * r1[b] + g2 * r2[b];
-                  }
+                const unsigned      i  = u_local[a];
+                const Tensor<1, 3> &g  = grad[i];
+                const double        g0 = g[0] * dx, g1 = g[1] * dx, g2 = g[2] * dx;
+                const double       *r0 = &AB[(3 * comp[i]) * nu], *r1 = r0 + nu, *r2 = r1 + nu;
+                double             *out = &local_uu[a * nu];
+                for (unsigned b = 0; b < nu; ++b)
+                  out[b] += g0 * r0[b] + g1 * r1[b] + g2 * r2[b];
               }
             for (unsigned a = 0; a < nu; ++a)
               {
