@@ -126,16 +126,17 @@ namespace myocem::mechanics
         else
           p_local.push_back(i);
       }
-    // The tangent's cell blocks (row-major) and the products A : grad(phi_j).
+    // The tangent's u-u and u-p blocks of a cell (FullMatrix: rows
+    // contiguous), accumulated over its points, and the products
+    // A : grad(phi_j) at a point.
     const unsigned      nu = u_local.size(), np = p_local.size();
-    std::vector<double> local_uu(with_matrix ? nu * nu : 0), local_up(with_matrix ? nu * np : 0),
-      AB(with_matrix ? 9 * nu : 0);
+    std::vector<double> AB(with_matrix ? 9 * nu : 0);
     if (with_matrix)
-      cell_matrix = 0; // the p-p block stays zero
-    if (with_uu)
-      cell_uu.reinit(u_local.size(), u_local.size());
-    if (with_up)
-      cell_up.reinit(u_local.size(), p_local.size());
+      {
+        cell_matrix = 0; // the p-p block stays zero
+        cell_uu.reinit(nu, nu);
+        cell_up.reinit(nu, np);
+      }
     std::size_t point = 0; // index into the quadrature-point data
     for (const auto &cell : dof_handler.active_cell_iterators())
       {
@@ -147,8 +148,8 @@ namespace myocem::mechanics
         cell_residual = 0;
         if (with_matrix)
           {
-            std::fill(local_uu.begin(), local_uu.end(), 0.0);
-            std::fill(local_up.begin(), local_up.end(), 0.0);
+            cell_uu = 0;
+            cell_up = 0;
           }
         for (unsigned q = 0; q < n_q; ++q, ++point)
           {
@@ -212,16 +213,12 @@ namespace myocem::mechanics
                 const Tensor<1, 3> &g  = grad[i];
                 const double        g0 = g[0] * dx, g1 = g[1] * dx, g2 = g[2] * dx;
                 const double       *r0 = &AB[(3 * comp[i]) * nu], *r1 = r0 + nu, *r2 = r1 + nu;
-                double             *out = &local_uu[a * nu];
+                double             *out = &cell_uu(a, 0);
                 for (unsigned b = 0; b < nu; ++b)
                   out[b] += g0 * r0[b] + g1 * r1[b] + g2 * r2[b];
-              }
-            for (unsigned a = 0; a < nu; ++a)
-              {
-                const unsigned i        = u_local[a];
-                const double   coupling = -(grad[i] * JFinvT[comp[i]]) * dx;
+                const double coupling = -(g * JFinvT[comp[i]]) * dx;
                 for (unsigned k = 0; k < np; ++k)
-                  local_up[a * np + k] += coupling * value[p_local[k]];
+                  cell_up(a, k) += coupling * value[p_local[k]];
               }
           }
         // Into the cell matrix (cell dof order); the p-u block is the
@@ -231,11 +228,11 @@ namespace myocem::mechanics
             {
               const unsigned i = u_local[a];
               for (unsigned b = 0; b < nu; ++b)
-                cell_matrix(i, u_local[b]) = local_uu[a * nu + b];
+                cell_matrix(i, u_local[b]) = cell_uu(a, b);
               for (unsigned k = 0; k < np; ++k)
                 {
-                  cell_matrix(i, p_local[k]) = local_up[a * np + k];
-                  cell_matrix(p_local[k], i) = local_up[a * np + k];
+                  cell_matrix(i, p_local[k]) = cell_up(a, k);
+                  cell_matrix(p_local[k], i) = cell_up(a, k);
                 }
             }
         // A dead load on a released end face: - ∫ t0 δu_x dA.
@@ -257,12 +254,8 @@ namespace myocem::mechanics
         if (with_uu)
           {
             u_indices.clear();
-            for (unsigned a = 0; a < u_local.size(); ++a)
-              {
-                u_indices.push_back(dof_indices[u_local[a]]);
-                for (unsigned b = 0; b < u_local.size(); ++b)
-                  cell_uu(a, b) = cell_matrix(u_local[a], u_local[b]);
-              }
+            for (unsigned a = 0; a < nu; ++a)
+              u_indices.push_back(dof_indices[u_local[a]]);
             constraints.distribute_local_to_global(cell_uu, u_indices, tangent_uu);
           }
         if (with_up)
@@ -270,9 +263,6 @@ namespace myocem::mechanics
             p_indices.clear();
             for (const unsigned b : p_local)
               p_indices.push_back(dof_indices[b] - n_u);
-            for (unsigned a = 0; a < u_local.size(); ++a)
-              for (unsigned b = 0; b < p_local.size(); ++b)
-                cell_up(a, b) = cell_matrix(u_local[a], p_local[b]);
             constraints.distribute_local_to_global(cell_up, u_indices, no_pressure_constraints, p_indices,
                                                    tangent_up);
           }
