@@ -37,6 +37,11 @@ using namespace myocem::mechanics;
 
 namespace
 {
+  double environment_number(const char *name, const double otherwise)
+  {
+    const char *value = std::getenv(name);
+    return value ? std::atof(value) : otherwise;
+  }
 
   QuasiStaticSolver::Parameters cuboid(const benchmark::State &state)
   {
@@ -70,6 +75,21 @@ namespace
           p.cells_y = p.cells_z = 1;
           for (unsigned cells = 6; cells < unsigned(state.range(0)); cells *= 2)
             ++p.box_refinements;
+        }
+    // C_CYCLES=n: the least-squares commutator's V-cycles on B D^-1 B^T
+    // (default 1); EXACT_C=1: that matrix solved exactly (a diagnostic).
+    if (const char *cycles = std::getenv("C_CYCLES"))
+      p.commutator_cycles = unsigned(std::atoi(cycles));
+    if (const char *exact = std::getenv("EXACT_C"))
+      p.exact_commutator_poisson = std::atoi(exact) != 0;
+    // CUBE=1: a 2 cm cube of cells_x / 6 cells per edge instead of the
+    // cuboid (the same gamma profile, centred at x = 6 cm: 0 to 1/3 of its
+    // peak across the cube).
+    if (const char *cube = std::getenv("CUBE"))
+      if (std::atoi(cube))
+        {
+          p.length  = 2;
+          p.cells_x = p.cells_y;
         }
     if (const char *schur = std::getenv("SCHUR"))
       if (std::string(schur) == "mass")
@@ -136,6 +156,9 @@ namespace
   /// homogeneous state in equilibrium: no Newton step), reached in load
   /// steps of 0.25. The centre shortens against the stretched ends; the
   /// anisotropic terms are then at their stiffest.
+  /// Diagnostics (doc/scaling.md, session 23): STRETCH (the prestretch, 1.2),
+  /// GAMMA_SCALE (the peak gamma, 1) and GAMMA_DROP (the fall of gamma from
+  /// the centre to the ends, relative to its peak: 1).
   void BM_PeakActivation(benchmark::State &state)
   {
     const TransverselyIsotropicMuscle material;
@@ -143,18 +166,23 @@ namespace
       {
         state.PauseTiming();
         QuasiStaticSolver solver(material, cuboid(state));
-        solver.solve_stretch(1.2);
+        const double stretch = environment_number("STRETCH", 1.2);
+        solver.solve_stretch(stretch);
         dealii::TimerOutput timer(MPI_COMM_WORLD, std::cout, dealii::TimerOutput::never,
                                   dealii::TimerOutput::wall_times);
         solver.set_timer(&timer);
         const unsigned passive_solves = solver.n_linear_solves(), passive_iterations = solver.n_linear_iterations();
         state.ResumeTiming();
         unsigned iterations = 0;
-        for (const double gamma : {0.25, 0.5, 0.75, 1.0})
+        const double drop  = environment_number("GAMMA_DROP", 1.0);
+        const double scale = environment_number("GAMMA_SCALE", 1.0);
+        for (const double g : {0.25, 0.5, 0.75, 1.0})
           {
-            solver.set_active_stress(
-              [gamma](const dealii::Point<3> &x) { return gamma * (1 - std::fabs(x[0] - 6.0) / 6.0); });
-            iterations += solver.solve_stretch(1.2);
+            const double gamma = scale * g;
+            solver.set_active_stress([gamma, drop](const dealii::Point<3> &x) {
+              return gamma * (1 - drop * std::fabs(x[0] - 6.0) / 6.0);
+            });
+            iterations += solver.solve_stretch(stretch);
           }
         state.counters["newton_iterations"] = iterations;
         report(timer, state, solver);

@@ -39,7 +39,10 @@ namespace myocem::mechanics
    *    Elman, Silvester & Wathen), without @p pressure_coupling;
    *  - the least-squares commutator with @p pressure_coupling = B^T:
    *    S^-1 ≈ -C^-1 (B D^-1 K D^-1 B^T) C^-1 with C = B D^-1 B^T and
-   *    D = |diag(K)|, C^-1 one AMG V-cycle. It is built from the tangent
+   *    D = |diag(K)|, C^-1 @p commutator_cycles AMG V-cycles (a stationary
+   *    iteration; on fine meshes one V-cycle resolves C's wide stencil
+   *    poorly, which shows in solves to tight tolerances: doc/scaling.md).
+   *    It is built from the tangent
    *    itself, so that it follows where the pressure, the fiber term and
    *    the active stress make K differ from μ times a Laplacian.
    *
@@ -47,7 +50,8 @@ namespace myocem::mechanics
    * then depends only on how well the V-cycles and the Schur complement
    * approximation stand in for K and S. With @p multigrid (initialized for
    * K) its geometric V-cycle takes the AMG V-cycle's place; with @p exact_K
-   * a direct solve does (a diagnostic: doc/scaling.md).
+   * a direct solve does (a diagnostic: doc/scaling.md), and with
+   * @p exact_C one of C.
    */
   class BlockPreconditioner
   {
@@ -57,7 +61,8 @@ namespace myocem::mechanics
                         const std::vector<std::vector<double>> &rigid_body_modes, const IndexSet &owned,
                         const IndexSet &owned_u, const IndexSet &owned_p, types::global_dof_index n_u,
                         const std::vector<double> &scaled_mass, MPI_Comm comm, bool exact_K,
-                        const DisplacementMultigrid *multigrid = nullptr)
+                        const DisplacementMultigrid *multigrid = nullptr, const unsigned commutator_cycles = 1,
+                        const bool exact_C = false)
       : tangent(tangent)
       , K(K)
       , Bt(pressure_coupling)
@@ -66,6 +71,7 @@ namespace myocem::mechanics
       , n_u(n_u)
       , scaled_mass(scaled_mass)
       , multigrid(multigrid)
+      , commutator_cycles(commutator_cycles)
       , src_u(owned_u, comm)
       , dst_u(owned_u, comm)
     {
@@ -96,7 +102,7 @@ namespace myocem::mechanics
       else if (!multigrid)
         amg.initialize(K, list);
       if (Bt)
-        set_up_commutator(comm);
+        set_up_commutator(comm, exact_C);
       else
         {
           pressure_only.reinit(owned, comm);
@@ -145,7 +151,7 @@ namespace myocem::mechanics
 
   private:
     /// D^-1 = 1 / |diag K| and C = B D^-1 B^T with its V-cycle.
-    void set_up_commutator(MPI_Comm comm)
+    void set_up_commutator(MPI_Comm comm, const bool exact_C)
     {
       inverse_diagonal.reinit(owned_u, comm);
       for (const auto i : owned_u)
@@ -160,11 +166,38 @@ namespace myocem::mechanics
       data.higher_order_elements = false;
       data.smoother_sweeps       = 2;
       data.aggregation_threshold = 0.02;
-      poisson_amg.initialize(poisson, data); // a direct solve instead: the same GMRES counts (doc/scaling.md)
+      if (exact_C)
+        {
+          exact_poisson = std::make_unique<TrilinosWrappers::SolverDirect>(
+            control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Mumps"));
+          exact_poisson->initialize(poisson);
+        }
+      else
+        poisson_amg.initialize(poisson, data);
       src_p.reinit(owned_p, comm);
       work_p.reinit(owned_p, comm);
+      poisson_residual.reinit(owned_p, comm);
+      poisson_correction.reinit(owned_p, comm);
       work_u.reinit(owned_u, comm);
       work_Ku.reinit(owned_u, comm);
+    }
+
+    /// x ≈ C^-1 b: V-cycles as a stationary iteration, x += V(b - C x).
+    void apply_poisson_inverse(TrilinosWrappers::MPI::Vector &x, const TrilinosWrappers::MPI::Vector &b) const
+    {
+      if (exact_poisson)
+        {
+          exact_poisson->solve(x, b);
+          return;
+        }
+      poisson_amg.vmult(x, b);
+      for (unsigned cycle = 1; cycle < commutator_cycles; ++cycle)
+        {
+          poisson.vmult(poisson_residual, x);
+          poisson_residual.sadd(-1.0, 1.0, b);
+          poisson_amg.vmult(poisson_correction, poisson_residual);
+          x += poisson_correction;
+        }
     }
 
     /// src_p = C^-1 B D^-1 K D^-1 B^T C^-1 r_p (the sign is the caller's).
@@ -173,13 +206,13 @@ namespace myocem::mechanics
       for (const auto i : owned_p)
         work_p(i) = src(n_u + i);
       work_p.compress(VectorOperation::insert);
-      poisson_amg.vmult(src_p, work_p);
+      apply_poisson_inverse(src_p, work_p);
       Bt->vmult(work_u, src_p);
       work_u.scale(inverse_diagonal);
       K.vmult(work_Ku, work_u);
       work_Ku.scale(inverse_diagonal);
       Bt->Tvmult(work_p, work_Ku);
-      poisson_amg.vmult(src_p, work_p);
+      apply_poisson_inverse(src_p, work_p);
     }
 
     const TrilinosWrappers::SparseMatrix &tangent, &K;
@@ -188,6 +221,7 @@ namespace myocem::mechanics
     const types::global_dof_index         n_u;
     const std::vector<double>            &scaled_mass;
     const DisplacementMultigrid          *multigrid; // null: the AMG V-cycle
+    const unsigned                        commutator_cycles; // V-cycles on C per application of C^-1
     std::unique_ptr<Epetra_MultiVector>   modes;
     TrilinosWrappers::PreconditionAMG     amg;
     SolverControl                                   control; // unused by a direct solver
@@ -198,6 +232,8 @@ namespace myocem::mechanics
     TrilinosWrappers::MPI::Vector         inverse_diagonal;
     TrilinosWrappers::SparseMatrix        poisson; // B D^-1 B^T
     TrilinosWrappers::PreconditionAMG     poisson_amg;
+    std::unique_ptr<TrilinosWrappers::SolverDirect> exact_poisson; // C^-1 exactly, if asked for
+    mutable TrilinosWrappers::MPI::Vector poisson_residual, poisson_correction;
     mutable TrilinosWrappers::MPI::Vector src_p, work_p, work_u, work_Ku;
   };
 } // namespace myocem::mechanics

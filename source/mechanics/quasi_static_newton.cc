@@ -58,7 +58,8 @@ namespace myocem::mechanics
           multigrid->initialize(tangent_uu, constraints, zero_update_faces());
         preconditioner = std::make_unique<BlockPreconditioner>(
           tangent, tangent_uu, commutator ? &tangent_up : nullptr, rigid_body_modes, owned, owned_u, owned_p, n_u,
-          lumped_pressure_mass, comm, parameters.exact_displacement_block, multigrid.get());
+          lumped_pressure_mass, comm, parameters.exact_displacement_block, multigrid.get(),
+          parameters.commutator_cycles, parameters.exact_commutator_poisson);
       }
     factorized = true;
     ++factorizations;

@@ -157,6 +157,13 @@ namespace myocem::mechanics
                       "least squares commutator: (B D^-1 B^T)^-1 B D^-1 K D^-1 B^T (B D^-1 B^T)^-1 with "
                       "D = |diag(K)|, built from the tangent, two AMG V-cycles on B D^-1 B^T per application "
                       "(iteration counts in doc/scaling.md).");
+    prm.declare_entry("Commutator V-cycles", "1", Patterns::Integer(1, 20),
+                      "The least-squares commutator's AMG V-cycles on B D^-1 B^T each time its inverse is "
+                      "applied (twice per GMRES iteration), as a stationary iteration. One V-cycle does not "
+                      "resolve that wide-stencil operator on fine meshes, which matters for tight linear "
+                      "tolerances (113 k dofs, solves to 1e-8: 43.6 GMRES iterations per solve with one, 20.9 "
+                      "with four); with the adaptive linear tolerance more cycles saved GMRES iterations but "
+                      "not time (doc/scaling.md).");
     prm.declare_entry("Displacement block preconditioner", "algebraic multigrid",
                       Patterns::Selection("algebraic multigrid|geometric multigrid"),
                       "The iterative solver's V-cycle on the displacement block K. algebraic multigrid: "
@@ -287,6 +294,7 @@ namespace myocem::mechanics
     p.schur_approximation    = prm.get("Schur complement approximation") == "pressure mass"
                                  ? SchurApproximation::pressure_mass
                                  : SchurApproximation::least_squares_commutator;
+    p.commutator_cycles           = prm.get_integer("Commutator V-cycles");
     p.displacement_preconditioner = prm.get("Displacement block preconditioner") == "geometric multigrid"
                                       ? DisplacementPreconditioner::geometric_multigrid
                                       : DisplacementPreconditioner::algebraic_multigrid;

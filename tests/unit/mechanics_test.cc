@@ -170,8 +170,10 @@ TEST(Mechanics, ExactDisplacementBlockLeavesTheSchurComplementApproximation)
   // preconditioner's only approximation is -M_p / mu for the Schur
   // complement. In the homogeneous prestretch of the paper's cuboid
   // (symmetry faces; 24 x 4 x 4 cells, so that ML has several levels) that
-  // is all but exact, and the GMRES iterations per solve fall from those of
-  // the V-cycle to about two; the result is that of the V-cycle.
+  // is all but exact for the preconditioner of its first state, which serves
+  // all its Newton iterations (from an equilibrium it is not: doc/scaling.md),
+  // and the GMRES iterations per solve fall from those of the V-cycle to
+  // about two; the result is that of the V-cycle.
   const TransverselyIsotropicMuscle m;
   double                            stress[2], iterations_per_solve[2];
   for (const bool exact : {false, true})
@@ -240,6 +242,43 @@ TEST(Mechanics, LeastSquaresCommutatorFollowsANonHomogeneousTangent)
   std::cout << "GMRES iterations per solve with K exact: pressure mass " << iterations_per_solve["mass"]
             << ", least-squares commutator " << iterations_per_solve["commutator"] << std::endl;
   EXPECT_LT(2 * iterations_per_solve["commutator"], iterations_per_solve["mass"]);
+}
+
+TEST(Mechanics, CommutatorCyclesApproachAnExactPoissonSolve)
+{
+  // The least-squares commutator applies C^-1, C = B D^-1 B^T, as V-cycles
+  // in a stationary iteration. With enough of them it is C^-1 itself: the
+  // GMRES iterations (K exact, every solve to 1e-8) are those of an exact
+  // solve of C, and a wrong update (a sign, a lost increment) would move
+  // them and the state. Every variant reaches the direct solver's state. (At
+  // this size one V-cycle is as good as the exact solve; the difference shows
+  // from some 10^5 dofs on, doc/scaling.md.)
+  const TransverselyIsotropicMuscle m;
+  std::map<std::string, double>     stress, iterations_per_solve;
+  const auto run = [&](const std::string &name, const bool iterative, const unsigned cycles, const bool exact_C) {
+    QuasiStaticSolver::Parameters p = clamped_iterative_cuboid();
+    if (!iterative)
+      p.linear_solver = QuasiStaticSolver::LinearSolver::direct;
+    p.exact_displacement_block  = true;
+    p.adaptive_linear_tolerance = false;
+    p.commutator_cycles         = cycles;
+    p.exact_commutator_poisson  = exact_C;
+    QuasiStaticSolver solver(m, p);
+    stretch_and_activate_centre(solver);
+    stress[name]               = solver.nominal_stress();
+    iterations_per_solve[name] = iterative ? double(solver.n_linear_iterations()) / solver.n_linear_solves() : 0;
+  };
+  run("direct", false, 1, false);
+  run("1 cycle", true, 1, false);
+  run("12 cycles", true, 12, false);
+  run("C exact", true, 1, true);
+  for (const auto &name : {"1 cycle", "12 cycles", "C exact"})
+    EXPECT_NEAR(stress[name], stress["direct"], 1e-7 * std::fabs(stress["direct"])) << name;
+  std::cout << "GMRES iterations per solve with K exact: one V-cycle on C " << iterations_per_solve["1 cycle"]
+            << ", 12 V-cycles " << iterations_per_solve["12 cycles"] << ", C exact "
+            << iterations_per_solve["C exact"] << std::endl;
+  EXPECT_NEAR(iterations_per_solve["12 cycles"], iterations_per_solve["C exact"], 0.5);
+  EXPECT_GE(iterations_per_solve["1 cycle"], iterations_per_solve["C exact"] - 0.5);
 }
 
 TEST(Mechanics, AdaptiveLinearToleranceSavesIterationsNotAccuracy)

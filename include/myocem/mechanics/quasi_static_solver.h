@@ -154,12 +154,19 @@ namespace myocem::mechanics
       /// Q2-P1 with a discontinuous linear pressure instead of Taylor-Hood Q2-Q1.
       bool         discontinuous_pressure = false;
       SchurApproximation schur_approximation = SchurApproximation::least_squares_commutator;
+      /// The least-squares commutator's AMG V-cycles on B D^-1 B^T per
+      /// application of its inverse (a stationary iteration: the
+      /// preconditioner stays linear).
+      unsigned     commutator_cycles = 1;
       DisplacementPreconditioner displacement_preconditioner = DisplacementPreconditioner::algebraic_multigrid;
       /// A diagnostic of the iterative solver (benchmarks only, not a .prm
       /// entry): the displacement block of the preconditioner solved exactly
       /// (MUMPS) instead of by one AMG V-cycle, so that the GMRES iterations
       /// that remain are those of the Schur complement approximation alone.
       bool         exact_displacement_block = false;
+      /// A diagnostic like the one above: the least-squares commutator's
+      /// B D^-1 B^T solved exactly (MUMPS) instead of by its V-cycles.
+      bool         exact_commutator_poisson = false;
     };
 
     /// Declares subsection "Mechanics" (solver) and the geometry entries of
