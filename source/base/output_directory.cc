@@ -61,6 +61,10 @@ namespace myocem
                        "); a restart must use the same input");
     if (!fs::exists(fs::path(dir) / "checkpoint" / "manifest.txt"))
       throw InputError("--restart: '" + dir + "' holds no checkpoint (set `Muscle/Checkpoint interval` > 0)");
+    // summary.json is the last file a run writes.
+    if (fs::exists(fs::path(dir) / "summary.json"))
+      throw InputError("--restart: the run in '" + dir + "' has finished (its summary.json is written); there is "
+                       "nothing to go on with");
   }
 
   void write_file_atomically(const std::string &path, const std::string &content)

@@ -56,6 +56,11 @@ namespace myocem::io
   {
     path    = p;
     columns = c;
+    // A run stopped after its series was complete, before its summary, goes
+    // on from its last checkpoint like any other (OutputDirectory refuses the
+    // restart of a finished run): the series is made temporary again.
+    if (!std::filesystem::exists(path + ".tmp") && std::filesystem::exists(path))
+      std::filesystem::rename(path, path + ".tmp");
     std::error_code ec;
     if (std::filesystem::file_size(path + ".tmp", ec) < bytes || ec)
       throw InputError("'" + path + ".tmp' is shorter than at the checkpoint; cannot restart");

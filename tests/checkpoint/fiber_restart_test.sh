@@ -28,12 +28,9 @@ run_myocem "$prm" "$work/whole"; wait $pid || { cat "$work/whole.log"; exit 1; }
 
 # SIGKILL after the first checkpoint (2 ms), at a moment that depends on the
 # machine's speed (possibly while a checkpoint is being written).
-run_myocem "$prm" "$work/killed"
-wait_for_step "$work/killed" 1
-sleep 0.0$((RANDOM % 10)) # within about one checkpoint interval (0.1 s here)
-pkill -9 -f -- "-o $work/killed"; wait $pid 2> /dev/null
+# (The delay: within about one checkpoint interval, 0.1 s here.)
+kill_run_after_step "$work/killed" 1 0.0$((RANDOM % 10)) run_myocem "$prm" "$work/killed"
 echo "killed at checkpoint step $(sed -n 's/^step = //p' "$work/killed/checkpoint/manifest.txt")"
-[ -f "$work/killed/summary.json" ] && { echo "the killed run had finished: kill it earlier"; exit 1; }
 restart "$work/killed"
 compare "$work/whole" "$work/killed"
 

@@ -31,3 +31,20 @@ stop_and_expect_exit_4() { # stop_and_expect_exit_4 DIR: SIGTERM after the first
   [ $status = 4 ] || { echo "$1: SIGTERM gave exit status $status, expected 4"; cat "$1.log"; exit 1; }
   grep -q "go on with --restart" "$1.log" || { cat "$1.log"; exit 1; }
 }
+kill_run_after_step() { # kill_run_after_step DIR STEP DELAY START...: runs START (which writes DIR
+  # in the background and sets $pid) and SIGKILLs it DELAY seconds after its
+  # checkpoint of STEP. A run that ends before the kill (a fast machine: the
+  # delay is random) proves nothing; it is run again and killed at once.
+  local dir=$1 step=$2 delay=$3 attempt
+  shift 3
+  for attempt in 1 2 3; do
+    rm -rf "$dir" "$dir.log"
+    "$@"
+    wait_for_step "$dir" "$step"
+    [ "$attempt" = 1 ] && sleep "$delay"
+    pkill -9 -f -- "-o $dir"; wait $pid 2> /dev/null
+    [ -f "$dir/summary.json" ] || return 0
+    echo "$dir: the run ended before the kill; again, killed without the delay"
+  done
+  echo "$dir: the run ended before the kill three times"; exit 1
+}

@@ -31,11 +31,14 @@ run "$work/whole"; wait $pid || { cat "$work/whole.log"; exit 1; }
 
 # SIGKILL, at a moment that depends on the machine's speed: after the
 # checkpoint of 8 ms, within the next steps (perhaps while writing one).
-run "$work/killed"
-wait_for_step "$work/killed" 8
-sleep 0.$((RANDOM % 10))
-pkill -9 -f -- "-o $work/killed" ; wait $pid 2> /dev/null
+kill_run_after_step "$work/killed" 8 0.$((RANDOM % 10)) run "$work/killed"
 echo "killed at checkpoint step $(sed -n 's/^step = //p' "$work/killed/checkpoint/manifest.txt")"
+run "$work/killed" --restart; wait $pid || { cat "$work/killed.log"; exit 1; }
+compare "$work/killed"
+
+# Stopped after its time series was complete but before its summary (the
+# last file a run writes): the restart goes on from the last checkpoint.
+rm "$work/killed/summary.json"
 run "$work/killed" --restart; wait $pid || { cat "$work/killed.log"; exit 1; }
 compare "$work/killed"
 
@@ -57,3 +60,12 @@ if "$myocem" "$work/other.prm" -o "$work/whole" --restart 2> "$work/other.err"; 
 fi
 grep -q "the parameters differ" "$work/other.err" || { cat "$work/other.err"; exit 1; }
 echo "restart with other parameters refused"
+
+# A restart of a run that has finished is refused, says so, and leaves its
+# output as it was.
+cp "$work/whole/timeseries.csv" "$work/whole.timeseries"
+run "$work/whole" --restart
+if wait $pid; then echo "a restart of a finished run was accepted"; exit 1; fi
+grep -q "has finished" "$work/whole.log" || { cat "$work/whole.log"; exit 1; }
+cmp -s "$work/whole/timeseries.csv" "$work/whole.timeseries" || { echo "the refused restart changed the output"; exit 1; }
+echo "restart of a finished run refused"

@@ -27,10 +27,7 @@ for study in force_length force_velocity; do
 
   # SIGKILL after the first checkpoint (a stretch, or the activated state),
   # at a moment that depends on the machine's speed.
-  run "$prm" "$work/$study-killed"
-  wait_for_step "$work/$study-killed" 1
-  sleep 0.$((RANDOM % 10))
-  pkill -9 -f -- "-o $work/$study-killed" ; wait $pid 2> /dev/null
+  kill_run_after_step "$work/$study-killed" 1 0.$((RANDOM % 10)) run "$prm" "$work/$study-killed"
   echo "$study: killed at checkpoint step $(sed -n 's/^step = //p' "$work/$study-killed/checkpoint/manifest.txt")"
   run "$prm" "$work/$study-killed" --restart; wait $pid || { cat "$work/$study-killed.log"; exit 1; }
   check_restarted "$work/$study-killed"
