@@ -50,8 +50,7 @@ namespace
     p.cells_x       = state.range(0);
     p.cells_y       = p.cells_z = state.range(0) / 6;
     p.linear_solver = state.range(1) ? QuasiStaticSolver::LinearSolver::iterative : QuasiStaticSolver::LinearSolver::direct;
-    if (const char *threshold = std::getenv("REFACTORIZATION_THRESHOLD"))
-      p.refactorization_threshold = std::atof(threshold);
+    p.refactorization_threshold = environment_number("REFACTORIZATION_THRESHOLD", p.refactorization_threshold);
     // EXACT_DISPLACEMENT_BLOCK=1: the iterative solver's K^-1 by MUMPS (its
     // GMRES iterations are then those of the Schur complement alone).
     if (const char *exact = std::getenv("EXACT_DISPLACEMENT_BLOCK"))
@@ -78,8 +77,7 @@ namespace
         }
     // C_CYCLES=n: the least-squares commutator's V-cycles on B D^-1 B^T
     // (default 1); EXACT_C=1: that matrix solved exactly (a diagnostic).
-    if (const char *cycles = std::getenv("C_CYCLES"))
-      p.commutator_cycles = unsigned(std::atoi(cycles));
+    p.commutator_cycles = unsigned(environment_number("C_CYCLES", p.commutator_cycles));
     if (const char *exact = std::getenv("EXACT_C"))
       p.exact_commutator_poisson = std::atoi(exact) != 0;
     // CUBE=1: a 2 cm cube of cells_x / 6 cells per edge instead of the

@@ -34,12 +34,6 @@ namespace myocem::mechanics::internal
     return dealii::ComponentMask(mask);
   }
 
-  /// The scalar value of a (possibly differentiated) number.
-  inline double value_of(const ADNumber &x)
-  {
-    return x.val();
-  }
-
 } // namespace myocem::mechanics::internal
 
 #endif

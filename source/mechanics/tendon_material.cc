@@ -40,9 +40,6 @@ namespace myocem::mechanics
       const double slope = L1 * L2 * std::exp(L2 * (lambda_star - 1));
       return at + slope * (lambda - lambda_star);
     }
-
-    double value_of(const double x) { return x; }
-    double value_of(const ADNumber &x) { return x.val(); }
   } // namespace
 
   double TendonMaterial::fiber_stress(const double lambda) const

@@ -59,6 +59,10 @@ namespace dealii
 
 namespace myocem::mechanics
 {
+  /// The value of a number with or without derivatives: for materials
+  /// written once for double and ADNumber.
+  inline double value_of(const double x) { return x; }
+  inline double value_of(const ADNumber &x) { return x.val(); }
 
   /**
    * A hyperelastic material of the muscle tissue: the second Piola–Kirchhoff
