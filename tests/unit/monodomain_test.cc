@@ -61,6 +61,40 @@ TEST(Monodomain, HodgkinHuxleyTravellingWave)
   EXPECT_GT(t2, t1);
 }
 
+TEST(Monodomain, BistableFrontMovesAtItsClosedFormSpeed)
+{
+  // The cubic membrane of models/bistable_cable.cellml, du/dt = k u (u - a)
+  // (1 - u) with k = g / Cm, carries a front at c = sqrt(k D / 2) (1 - 2a),
+  // D = sigma / (Am Cm): a check of the cable operator, of its units and of
+  // the capacitance it takes from the cell model that needs no reference run.
+  // Measured between 1.5 and 3 cm of a 4 cm fiber excited at one end; the
+  // error falls as ds^2 (doc/fibers.md: 0.54, 0.14, 0.034, 0.0085 % at 200
+  // to 25 um). Cm = 2 with g = 20 keeps k and halves D.
+  for (const double cm : {1.0, 2.0})
+    {
+      cell::CellModel model("bistable_cable");
+      model.set_parameter("membrane/Cm", cm);
+      model.set_parameter("membrane/g", 10.0 * cm); // mS/cm^2: k = 10 /ms
+      const double a     = (-55.0 + 80.0) / 100.0;  // V_a, V_r, V_p = -55, -80, 20 mV
+      const double D     = 3.828 / (500.0 * cm);    // cm^2/ms
+      const double exact = std::sqrt(10.0 * D / 2.0) * (1 - 2 * a); // cm/ms
+      const auto   speed = [&](double ds) {
+        MonodomainSolver::Parameters p;
+        p.scheme         = cell::TimeIntegrator::Scheme::heun;
+        p.dt_splitting   = 5e-4;
+        p.dt_1d          = 5e-4;
+        p.dt_0d          = 2.5e-4;
+        p.stimulus_width = 0.4;
+        const auto s = run(model, one_fiber(4, ds, 0.0), p, cell::Stimulus::from_times(300, 0.5, {0.0}),
+                           3.0 / exact + 2.0);
+        return 1.5 / (activation_at(*s, 3.0) - activation_at(*s, 1.5));
+      };
+      const double e50 = speed(0.005) / exact - 1, e25 = speed(0.0025) / exact - 1;
+      EXPECT_LT(std::fabs(e25), 2.5e-4 * cm) << "Cm = " << cm;
+      EXPECT_NEAR(std::log2(e50 / e25), 2.0, 0.3) << "Cm = " << cm << ": errors " << e50 << " " << e25;
+    }
+}
+
 TEST(Monodomain, StrangIsSecondAndGodunovFirstOrder)
 {
   // Activation time at the far end of a Hodgkin-Huxley fiber against a run
