@@ -50,6 +50,8 @@ namespace myocem::cell
     key[model.parameter_index("heidlauf_xb/B_max")]  = 0;
     key.insert(key.end(), {static_cast<double>(scheme), dt, frequency_hz, duration, amplitude, pulse_duration,
                            static_cast<double>(max_step_halvings)});
+    const std::vector<double> start = model.initial_state(); // the calibration starts from it
+    key.insert(key.end(), start.begin(), start.end());
     static std::map<std::pair<std::string, std::vector<double>>, ActiveStressCalibration> cache;
     const auto id = std::make_pair(model.name(), key);
     if (const auto it = cache.find(id); it != cache.end())

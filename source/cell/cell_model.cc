@@ -2,6 +2,7 @@
 #include <myocem/base/names.h>
 #include <myocem/base/parameter_file.h>
 #include <myocem/cell/cell_model.h>
+#include <myocem/cell/state_file.h>
 #include <myocem/io/summary_writer.h>
 
 #include <deal.II/base/parameter_handler.h>
@@ -54,9 +55,7 @@ namespace myocem::cell
     prm.declare_entry("Model", default_model, dealii::Patterns::Selection(model_names_pattern()),
                       "The cell model at every point: a model generated from CellML (see "
                       "doc/cell_models.md; `myocem --list-studies` and models/*.roles).");
-    prm.declare_entry("Initial state file", "", dealii::Patterns::FileName(),
-                      "A state file written by an earlier run (one `name = value` per line). "
-                      "Empty: the model's own initial state.");
+    declare_initial_state_entry(prm, "Initial state file", "`Model`");
     // Every model's overridable parameters, each in the model's subsection, so
     // that the .prm file can set those of the model it selects.
     for (const auto &[name, gm] : registry())
@@ -73,12 +72,53 @@ namespace myocem::cell
     prm.leave_subsection();
   }
 
-  void CellModel::parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &)
+  void CellModel::parse_parameters(dealii::ParameterHandler &prm, const ParameterFile &file)
   {
     prm.enter_subsection("Cell model");
     model = &find_model(prm.get("Model"));
     prm.leave_subsection();
     read_parameters(prm);
+    read_initial_state(prm, file, "Initial state file");
+  }
+
+  void CellModel::declare_initial_state_entry(dealii::ParameterHandler &prm, const std::string &entry,
+                                              const std::string &model_entry)
+  {
+    prm.declare_entry(entry, "", dealii::Patterns::FileName(),
+                      "A state file written by an earlier run (its final_state.txt: one `name = value` "
+                      "per line, every state of " + model_entry + "), relative to this file: the state "
+                      "its cells start from, and that of the active stress calibration. Empty: the CellML "
+                      "file's initial values.");
+  }
+
+  void CellModel::read_initial_state(dealii::ParameterHandler &prm, const ParameterFile &file,
+                                     const std::string &entry)
+  {
+    prm.enter_subsection("Cell model");
+    const std::string name = prm.get(entry);
+    prm.leave_subsection();
+    initial_values.clear();
+    if (name.empty())
+      return;
+    const std::string path     = "Cell model/" + entry;
+    const std::string resolved = file.resolve_path(name);
+    file.require_readable(path, resolved);
+    try
+      {
+        initial_values = read_state_file(resolved, *this);
+      }
+    catch (const InputError &e)
+      {
+        throw InputError(file.where(path) + "entry '" + path + "': " + e.what());
+      }
+  }
+
+  void CellModel::set_initial_state(std::vector<double> y)
+  {
+    if (!y.empty() && y.size() != model->n_states)
+      throw InputError("cell model '" + std::string(model->name) + "' has " + std::to_string(model->n_states) +
+                       " states; an initial state of " + std::to_string(y.size()) + " values was given");
+    initial_values = std::move(y);
   }
 
   void CellModel::read_parameters(dealii::ParameterHandler &prm)
@@ -94,6 +134,8 @@ namespace myocem::cell
 
   std::vector<double> CellModel::initial_state() const
   {
+    if (!initial_values.empty())
+      return initial_values;
     return std::vector<double>(model->initial_state, model->initial_state + model->n_states);
   }
 

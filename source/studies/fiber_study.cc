@@ -98,8 +98,11 @@ namespace myocem::studies
     prm.enter_subsection("Cell model");
     prm.declare_entry("Model of type I fibers", "shorten_2007_slow",
                       dealii::Patterns::Selection(cell::model_names_pattern()),
-                      "The cell model of fibers of type I; `Model` is that of type II fibers. Its "
-                      "parameters are the defaults of the model.");
+                      "The cell model of fibers of type I; `Model` is that of type II fibers. Each takes its "
+                      "constants from its own subsection `Cell model/<model>` (one subsection for both "
+                      "if they are the same model).");
+    cell::CellModel::declare_initial_state_entry(prm, "Initial state file of type I fibers",
+                                                 "`Model of type I fibers`");
     prm.leave_subsection();
     fibers::FiberParameters::declare_parameters(prm, /*with_box_extent=*/true);
     emg::EmgRecorder::declare_parameters(prm);
@@ -139,6 +142,8 @@ namespace myocem::studies
     prm.enter_subsection("Cell model");
     model_type_1 = cell::CellModel(prm.get("Model of type I fibers"));
     prm.leave_subsection();
+    model_type_1.read_parameters(prm);
+    model_type_1.read_initial_state(prm, file, "Initial state file of type I fibers");
     fiber_parameters.parse_parameters(prm, file, /*with_box_extent=*/true);
     prm.enter_subsection("Fibers");
     stretch               = prm.get_double("Stretch");

@@ -52,6 +52,8 @@ namespace myocem::studies
                       "of the type I model over its subsection.");
     prm.declare_entry("Type I nu", "3.0", dealii::Patterns::Double(0), "heidlauf_xb/nu of type I fibers.");
     prm.declare_entry("Type I theta", "1700", dealii::Patterns::Double(0), "heidlauf_xb/theta of type I fibers, um^-2.");
+    cell::CellModel::declare_initial_state_entry(prm, "Initial state file of type I fibers",
+                                                 "`Model of type I fibers`");
     prm.leave_subsection();
     fibers::FiberParameters::declare_parameters(prm, /*with_box_extent=*/false);
     emg::EmgRecorder::declare_parameters(prm, /*with_geometry=*/true);
@@ -186,6 +188,7 @@ namespace myocem::studies
     const double nu_1 = prm.get_double("Type I nu"), theta_1 = prm.get_double("Type I theta");
     prm.leave_subsection();
     model_type_1.read_parameters(prm);
+    model_type_1.read_initial_state(prm, file, "Initial state file of type I fibers");
     for (cell::CellModel *m : {&model, &model_type_1})
       for (const char *name : {"gamma", "Phi"})
         try

@@ -83,17 +83,7 @@ namespace myocem::studies
   {
     model.parse_parameters(prm, file);
     stimulus.parse_parameters(prm, file);
-    prm.enter_subsection("Cell model");
-    const std::string state_file = prm.get("Initial state file");
-    prm.leave_subsection();
-    if (state_file.empty())
-      initial_state = model.initial_state();
-    else
-      {
-        const std::string entry = "Cell model/Initial state file";
-        file.require_readable(entry, file.resolve_path(state_file));
-        initial_state = cell::read_state_file(file.resolve_path(state_file), model);
-      }
+    initial_state = model.initial_state(); // the CellML values or `Initial state file`
     prm.enter_subsection("Time stepping");
     end_time_ms = prm.get_double("End time");
     dt_ms       = prm.get_double("Time step");

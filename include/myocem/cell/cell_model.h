@@ -19,16 +19,22 @@ namespace myocem
 namespace myocem::cell
 {
   /**
-   * A cell model chosen in the .prm file: the generated kernels plus the
-   * values of its overridable parameters. Parameters are read from
+   * A cell model chosen in the .prm file: the generated kernels, the
+   * values of its overridable parameters and the state its cells start
+   * from. Parameters are read from
    *
    *   subsection Cell model
    *     set Model = shorten_2007_fast
-   *     subsection Parameters
+   *     set Initial state file = rested.txt
+   *     subsection shorten_2007_fast
    *       set razumova/T_tot = 140
    *
    * where every model's parameters are declared (one subsection entry per
-   * parameter, named component/variable as in the CellML file).
+   * parameter, named component/variable as in the CellML file). The
+   * initial state is the CellML file's unless a state file (an earlier
+   * run's final_state.txt) gives another: every solver that starts cells
+   * (single cell, fibers, half-sarcomere, muscle, the active stress
+   * calibration) takes initial_state().
    */
   class CellModel
   {
@@ -51,7 +57,21 @@ namespace myocem::cell
     unsigned              n_inputs() const { return model->n_inputs; }
     unsigned              n_outputs() const { return model->n_outputs; }
     const std::vector<double> &parameters() const { return parameter_values; }
+    /// The state the cells start from: the CellML file's initial values,
+    /// or those read by read_initial_state() or set by set_initial_state().
     std::vector<double>        initial_state() const;
+    /// Starts the cells from @p y (n_states() values) instead of the CellML
+    /// file's values; an empty @p y returns to those.
+    void set_initial_state(std::vector<double> y);
+    /// The state file that entry `Cell model/<entry>` names, relative to the
+    /// .prm file (empty: the CellML file's values). Throws InputError naming
+    /// the .prm file, line and entry, and the state file's line, if it
+    /// cannot be read or does not give every state of this model.
+    void read_initial_state(dealii::ParameterHandler &prm, const ParameterFile &file, const std::string &entry);
+    /// Declares @p entry, a state file of the model that @p model_entry
+    /// names, in the current subsection (`Cell model`).
+    static void declare_initial_state_entry(dealii::ParameterHandler &prm, const std::string &entry,
+                                            const std::string &model_entry);
 
     /// Index of the state with role @p role (Vm, A2, ...); throws if none.
     unsigned state_index(const std::string &role) const;
@@ -76,6 +96,7 @@ namespace myocem::cell
   private:
     const GeneratedModel *model;
     std::vector<double>   parameter_values;
+    std::vector<double>   initial_values; ///< empty: the model's own
   };
 
   /// Names of all registered models, sorted.
