@@ -18,10 +18,11 @@ namespace myocem::cell
                       "Current density of a pulse, in uA/cm^2 (depolarizing).");
     prm.declare_entry("Pulse duration", "0.5", dealii::Patterns::Double(0), "Duration of a pulse, in ms.");
     prm.declare_entry("Protocol", "single twitch",
-                      dealii::Patterns::Selection("single twitch|frequency|discharge times"),
+                      dealii::Patterns::Selection("single twitch|frequency|discharge times|none"),
                       "single twitch: one pulse at the start time; frequency: pulses at "
                       "`Frequency` from the start time on; discharge times: onset times read "
-                      "from `Discharge times file`.");
+                      "from `Discharge times file`; none: no pulse, the cells rest (a single-cell "
+                      "run that writes a rested state for `Cell model/Initial state file`).");
     prm.declare_entry("Start time", "0", dealii::Patterns::Double(0), "Onset of the first pulse, in ms.");
     prm.declare_entry("Frequency", "100", dealii::Patterns::Double(0),
                       "Stimulation frequency in Hz (protocol frequency).");
@@ -41,7 +42,9 @@ namespace myocem::cell
     const std::string protocol = prm.get("Protocol");
     const double      start    = prm.get_double("Start time");
     times.clear();
-    if (protocol == "single twitch")
+    if (protocol == "none")
+      {} // no onsets: current() is 0 at every time
+    else if (protocol == "single twitch")
       times.push_back(start);
     else if (protocol == "frequency")
       {

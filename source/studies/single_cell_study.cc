@@ -266,11 +266,14 @@ namespace myocem::studies
       final_state[k] = state(k);
     cell::write_state_file(context.output->file("final_state.txt"), model, final_state, end_time_ms);
 
-    for (const auto &r : roles)
-      {
-        context.summary->add("peak_" + r.role + r.suffix, r.peak.peak_value());
-        context.summary->add("time_of_peak_" + r.role + "_ms", r.peak.peak_time());
-      }
+    // Without a pulse there is no twitch, and a resting state has no peaks
+    // to report (a state that only relaxes has none inside the run).
+    if (!pulse_onsets.empty())
+      for (const auto &r : roles)
+        {
+          context.summary->add("peak_" + r.role + r.suffix, r.peak.peak_value());
+          context.summary->add("time_of_peak_" + r.role + "_ms", r.peak.peak_time());
+        }
     if (pulse_onsets.size() > 1)
       for (auto &r : roles)
         {

@@ -141,7 +141,7 @@ TEST(InitialState, TheFiberStudyStartsFromTheStateFile)
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   };
   ASSERT_EQ(myocem("rest", "set Study type = single cell\n"
-                           "subsection Stimulus\n  set Amplitude = 0\nend\n"
+                           "subsection Stimulus\n  set Protocol = none\nend\n"
                            "subsection Time stepping\n  set End time = 1000\n  set Time step = 1e-3\n"
                            "  set Scheme = semi implicit\nend\nsubsection Output\n  set Output interval = 100\nend\n"),
             0);
@@ -158,4 +158,26 @@ TEST(InitialState, TheFiberStudyStartsFromTheStateFile)
   ASSERT_TRUE(std::isfinite(v_file) && std::isfinite(v_rested)) << v_file << " " << v_rested;
   EXPECT_GT(v_rested / v_file - 1, 0.04) << v_file << " " << v_rested;
   EXPECT_LT(v_rested / v_file - 1, 0.07) << v_file << " " << v_rested;
+}
+
+TEST(InitialState, ASingleCellRunWithoutAPulseWritesARestedStateAndSucceeds)
+{
+  // The slow model only relaxes without a pulse: its twitch peaks do not
+  // exist, and before `Protocol = none` the run ended with exit status 3
+  // ("could not measure") although its final state was what was asked for.
+  const fs::path    dir     = fresh_directory("slow_rest");
+  const std::string command = std::string(MYOCEM_BINARY) + " " + (dir / "rest.prm").string() + " -o " +
+                              (dir / "out").string() + " > " + (dir / "log").string() + " 2>&1";
+  std::ofstream(dir / "rest.prm") << "set Study type = single cell\n"
+                                     "subsection Cell model\n  set Model = shorten_2007_slow_heidlauf2014\nend\n"
+                                     "subsection Stimulus\n  set Protocol = none\nend\n"
+                                     "subsection Time stepping\n  set End time = 100\n  set Time step = 1e-3\n"
+                                     "  set Scheme = semi implicit\nend\n"
+                                     "subsection Output\n  set Output interval = 10\nend\n";
+  const int status = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const cell::CellModel slow("shorten_2007_slow_heidlauf2014");
+  const auto            rested = cell::read_state_file((dir / "out" / "final_state.txt").string(), slow);
+  EXPECT_NE(rested[slow.state_index("Vm")], slow.initial_state()[slow.state_index("Vm")]);
 }

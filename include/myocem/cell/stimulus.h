@@ -23,7 +23,8 @@ namespace myocem::cell
    *  - a constant frequency (Hz) from the start time on, optionally a
    *    limited number of pulses,
    *  - a list of discharge times (ms) read from a text file (one number per
-   *    line, # comments).
+   *    line, # comments),
+   *  - none (the cells rest).
    * Declared in `subsection Stimulus`.
    */
   class Stimulus
