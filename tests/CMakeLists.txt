@@ -237,6 +237,12 @@ else()
   message(WARNING "clang++ not found: the fuzz tests are left out (scripts/install-dependencies.sh installs it)")
 endif()
 
+# Every parameter entry is read in the file that declares it, so that no
+# study declares an entry through a shared function and ignores it.
+add_test(NAME parameters/entries_read_where_declared
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/parameters/check_entries_read.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(parameters/entries_read_where_declared PROPERTIES LABELS layering)
+
 # The layers include only the layers below them (doc/architecture.md).
 add_test(NAME layering/includes
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layers.py ${CMAKE_SOURCE_DIR})
