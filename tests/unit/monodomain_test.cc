@@ -92,6 +92,20 @@ TEST(Monodomain, BistableFrontMovesAtItsClosedFormSpeed)
       const double e50 = speed(0.005) / exact - 1, e25 = speed(0.0025) / exact - 1;
       EXPECT_LT(std::fabs(e25), 2.5e-4 * cm) << "Cm = " << cm;
       EXPECT_NEAR(std::log2(e50 / e25), 2.0, 0.3) << "Cm = " << cm << ": errors " << e50 << " " << e25;
+      if (cm == 1.0)
+        {
+          // The studies' adaptive 0D steps (semi-implicit, tolerance 1e-4,
+          // their default steps) stay within 0.25 % of it (doc/fibers.md:
+          // 0.06-0.12 % fast at 25 um, where the fixed steps are 0.01 % off).
+          MonodomainSolver::Parameters p;
+          p.step_control   = MonodomainSolver::StepControl::adaptive;
+          p.stimulus_width = 0.4;
+          const auto s = run(model, one_fiber(4, 0.0025, 0.0), p, cell::Stimulus::from_times(300, 0.5, {0.0}),
+                             3.0 / exact + 2.0);
+          const double adaptive = 1.5 / (activation_at(*s, 3.0) - activation_at(*s, 1.5)) / exact - 1;
+          EXPECT_LT(std::fabs(adaptive), 2.5e-3) << adaptive;
+          EXPECT_GT(std::fabs(adaptive), std::fabs(e25)) << adaptive; // it is the coarser of the two
+        }
     }
 }
 
