@@ -112,10 +112,10 @@ TEST(InitialState, AStateFileOfAnotherModelNamesThePrmLineAndTheStateFileLine)
 TEST(InitialState, TheCalibrationFollowsTheInitialState)
 {
   cell::CellModel model("shorten_2007_fast_heidlauf2014");
-  const auto      scheme  = cell::TimeIntegrator::Scheme::semi_implicit;
+  const auto      scheme    = cell::TimeIntegrator::Scheme::semi_implicit;
   const auto      from_file = cell::calibrate_active_stress(model, scheme, 2e-3, 100, 400, 150, 0.5);
-  auto            y       = model.initial_state();
-  const unsigned  a2      = model.state_index("A2");
+  auto            y         = model.initial_state();
+  const unsigned  a2        = model.state_index("A2");
   y[a2] *= 0.5;
   model.set_initial_state(y);
   const auto before = cell::n_computed_calibrations();
