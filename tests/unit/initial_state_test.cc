@@ -11,29 +11,21 @@
 
 #include <deal.II/base/parameter_handler.h>
 
+#include "study_run.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <regex>
-#include <sstream>
-#include <sys/wait.h>
-#include <unistd.h>
 
 namespace fs = std::filesystem;
 using namespace myocem;
 
 namespace
 {
-  fs::path fresh_directory(const std::string &name)
-  {
-    const fs::path dir = fs::path(testing::TempDir()) / ("myocem_state_" + std::to_string(getpid()) + "_" + name);
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    return dir;
-  }
+  using study_run::fresh_directory;
+  using study_run::summary_number;
 
   // A state of @p model other than its CellML initial values: every state
   // scaled by 1 + 1e-3 (k + 1), Vm set to -85 mV.
@@ -62,22 +54,11 @@ namespace
     return model;
   }
 
-  double summary_number(const fs::path &file, const std::string &key)
-  {
-    std::ifstream     in(file);
-    std::stringstream text;
-    text << in.rdbuf();
-    const std::string s = text.str();
-    std::smatch       m;
-    if (!std::regex_search(s, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)")))
-      return std::nan("");
-    return std::stod(m[1]);
-  }
 } // namespace
 
 TEST(InitialState, TheCellModelStartsFromTheStateFileRelativeToThePrm)
 {
-  const fs::path        dir = fresh_directory("model");
+  const fs::path        dir = fresh_directory("state_model");
   const cell::CellModel plain("shorten_2007_fast");
   const auto            y = other_state(plain);
   cell::write_state_file((dir / "state.txt").string(), plain, y, 0.0);
@@ -93,7 +74,7 @@ TEST(InitialState, TheCellModelStartsFromTheStateFileRelativeToThePrm)
 
 TEST(InitialState, AStateFileOfAnotherModelNamesThePrmLineAndTheStateFileLine)
 {
-  const fs::path        dir = fresh_directory("other_model");
+  const fs::path        dir = fresh_directory("state_other_model");
   const cell::CellModel hh("hodgkin_huxley_1952");
   cell::write_state_file((dir / "hh.txt").string(), hh, hh.initial_state(), 0.0);
   try
@@ -132,29 +113,25 @@ TEST(InitialState, TheFiberStudyStartsFromTheStateFile)
   // file's initial state, which is not at rest and relaxes over the first
   // 20 ms (doc/fibers.md: 1.935 against 1.832 m/s 0.25 to 0.75 cm from the
   // junction at 100 um).
-  const fs::path dir = fresh_directory("fibers");
-  const auto     myocem = [&](const std::string &name, const std::string &prm) {
-    std::ofstream(dir / (name + ".prm")) << prm;
-    const std::string command = std::string(MYOCEM_BINARY) + " " + (dir / (name + ".prm")).string() + " -o " +
-                                (dir / name).string() + " > " + (dir / (name + ".log")).string() + " 2>&1";
-    const int status = std::system(command.c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  };
-  ASSERT_EQ(myocem("rest", "set Study type = single cell\n"
-                           "subsection Stimulus\n  set Protocol = none\nend\n"
-                           "subsection Time stepping\n  set End time = 1000\n  set Time step = 1e-3\n"
-                           "  set Scheme = semi implicit\nend\nsubsection Output\n  set Output interval = 100\nend\n"),
-            0);
+  const auto rest = study_run::run(
+    "state_rest", "set Study type = single cell\n"
+                  "subsection Stimulus\n  set Protocol = none\nend\n"
+                  "subsection Time stepping\n  set End time = 1000\n  set Time step = 1e-3\n"
+                  "  set Scheme = semi implicit\nend\nsubsection Output\n  set Output interval = 100\nend\n");
+  ASSERT_EQ(rest.status, 0) << rest.log;
   const std::string fibers = "set Study type = fibers\n"
                              "subsection Fibers\n  set Length = 3\n  set Node spacing = 0.01\n"
                              "  set Probe positions = 0.58333333, 0.75\nend\n"
                              "subsection Monodomain\n  set 0D step control = fixed\nend\n"
                              "subsection Time stepping\n  set End time = 10\nend\n"
                              "subsection Output\n  set Output interval = 5\nend\n";
-  ASSERT_EQ(myocem("from_file", fibers), 0);
-  ASSERT_EQ(myocem("rested", fibers + "subsection Cell model\n  set Initial state file = rest/final_state.txt\nend\n"), 0);
-  const double v_file   = summary_number(dir / "from_file" / "summary.json", "conduction_velocity_m_per_s");
-  const double v_rested = summary_number(dir / "rested" / "summary.json", "conduction_velocity_m_per_s");
+  const auto from_file = study_run::run("state_from_file", fibers);
+  ASSERT_EQ(from_file.status, 0) << from_file.log;
+  const auto rested = study_run::run("state_rested", fibers + "subsection Cell model\n  set Initial state file = " +
+                                                       (rest.out / "final_state.txt").string() + "\nend\n");
+  ASSERT_EQ(rested.status, 0) << rested.log;
+  const double v_file   = summary_number(from_file.out / "summary.json", "conduction_velocity_m_per_s");
+  const double v_rested = summary_number(rested.out / "summary.json", "conduction_velocity_m_per_s");
   ASSERT_TRUE(std::isfinite(v_file) && std::isfinite(v_rested)) << v_file << " " << v_rested;
   EXPECT_GT(v_rested / v_file - 1, 0.04) << v_file << " " << v_rested;
   EXPECT_LT(v_rested / v_file - 1, 0.07) << v_file << " " << v_rested;
@@ -165,19 +142,15 @@ TEST(InitialState, ASingleCellRunWithoutAPulseWritesARestedStateAndSucceeds)
   // The slow model only relaxes without a pulse: its twitch peaks do not
   // exist, and before `Protocol = none` the run ended with exit status 3
   // ("could not measure") although its final state was what was asked for.
-  const fs::path    dir     = fresh_directory("slow_rest");
-  const std::string command = std::string(MYOCEM_BINARY) + " " + (dir / "rest.prm").string() + " -o " +
-                              (dir / "out").string() + " > " + (dir / "log").string() + " 2>&1";
-  std::ofstream(dir / "rest.prm") << "set Study type = single cell\n"
-                                     "subsection Cell model\n  set Model = shorten_2007_slow_heidlauf2014\nend\n"
-                                     "subsection Stimulus\n  set Protocol = none\nend\n"
-                                     "subsection Time stepping\n  set End time = 100\n  set Time step = 1e-3\n"
-                                     "  set Scheme = semi implicit\nend\n"
-                                     "subsection Output\n  set Output interval = 10\nend\n";
-  const int status = std::system(command.c_str());
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const auto rest = study_run::run(
+    "state_slow_rest", "set Study type = single cell\n"
+                       "subsection Cell model\n  set Model = shorten_2007_slow_heidlauf2014\nend\n"
+                       "subsection Stimulus\n  set Protocol = none\nend\n"
+                       "subsection Time stepping\n  set End time = 100\n  set Time step = 1e-3\n"
+                       "  set Scheme = semi implicit\nend\n"
+                       "subsection Output\n  set Output interval = 10\nend\n");
+  EXPECT_EQ(rest.status, 0) << rest.log;
   const cell::CellModel slow("shorten_2007_slow_heidlauf2014");
-  const auto            rested = cell::read_state_file((dir / "out" / "final_state.txt").string(), slow);
+  const auto            rested = cell::read_state_file((rest.out / "final_state.txt").string(), slow);
   EXPECT_NE(rested[slow.state_index("Vm")], slow.initial_state()[slow.state_index("Vm")]);
 }

@@ -4,6 +4,8 @@
 // at 0.66 ms, Ca1 at about 97.4 uM, A2 rises from 0.230 to about 0.723 uM at
 // about 15.0 ms. Required: within 1 %, with the generated kernel (Heun and
 // the semi-implicit scheme) and with the CVODE reference.
+#include "study_run.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -19,17 +21,7 @@ namespace fs = std::filesystem;
 
 namespace
 {
-  double summary_number(const std::string &file, const std::string &key)
-  {
-    std::ifstream     in(file);
-    std::stringstream text;
-    text << in.rdbuf();
-    std::smatch       m;
-    const std::string s = text.str();
-    if (!std::regex_search(s, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)")))
-      return std::nan("");
-    return std::stod(m[1]);
-  }
+  using study_run::summary_number;
 
   // Runs the shipped study with @p overrides appended; returns the summary path.
   std::string run_study(const std::string &name, const std::string &overrides)

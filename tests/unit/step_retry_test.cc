@@ -5,6 +5,8 @@
 // and then agrees with a run at that step from the start; without, it stops
 // with exit status 3, naming the state and the time, and leaves the outputs
 // up to the last good state.
+#include "study_run.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -22,41 +24,13 @@ namespace fs = std::filesystem;
 
 namespace
 {
-  std::string read(const fs::path &file)
-  {
-    std::ifstream     in(file);
-    std::stringstream text;
-    text << in.rdbuf();
-    return text.str();
-  }
+  using study_run::read_text;
+  using study_run::StudyRun;
+  using study_run::summary_number;
 
-  double summary_number(const fs::path &file, const std::string &key)
-  {
-    std::smatch       m;
-    const std::string s = read(file);
-    if (!std::regex_search(s, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)")))
-      return std::nan("");
-    return std::stod(m[1]);
-  }
-
-  struct StudyRun
-  {
-    int      status;
-    fs::path out;
-    std::string log; ///< stdout and stderr
-  };
-
-  // Writes @p prm into a fresh directory, runs myocem on it.
   StudyRun run(const std::string &name, const std::string &prm)
   {
-    const fs::path dir = fs::path(testing::TempDir()) / ("myocem_retry_" + std::to_string(getpid()) + "_" + name);
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    std::ofstream(dir / "study.prm") << prm;
-    const std::string command = std::string(MYOCEM_BINARY) + " " + (dir / "study.prm").string() + " -o " +
-                                (dir / "out").string() + " > " + (dir / "log").string() + " 2>&1";
-    const int status = std::system(command.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, dir / "out", read(dir / "log")};
+    return study_run::run("retry_" + name, prm);
   }
 
   // The run of @p rescued_prm is rescued by one halving (the log names the
@@ -145,7 +119,7 @@ TEST(StepRetry, SingleCellWithoutHalvingsStopsWithTheLastGoodState)
   const double   t_good = expect_failure(failed, "state '[a-z_]*/Ca_1' is not finite at t = ([0-9.]+) ms.*"
                                                  "last_good_state.txt at t = ([0-9.]+) ms are written");
   // The timeseries ends at the last good state, all finite.
-  const std::string csv  = read(failed.out / "timeseries.csv");
+  const std::string csv  = read_text(failed.out / "timeseries.csv");
   const auto        last = csv.rfind('\n', csv.size() - 2);
   EXPECT_NEAR(std::stod(csv.substr(last + 1)), t_good, 1e-9) << csv.substr(last + 1);
   EXPECT_EQ(csv.find("nan"), std::string::npos);
