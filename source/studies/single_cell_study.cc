@@ -83,7 +83,6 @@ namespace myocem::studies
   {
     model.parse_parameters(prm, file);
     stimulus.parse_parameters(prm, file);
-    initial_state = model.initial_state(); // the CellML values or `Initial state file`
     prm.enter_subsection("Time stepping");
     end_time_ms = prm.get_double("End time");
     dt_ms       = prm.get_double("Time step");
@@ -136,12 +135,12 @@ namespace myocem::studies
     if (scheme == "cvode")
       {
         reference = std::make_unique<cell::ReferenceIntegrator>(model, rtol, atol);
-        reference->reset(initial_state, 0.0);
+        reference->reset(model.initial_state(), 0.0); // the CellML values or `Initial state file`
       }
     else
       {
         integrator = std::make_unique<cell::TimeIntegrator>(model, cell::TimeIntegrator::parse_scheme(scheme), 1);
-        batch.set_all(initial_state);
+        batch.set_all(model.initial_state());
       }
     std::vector<double> inputs(model.n_inputs(), 0.0);
     auto state = [&](unsigned k) { return reference ? reference->state()[k] : batch.state(k, 0); };

@@ -31,7 +31,6 @@ namespace myocem::studies
   private:
     cell::CellModel     model;
     cell::Stimulus      stimulus;
-    std::vector<double> initial_state;
     std::string         scheme;
     double              end_time_ms = 0, dt_ms = 0, output_interval_ms = 0;
     double              rtol = 0, atol = 0;
