@@ -53,14 +53,11 @@ namespace
     p.refactorization_threshold = environment_number("REFACTORIZATION_THRESHOLD", p.refactorization_threshold);
     // EXACT_DISPLACEMENT_BLOCK=1: the iterative solver's K^-1 by MUMPS (its
     // GMRES iterations are then those of the Schur complement alone).
-    if (const char *exact = std::getenv("EXACT_DISPLACEMENT_BLOCK"))
-      p.exact_displacement_block = std::atoi(exact) != 0;
+    p.exact_displacement_block = environment_number("EXACT_DISPLACEMENT_BLOCK", p.exact_displacement_block) != 0;
     // REUSE=0: a new tangent and preconditioner at every Newton iteration;
     // ADAPTIVE=0: every GMRES solve to the linear tolerance (1e-8).
-    if (const char *reuse = std::getenv("REUSE"))
-      p.reuse_factorization = std::atoi(reuse) != 0;
-    if (const char *adaptive = std::getenv("ADAPTIVE"))
-      p.adaptive_linear_tolerance = std::atoi(adaptive) != 0;
+    p.reuse_factorization       = environment_number("REUSE", p.reuse_factorization) != 0;
+    p.adaptive_linear_tolerance = environment_number("ADAPTIVE", p.adaptive_linear_tolerance) != 0;
     // SCHUR=mass: the lumped pressure mass over mu for the Schur complement
     // (default: the least-squares commutator).
     // MG=geometric: geometric multigrid on K instead of the AMG V-cycle, the
@@ -78,17 +75,15 @@ namespace
     // C_CYCLES=n: the least-squares commutator's V-cycles on B D^-1 B^T
     // (default 1); EXACT_C=1: that matrix solved exactly (a diagnostic).
     p.commutator_cycles = unsigned(environment_number("C_CYCLES", p.commutator_cycles));
-    if (const char *exact = std::getenv("EXACT_C"))
-      p.exact_commutator_poisson = std::atoi(exact) != 0;
+    p.exact_commutator_poisson = environment_number("EXACT_C", p.exact_commutator_poisson) != 0;
     // CUBE=1: a 2 cm cube of cells_x / 6 cells per edge instead of the
     // cuboid (the same gamma profile, centred at x = 6 cm: 0 to 1/3 of its
     // peak across the cube).
-    if (const char *cube = std::getenv("CUBE"))
-      if (std::atoi(cube))
-        {
-          p.length  = 2;
-          p.cells_x = p.cells_y;
-        }
+    if (environment_number("CUBE", 0) != 0)
+      {
+        p.length  = 2;
+        p.cells_x = p.cells_y;
+      }
     if (const char *schur = std::getenv("SCHUR"))
       if (std::string(schur) == "mass")
         p.schur_approximation = QuasiStaticSolver::SchurApproximation::pressure_mass;
