@@ -75,9 +75,12 @@ TEST(Monodomain, BistableFrontMovesAtItsClosedFormSpeed)
       cell::CellModel model("bistable_cable");
       model.set_parameter("membrane/Cm", cm);
       model.set_parameter("membrane/g", 10.0 * cm); // mS/cm^2: k = 10 /ms
-      const double a     = (-55.0 + 80.0) / 100.0;  // V_a, V_r, V_p = -55, -80, 20 mV
-      const double D     = 3.828 / (500.0 * cm);    // cm^2/ms
-      const double exact = std::sqrt(10.0 * D / 2.0) * (1 - 2 * a); // cm/ms
+      const double V_r = model.parameter("membrane/V_r"), V_p = model.parameter("membrane/V_p");
+      const double a   = (model.parameter("membrane/V_a") - V_r) / (V_p - V_r); // 0.25
+      const MonodomainSolver::Parameters defaults;
+      const double D     = defaults.conductivity / (defaults.surface_to_volume * cm); // cm^2/ms
+      const double k     = model.parameter("membrane/g") / cm;                        // 1/ms
+      const double exact = std::sqrt(k * D / 2.0) * (1 - 2 * a);                      // cm/ms
       const auto   speed = [&](double ds) {
         MonodomainSolver::Parameters p;
         p.scheme         = cell::TimeIntegrator::Scheme::heun;
