@@ -46,8 +46,25 @@ namespace myocem::coupling
       for (const char *needed : {"gamma"})
         m->output_index(needed); // InputError naming the model if it has no active stress
     // Who owns which fiber: known to the owners and to a directory spread
-    // over the ranks, not to every rank.
-    const FiberOwnership ownership(*catalog, parameters.fiber_distribution, solver.get_triangulation(), comm);
+    // over the ranks, not to every rank. A catalog that does not keep every
+    // fiber on every rank first brings each rank those near its cells.
+    const auto &mesh = solver.get_triangulation();
+    catalog->localize(fibers::owned_region(mesh, 0), {}, comm);
+    const FiberOwnership ownership(*catalog, parameters.fiber_distribution, mesh, comm);
+    // The rows from the fibers near this rank's quadrature points alone:
+    // those within the cubes of the nearest-fiber search and their margins
+    // (or the cells' boxes), and the fibers it owns. Where a search went
+    // beyond them (sparse fibers), again with twice the margin.
+    for (double margin = 6 * catalog->spacing();; margin *= 2)
+      {
+        catalog->localize(fibers::owned_region(mesh, margin), ownership.owned(), comm);
+        homogenization = parameters.gauss_point_mean ?
+                           gauss_point_mean(*catalog, solver) :
+                           FiberToTissue::from_nearby_pieces(*catalog, solver.quadrature_points(),
+                                                             parameters.n_nearest_fibers);
+        if (!dealii::Utilities::MPI::logical_or(catalog->beyond_regions(), comm))
+          break;
+      }
     groups = fibers::make_fiber_groups(*catalog, ownership.owned(), type_2_model, type_1_model, fiber_parameters,
                                        stimulus);
     total_nodes = catalog->n_nodes();
@@ -82,10 +99,6 @@ namespace myocem::coupling
           local.push_back(lf);
         }
     points = std::make_unique<mechanics::MaterialPoints>(solver, reference);
-    // The rows from the fibers near this rank's quadrature points alone.
-    homogenization = parameters.gauss_point_mean ?
-                       gauss_point_mean(*catalog, solver) :
-                       FiberToTissue::from_nearby_pieces(*catalog, solver.quadrature_points(), parameters.n_nearest_fibers);
     // The nodes these points need come from their owners.
     std::map<std::size_t, std::size_t> local_first; // global first node of a local fiber -> its first material point
     for (const auto &lf : local)

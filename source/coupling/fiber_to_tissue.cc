@@ -485,6 +485,7 @@ namespace myocem::coupling
     {
       double                          margin   = 0;
       bool                            whole    = false; ///< every fiber whole
+      bool                            complete = true;  ///< built from every fiber near it
       std::size_t                     last_use = 0;
       std::vector<fibers::FiberPiece> pieces;
       std::unique_ptr<PieceGroups>    groups;
@@ -507,8 +508,9 @@ namespace myocem::coupling
       const dealii::BoundingBox<3> around(std::make_pair(lo, hi));
       tile.margin = margin;
       tile.whole  = contains(around, catalog->bounding_box());
-      tile.pieces = catalog->pieces(around);
-      tile.groups = std::make_unique<PieceGroups>(tile.pieces);
+      tile.pieces   = catalog->pieces(around);
+      tile.complete = !catalog->beyond_regions();
+      tile.groups   = std::make_unique<PieceGroups>(tile.pieces);
       tile.search = std::make_unique<FiberSearch>(tile.pieces, tile.groups->owner);
     };
     // The segment of fiber f (its place in the tile) nearest to x.
@@ -540,7 +542,7 @@ namespace myocem::coupling
         bytes += fibers::piece_bytes(tile.pieces);
       *peak_bytes = std::max(*peak_bytes, bytes);
     };
-    return [cache, size, build, nearest_segment, count](const dealii::Point<3> &x) {
+    return [catalog, cache, size, build, nearest_segment, count](const dealii::Point<3> &x) {
       std::array<long, 3> key;
       for (unsigned d = 0; d < 3; ++d)
         key[d] = long(std::floor(x[d] / size));
@@ -552,7 +554,9 @@ namespace myocem::coupling
         }));
       Tile &tile    = cache->tiles[key];
       tile.last_use = ++cache->uses;
-      if (!tile.search)
+      // A tile built while a search of this rank went beyond the fibers it
+      // knew is built again once it knows more (FiberCatalog::localize()).
+      if (!tile.search || (!tile.complete && !catalog->beyond_regions()))
         {
           build(key, size / 4, tile);
           count();

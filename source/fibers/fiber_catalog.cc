@@ -17,6 +17,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -72,10 +73,10 @@ namespace myocem::fibers
     /// @p tree meet @p region: the runs grouped by fiber, each fiber taken
     /// once from @p fiber_of (a reference valid until its next call), its
     /// segments in those runs that meet @p region cut into maximal runs.
-    template <typename FiberOf>
+    template <typename FirstOf, typename FiberOf>
     std::vector<FiberPiece> pieces_in_runs(const dealii::RTree<RunEntry> &tree, const std::size_t run_length,
-                                           const std::vector<std::size_t> &first,
-                                           const dealii::BoundingBox<3> &region, const FiberOf &fiber_of)
+                                           const FirstOf &first_of, const dealii::BoundingBox<3> &region,
+                                           const FiberOf &fiber_of)
     {
       std::map<std::size_t, std::vector<std::size_t>> runs; // first segments of the runs that meet it, per fiber
       for (auto it = tree.qbegin(boost::geometry::index::intersects(region)); it != tree.qend(); ++it)
@@ -90,7 +91,7 @@ namespace myocem::fibers
               if (segment_meets(fiber.nodes[s], fiber.nodes[s + 1], region))
                 segments.push_back(s);
           std::sort(segments.begin(), segments.end());
-          add_runs(fiber, f, first[f], segments, out);
+          add_runs(fiber, f, first_of(f), segments, out);
         }
       return out;
     }
@@ -112,6 +113,13 @@ namespace myocem::fibers
       return length > 0 && volume > 0 ? std::sqrt(volume / length) : 1.0;
     }
 
+    /// A fiber's length as a whole number of 2^-30 cm: their sum is exact,
+    /// whatever the order or the ranks that add them up.
+    unsigned long long length_units(const double length_cm)
+    {
+      return static_cast<unsigned long long>(std::llround(std::ldexp(length_cm, 30)));
+    }
+
     /// @p x merged into @p box (the box of @p x alone while @p any is false).
     void merge(dealii::BoundingBox<3> &box, bool &any, const Point &x)
     {
@@ -123,6 +131,33 @@ namespace myocem::fibers
       any = true;
     }
   } // namespace
+
+  // ------------------------------------------------------------------ any
+
+  void FiberCatalog::localize(const std::vector<dealii::BoundingBox<3>> &, const std::vector<std::size_t> &,
+                              MPI_Comm) const
+  {}
+
+  bool FiberCatalog::beyond_regions() const { return false; }
+
+  std::vector<dealii::BoundingBox<3>> owned_region(const dealii::Triangulation<3> &mesh, const double margin)
+  {
+    bool                   any = false;
+    dealii::BoundingBox<3> box;
+    for (const auto &cell : mesh.active_cell_iterators())
+      if (cell->is_locally_owned())
+        {
+          if (any)
+            box.merge_with(cell->bounding_box());
+          else
+            box = cell->bounding_box();
+          any = true;
+        }
+    if (!any)
+      return {};
+    box.extend(margin);
+    return {box};
+  }
 
   // ------------------------------------------------------------------ box
 
@@ -238,10 +273,10 @@ namespace myocem::fibers
     for (const auto &f : all)
       for (const auto &x : f.nodes)
         merge(box, any, x);
-    double length = 0;
+    unsigned long long length = 0;
     for (const auto &f : all)
-      length += f.arc_lengths().back();
-    typical_spacing = spacing_of(box, length);
+      length += length_units(f.arc_lengths().back());
+    typical_spacing = spacing_of(box, std::ldexp(double(length), -30));
   }
 
   ListFiberCatalog::~ListFiberCatalog() = default;
@@ -255,8 +290,9 @@ namespace myocem::fibers
 
   std::vector<FiberPiece> ListFiberCatalog::pieces(const dealii::BoundingBox<3> &region) const
   {
-    return pieces_in_runs(runs->tree, Runs::segments_per_run, first, region,
-                          [this](const std::size_t f) -> const Fiber & { return all[f]; });
+    return pieces_in_runs(
+      runs->tree, Runs::segments_per_run, [this](const std::size_t f) { return first[f]; }, region,
+      [this](const std::size_t f) -> const Fiber & { return all[f]; });
   }
 
   dealii::BoundingBox<3> ListFiberCatalog::bounding_box() const { return box; }
@@ -285,11 +321,61 @@ namespace myocem::fibers
     /// first).
     static constexpr std::size_t cache_bytes = std::size_t(64) << 20;
     using Entry = RunEntry;
-    dealii::RTree<Entry>         tree;
-    std::size_t                  n_entries = 0;
-    std::map<std::size_t, Fiber> cache;
-    std::deque<std::size_t>      cache_order; ///< oldest first
-    std::size_t                  cached_bytes = 0;
+    /// A fiber this rank knows.
+    struct Known
+    {
+      std::size_t fiber;
+      long long   key;
+      std::size_t first; ///< global number of its node 0
+      std::size_t n;     ///< nodes
+    };
+    std::vector<Known>                  known; ///< by fiber number (and so by first node)
+    dealii::RTree<Entry>                tree;  ///< the boxes of their runs
+    std::size_t                         n_entries = 0;
+    std::vector<dealii::BoundingBox<3>> regions; ///< of the last localize()
+    bool                                beyond = false;
+    std::map<std::size_t, Fiber>        cache;
+    std::deque<std::size_t>             cache_order; ///< oldest first
+    std::size_t                         cached_bytes = 0;
+
+    const Known &at(const std::size_t f) const
+    {
+      const auto it = std::lower_bound(known.begin(), known.end(), f,
+                                       [](const Known &k, const std::size_t x) { return k.fiber < x; });
+      if (it == known.end() || it->fiber != f)
+        throw std::logic_error("fiber catalog: fiber " + std::to_string(f) +
+                               " is not among the fibers this rank knows (localize() first)");
+      return *it;
+    }
+
+    /// The fibers of the records in @p sources (each record once).
+    void take(const std::vector<const std::vector<double> *> &sources)
+    {
+      std::map<std::size_t, const double *> by_fiber;
+      for (const auto *records : sources)
+        for (std::size_t k = 0; k < records->size(); k += record_size((*records)[k + 4]))
+          by_fiber.emplace(std::size_t((*records)[k]), records->data() + k);
+      known.clear();
+      std::vector<Entry> entries;
+      for (const auto &[f, r] : by_fiber)
+        {
+          known.push_back(Known{f, static_cast<long long>(r[1]), std::size_t(r[2]), std::size_t(r[3])});
+          for (std::size_t j = 0; j < std::size_t(r[4]); ++j)
+            {
+              const double *run = r + 5 + 7 * j;
+              entries.emplace_back(dealii::BoundingBox<3>(std::make_pair(dealii::Point<3>(run[0], run[1], run[2]),
+                                                                         dealii::Point<3>(run[3], run[4], run[5]))),
+                                   std::make_pair(unsigned(f), unsigned(run[6])));
+            }
+        }
+      n_entries = entries.size();
+      tree      = dealii::pack_rtree(entries);
+    }
+
+    /// A fiber's record, in doubles: its number, key, first node, node
+    /// count, run count, then per run the lower and upper corner of its box
+    /// and its first segment.
+    static std::size_t record_size(const double n_runs) { return 5 + 7 * std::size_t(n_runs); }
   };
 
   void RemadeFiberCatalog::Share::add(const Fiber &f, const long long key)
@@ -396,14 +482,6 @@ namespace myocem::fibers
       return dealii::Utilities::MPI::this_mpi_process(comm) == 0 ? 0 : below;
     }
 
-    template <typename T>
-    std::vector<T> concatenated(const std::vector<std::vector<T>> &parts)
-    {
-      std::vector<T> all;
-      for (const auto &part : parts)
-        all.insert(all.end(), part.begin(), part.end());
-      return all;
-    }
   } // namespace
 
   RemadeFiberCatalog::RemadeFiberCatalog()
@@ -423,30 +501,58 @@ namespace myocem::fibers
 
   RemadeFiberCatalog::~RemadeFiberCatalog() = default;
 
+  unsigned RemadeFiberCatalog::block_of(const std::size_t f) const
+  {
+    // f lies in [n r / P, n (r + 1) / P).
+    unsigned r = unsigned(std::min<std::size_t>(n_ranks - 1, f * n_ranks / std::max<std::size_t>(all_fibers, 1)));
+    while (r + 1 < n_ranks && all_fibers * (r + 1) / n_ranks <= f)
+      ++r;
+    while (r > 0 && all_fibers * r / n_ranks > f)
+      --r;
+    return r;
+  }
+
   void RemadeFiberCatalog::combine(const Share &mine, const MPI_Comm comm)
   {
-    const std::size_t   base = sum_below(mine.keys.size(), comm); // the number of this share's first fiber
-    std::vector<double> runs = mine.runs;
-    for (std::size_t k = 6; k < runs.size(); k += 8)
-      runs[k] += double(base);
-    keys                               = concatenated(dealii::Utilities::MPI::all_gather(comm, mine.keys));
-    const std::vector<std::size_t> n   = concatenated(dealii::Utilities::MPI::all_gather(comm, mine.n_nodes));
-    const std::vector<double>      ls  = concatenated(dealii::Utilities::MPI::all_gather(comm, mine.lengths));
-    const std::vector<double>      all = concatenated(dealii::Utilities::MPI::all_gather(comm, runs));
-    first.assign(1, 0);
-    double length = 0;
-    for (std::size_t f = 0; f < n.size(); ++f)
+    n_ranks                       = dealii::Utilities::MPI::n_mpi_processes(comm);
+    const unsigned    rank        = dealii::Utilities::MPI::this_mpi_process(comm);
+    const std::size_t base        = sum_below(mine.keys.size(), comm); // the number of this share's first fiber
+    unsigned long long share_nodes = 0;
+    for (const auto n : mine.n_nodes)
+      share_nodes += n;
+    std::size_t node = sum_below(share_nodes, comm);
+    all_fibers       = dealii::Utilities::MPI::sum(mine.keys.size(), comm);
+    all_nodes        = dealii::Utilities::MPI::sum(std::size_t(share_nodes), comm);
+    // The total length as an exact sum (of lengths rounded to 2^-30 cm),
+    // so that it, and the spacing from it, do not depend on the shares.
+    unsigned long long share_length = 0, length = 0;
+    for (const double l : mine.lengths)
+      share_length += length_units(l);
+    MPI_Allreduce(&share_length, &length, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm);
+    // Each fiber's record to the rank of its block.
+    std::map<unsigned, std::vector<double>> records;
+    for (std::size_t i = 0, k = 0; i < mine.keys.size(); ++i)
       {
-        first.push_back(first.back() + n[f]);
-        length += ls[f]; // in fiber order, as one rank alone would add them
+        std::vector<double> &out = records[block_of(base + i)];
+        const std::size_t    at  = out.size();
+        out.insert(out.end(), {double(base + i), double(mine.keys[i]), double(node), double(mine.n_nodes[i]), 0.0});
+        for (; k + 8 <= mine.runs.size() && std::size_t(mine.runs[k + 6]) == i; k += 8)
+          {
+            out.insert(out.end(), mine.runs.begin() + k, mine.runs.begin() + k + 6);
+            out.push_back(mine.runs[k + 7]);
+            out[at + 4] += 1;
+          }
+        node += mine.n_nodes[i];
       }
-    std::vector<Index::Entry> entries;
-    for (std::size_t k = 0; k + 8 <= all.size(); k += 8)
-      entries.emplace_back(dealii::BoundingBox<3>(std::make_pair(dealii::Point<3>(all[k], all[k + 1], all[k + 2]),
-                                                                 dealii::Point<3>(all[k + 3], all[k + 4], all[k + 5]))),
-                           std::make_pair(unsigned(all[k + 6]), unsigned(all[k + 7])));
-    index->n_entries = entries.size();
-    index->tree      = dealii::pack_rtree(entries);
+    home.clear();
+    for (const auto &[from, part] : dealii::Utilities::MPI::some_to_some(comm, records))
+      home.insert(home.end(), part.begin(), part.end()); // by rank, so by fiber number
+    home_start.assign(1, 0);
+    for (std::size_t k = 0; k < home.size(); k += Index::record_size(home[k + 4]))
+      home_start.push_back(k + Index::record_size(home[k + 4]));
+    block_first = all_fibers * rank / n_ranks;
+    index->take({&home});
+    index->regions.clear();
     // The box of all nodes: the smallest lower and the largest upper corner.
     std::array<double, 6> local, corners;
     local.fill(std::numeric_limits<double>::infinity());
@@ -458,17 +564,109 @@ namespace myocem::fibers
         }
     dealii::Utilities::MPI::min(dealii::ArrayView<const double>(local.data(), 6), comm,
                                 dealii::ArrayView<double>(corners.data(), 6));
-    if (!keys.empty())
+    if (all_fibers > 0)
       box = dealii::BoundingBox<3>(std::make_pair(dealii::Point<3>(corners[0], corners[1], corners[2]),
                                                   dealii::Point<3>(-corners[3], -corners[4], -corners[5])));
-    typical_spacing = spacing_of(box, length);
+    typical_spacing = spacing_of(box, std::ldexp(double(length), -30));
   }
 
-  std::size_t RemadeFiberCatalog::n_fibers() const { return keys.size(); }
-  std::size_t RemadeFiberCatalog::n_nodes() const { return first.back(); }
-  std::size_t RemadeFiberCatalog::n_nodes(const std::size_t f) const { return first[f + 1] - first[f]; }
-  std::size_t RemadeFiberCatalog::first_node(const std::size_t f) const { return first[f]; }
-  std::size_t RemadeFiberCatalog::fiber_of_node(const std::size_t node) const { return fiber_holding(first, node); }
+  void RemadeFiberCatalog::localize(const std::vector<dealii::BoundingBox<3>> &regions,
+                                    const std::vector<std::size_t> &fibers, const MPI_Comm comm) const
+  {
+    const unsigned rank = dealii::Utilities::MPI::this_mpi_process(comm);
+    // 1. Every rank's regions (a few boxes per rank), in a tree.
+    std::vector<double> corners;
+    for (const auto &r : regions)
+      for (const auto &x : {r.get_boundary_points().first, r.get_boundary_points().second})
+        corners.insert(corners.end(), {x[0], x[1], x[2]});
+    using RankBox = std::pair<dealii::BoundingBox<3>, unsigned>;
+    std::vector<RankBox> rank_boxes;
+    const auto           all_corners = dealii::Utilities::MPI::all_gather(comm, corners);
+    for (unsigned r = 0; r < all_corners.size(); ++r)
+      if (r != rank) // a rank's own block is known to it anyway
+        for (std::size_t k = 0; k + 6 <= all_corners[r].size(); k += 6)
+          rank_boxes.emplace_back(
+            dealii::BoundingBox<3>(std::make_pair(dealii::Point<3>(all_corners[r][k], all_corners[r][k + 1],
+                                                                   all_corners[r][k + 2]),
+                                                  dealii::Point<3>(all_corners[r][k + 3], all_corners[r][k + 4],
+                                                                   all_corners[r][k + 5]))),
+            r);
+    const auto ranks_tree = dealii::pack_rtree(rank_boxes);
+    // 2. The records of this block's fibers that come near another rank's
+    //    regions, to that rank.
+    std::map<unsigned, std::vector<double>> near;
+    for (std::size_t i = 0; i + 1 < home_start.size(); ++i)
+      {
+        const double      *r = home.data() + home_start[i];
+        std::set<unsigned> to;
+        for (std::size_t j = 0; j < std::size_t(r[4]); ++j)
+          {
+            const double                *run = r + 5 + 7 * j;
+            const dealii::BoundingBox<3> run_box(std::make_pair(dealii::Point<3>(run[0], run[1], run[2]),
+                                                                dealii::Point<3>(run[3], run[4], run[5])));
+            for (auto it = ranks_tree.qbegin(boost::geometry::index::intersects(run_box)); it != ranks_tree.qend();
+                 ++it)
+              to.insert(it->second);
+          }
+        for (const unsigned dest : to)
+          near[dest].insert(near[dest].end(), r, r + Index::record_size(r[4]));
+      }
+    // 3. The fibers asked for by number, from their block ranks.
+    const std::size_t                            block_end = block_first + home_start.size() - 1;
+    std::map<unsigned, std::vector<std::size_t>> asked;
+    for (const auto f : fibers)
+      if (f < block_first || f >= block_end)
+        asked[block_of(f)].push_back(f);
+    std::map<unsigned, std::vector<double>> answers;
+    for (const auto &[from, list] : dealii::Utilities::MPI::some_to_some(comm, asked))
+      for (const auto f : list)
+        {
+          const double *r = home.data() + home_start[f - block_first];
+          answers[from].insert(answers[from].end(), r, r + Index::record_size(r[4]));
+        }
+    const auto got_near   = dealii::Utilities::MPI::some_to_some(comm, near);
+    const auto got_asked  = dealii::Utilities::MPI::some_to_some(comm, answers);
+    std::vector<const std::vector<double> *> sources{&home};
+    for (const auto *got : {&got_near, &got_asked})
+      for (const auto &[from, records] : *got)
+        sources.push_back(&records);
+    index->take(sources);
+    index->regions = regions;
+    index->beyond  = false;
+    // The cache keeps only fibers known now.
+    for (auto it = index->cache_order.begin(); it != index->cache_order.end();)
+      if (std::binary_search(index->known.begin(), index->known.end(), Index::Known{*it, 0, 0, 0},
+                             [](const Index::Known &a, const Index::Known &b) { return a.fiber < b.fiber; }))
+        ++it;
+      else
+        {
+          index->cached_bytes -= bytes_of(index->cache.at(*it).nodes);
+          index->cache.erase(*it);
+          it = index->cache_order.erase(it);
+        }
+  }
+
+  bool RemadeFiberCatalog::beyond_regions() const { return index->beyond; }
+
+  std::size_t RemadeFiberCatalog::n_known_fibers() const { return index->known.size(); }
+
+  long long RemadeFiberCatalog::key(const std::size_t f) const { return index->at(f).key; }
+
+  std::size_t RemadeFiberCatalog::n_fibers() const { return all_fibers; }
+  std::size_t RemadeFiberCatalog::n_nodes() const { return all_nodes; }
+  std::size_t RemadeFiberCatalog::n_nodes(const std::size_t f) const { return index->at(f).n; }
+  std::size_t RemadeFiberCatalog::first_node(const std::size_t f) const { return index->at(f).first; }
+
+  std::size_t RemadeFiberCatalog::fiber_of_node(const std::size_t node) const
+  {
+    const auto &known = index->known;
+    const auto  it    = std::upper_bound(known.begin(), known.end(), node,
+                                         [](const std::size_t x, const Index::Known &k) { return x < k.first; });
+    if (it == known.begin() || node >= std::prev(it)->first + std::prev(it)->n)
+      throw std::logic_error("fiber catalog: node " + std::to_string(node) +
+                             " is not on a fiber this rank knows (localize() first)");
+    return std::prev(it)->fiber;
+  }
 
   const Fiber &RemadeFiberCatalog::cached(const std::size_t f) const
   {
@@ -495,9 +693,38 @@ namespace myocem::fibers
 
   std::vector<FiberPiece> RemadeFiberCatalog::pieces(const dealii::BoundingBox<3> &region) const
   {
+    // A box that reaches, within the muscle, beyond the regions this rank
+    // knows the fibers of may miss some: the caller hears of it.
+    if (index->known.size() < all_fibers && all_fibers > 0)
+      {
+        const auto &[lo, hi]   = region.get_boundary_points();
+        const auto &[blo, bhi] = box.get_boundary_points();
+        dealii::Point<3> a, b;
+        bool             meets = true;
+        for (unsigned d = 0; d < 3; ++d)
+          {
+            a[d] = std::max(lo[d], blo[d]);
+            b[d] = std::min(hi[d], bhi[d]);
+            meets = meets && a[d] <= b[d];
+          }
+        if (meets)
+          {
+            bool inside = false;
+            for (const auto &r : index->regions)
+              {
+                const auto &[rlo, rhi] = r.get_boundary_points();
+                bool in                = true;
+                for (unsigned d = 0; d < 3; ++d)
+                  in = in && rlo[d] <= a[d] && b[d] <= rhi[d];
+                inside = inside || in;
+              }
+            index->beyond = index->beyond || !inside;
+          }
+      }
     // Each fiber made (or found in the cache) once per call.
-    return pieces_in_runs(index->tree, Index::segments_per_run, first, region,
-                          [this](const std::size_t f) -> const Fiber & { return cached(f); });
+    return pieces_in_runs(
+      index->tree, Index::segments_per_run, [this](const std::size_t f) { return index->at(f).first; }, region,
+      [this](const std::size_t f) -> const Fiber & { return cached(f); });
   }
 
   dealii::BoundingBox<3> RemadeFiberCatalog::bounding_box() const { return box; }
@@ -506,8 +733,8 @@ namespace myocem::fibers
 
   std::size_t RemadeFiberCatalog::memory_consumption() const
   {
-    std::size_t bytes = sizeof(*this) + own_bytes() + bytes_of(first) + bytes_of(keys) + sizeof(Index) +
-                        index->n_entries * sizeof(Index::Entry);
+    std::size_t bytes = sizeof(*this) + own_bytes() + bytes_of(home) + bytes_of(home_start) + sizeof(Index) +
+                        bytes_of(index->known) + index->n_entries * sizeof(Index::Entry) + bytes_of(index->regions);
     for (const auto &[f, fiber] : index->cache)
       bytes += sizeof(f) + sizeof(fiber) + bytes_of(fiber.nodes);
     return bytes;

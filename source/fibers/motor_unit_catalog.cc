@@ -53,6 +53,14 @@ namespace myocem::fibers
   dealii::BoundingBox<3> MotorUnitFiberCatalog::bounding_box() const { return base->bounding_box(); }
   double                 MotorUnitFiberCatalog::spacing() const { return base->spacing(); }
 
+  void MotorUnitFiberCatalog::localize(const std::vector<dealii::BoundingBox<3>> &regions,
+                                       const std::vector<std::size_t> &fibers, const MPI_Comm comm) const
+  {
+    base->localize(regions, fibers, comm);
+  }
+
+  bool MotorUnitFiberCatalog::beyond_regions() const { return base->beyond_regions(); }
+
   std::size_t MotorUnitFiberCatalog::memory_consumption() const
   {
     return sizeof(*this) + base->memory_consumption() + split.memory_consumption() - sizeof(split) +

@@ -394,6 +394,10 @@ namespace myocem::mechanics
     make_reference_mesh(parameters, triangulation);
     if (parameters.extra_cell_work)
       {
+        // The fibers near the cells this rank owns before the repartition
+        // (the weights ask for the cells' boxes alone, within its region).
+        if (parameters.localize_fibers)
+          parameters.localize_fibers(triangulation, 0);
         // p4est balances the sum of integer weights: a cell's own 3D work
         // is 1000, its extra work in the same unit.
         const auto connection = triangulation.signals.weight.connect(
@@ -550,6 +554,25 @@ namespace myocem::mechanics
         end_face_axial_dofs.push_back(i);
     FEValues<3>     fe_values(fe, cell_quadrature, update_quadrature_points);
     FEFaceValues<3> face_values(fe, face_quadrature, update_JxW_values);
+    // a0 from fibers that a rank knows only near its own cells: at all its
+    // points first, and again with a wider margin while a search went
+    // beyond the fibers it knew.
+    std::vector<Tensor<1, 3>> localized_a0;
+    if (parameters.fiber_direction && !parameters.element_fiber_directions && parameters.localize_fibers)
+      for (unsigned attempt = 0;; ++attempt)
+        {
+          parameters.localize_fibers(triangulation, attempt);
+          localized_a0.clear();
+          for (const auto &cell : dof_handler.active_cell_iterators())
+            if (cell->is_locally_owned())
+              {
+                fe_values.reinit(cell);
+                for (const auto &x : fe_values.get_quadrature_points())
+                  localized_a0.push_back(parameters.fiber_direction(x));
+              }
+          if (!Utilities::MPI::logical_or(parameters.fibers_beyond && parameters.fibers_beyond(), comm))
+            break;
+        }
     for (const auto &cell : dof_handler.active_cell_iterators())
       if (cell->is_locally_owned())
         {
@@ -570,6 +593,8 @@ namespace myocem::mechanics
               Tensor<1, 3> a0({1.0, 0.0, 0.0});
               if (element_a0)
                 a0 = *element_a0;
+              else if (!localized_a0.empty())
+                a0 = localized_a0[q_points.size() - 1];
               else if (parameters.fiber_direction)
                 a0 = parameters.fiber_direction(x);
               if (!(a0.norm() > 0))
@@ -598,6 +623,8 @@ namespace myocem::mechanics
     // fibers holds a copy of every fiber and its search tree, the largest
     // thing a rank of a big muscle would otherwise keep for the whole run.
     parameters.fiber_direction = nullptr;
+    parameters.localize_fibers = nullptr;
+    parameters.fibers_beyond   = nullptr;
 
     // The stress-free reference state has p = p0, not 0 (for P1: the
     // constant shape function of each cell takes p0, the linear ones 0).

@@ -355,10 +355,67 @@ namespace myocem::studies
             fiber.push_back(double(f));
           }
       }
+    // Rank 0 writes the blocks in turn, each received when it comes to it:
+    // it holds one block at a time, as every rank holds its own.
+    const auto pack_block = [&](const unsigned r) {
+      std::vector<double> packed;
+      for (std::size_t f = n * r / ranks; f < n * (r + 1) / ranks; ++f)
+        {
+          const auto x = catalog->fiber(f);
+          packed.insert(packed.end(), {double(x.nodes.size()), x.nmj, double(x.type), double(x.compartment),
+                                       double(x.motor_unit)});
+          for (const auto &p : x.nodes)
+            packed.insert(packed.end(), p.begin(), p.end());
+        }
+      return packed;
+    };
     if (root)
-      fibers::write_fiber_file(context.output->file("laplace_fibers.txt"), n,
-                               [&](const std::size_t f) { return catalog->fiber(f); },
-                               "fibers traced through a Laplace potential by myocem (Fibers/Geometry = laplace)");
+      {
+        unsigned            block = 0; // the block in `fibers`
+        std::vector<fibers::Fiber> fibers_of_block;
+        const auto          unpack = [&](const std::vector<double> &packed) {
+          fibers_of_block.clear();
+          for (std::size_t k = 0; k < packed.size();)
+            {
+              fibers::Fiber x;
+              const auto    nodes = std::size_t(packed[k]);
+              x.nmj               = packed[k + 1];
+              x.type              = unsigned(packed[k + 2]);
+              x.compartment       = unsigned(packed[k + 3]);
+              x.motor_unit        = unsigned(packed[k + 4]);
+              k += 5;
+              for (std::size_t i = 0; i < nodes; ++i, k += 3)
+                x.nodes.push_back({{packed[k], packed[k + 1], packed[k + 2]}});
+              fibers_of_block.push_back(std::move(x));
+            }
+        };
+        unpack(pack_block(0));
+        fibers::write_fiber_file(
+          context.output->file("laplace_fibers.txt"), n,
+          [&](const std::size_t f) {
+            while (f >= n * (block + 1) / ranks)
+              {
+                ++block;
+                MPI_Status status;
+                MPI_Probe(int(block), 0, context.comm, &status);
+                int count = 0;
+                MPI_Get_count(&status, MPI_DOUBLE, &count);
+                std::vector<double> packed(static_cast<std::size_t>(count));
+                MPI_Recv(packed.data(), count, MPI_DOUBLE, int(block), 0, context.comm, MPI_STATUS_IGNORE);
+                unpack(packed);
+              }
+            return fibers_of_block[f - n * block / ranks];
+          },
+          "fibers traced through a Laplace potential by myocem (Fibers/Geometry = laplace)");
+        // Blocks after the last fiber (more ranks than fibers) are empty.
+        for (++block; block < ranks; ++block)
+          MPI_Recv(nullptr, 0, MPI_DOUBLE, int(block), 0, context.comm, MPI_STATUS_IGNORE);
+      }
+    else
+      {
+        auto packed = pack_block(rank);
+        MPI_Send(packed.data(), int(packed.size()), MPI_DOUBLE, 0, 0, context.comm);
+      }
     data.fields = {{"phi", phi}, {"motor_unit", unit}, {"fiber", fiber}};
     io::PolylineSeries(context.output->path(), "laplace_fibers", context.comm).write(0, data);
   }
@@ -414,6 +471,12 @@ namespace myocem::studies
       g.fiber_direction = coupling::nearest_fiber_direction(catalog, direction_bytes);
     if (node_partition_work > 0 && dealii::Utilities::MPI::n_mpi_processes(context.comm) > 1)
       g.extra_cell_work = coupling::fiber_node_work(catalog, node_partition_work);
+    // A rank knows the fibers near its cells alone (their margin that of
+    // a0's tiles, 4 spacings, and the first margin of their search, 1).
+    g.localize_fibers = [catalog, comm = context.comm](const dealii::Triangulation<3> &mesh, const unsigned attempt) {
+      catalog->localize(fibers::owned_region(mesh, std::ldexp(6 * catalog->spacing(), int(attempt))), {}, comm);
+    };
+    g.fibers_beyond = [catalog]() { return catalog->beyond_regions(); };
     {
       // The mesh, its partition and a0(X) at every quadrature point.
       const auto timing = timer_section(timer, "set up the 3D solver");

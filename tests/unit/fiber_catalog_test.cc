@@ -21,6 +21,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <numeric>
 #include <random>
 #include <set>
 
@@ -440,6 +441,9 @@ namespace
   /// reader made of the whole file: the same numbers, fibers and pieces.
   void expect_same_catalogs(const fibers::FileFiberCatalog &shared, const fibers::FileFiberCatalog &one)
   {
+    // Every rank asks about every fiber: it first takes them all.
+    shared.localize({one.bounding_box()}, {}, MPI_COMM_WORLD);
+    EXPECT_EQ(shared.n_known_fibers(), one.n_fibers());
     ASSERT_EQ(shared.n_fibers(), one.n_fibers());
     EXPECT_EQ(shared.n_nodes(), one.n_nodes());
     EXPECT_EQ(shared.spacing(), one.spacing());
@@ -531,6 +535,14 @@ TEST(FiberCatalog, FileCatalogReadInSharesNamesTheLineOfABadNodeOnEveryRank)
 
 namespace
 {
+  /// 0, 1, ..., n - 1.
+  std::vector<std::size_t> all_numbers(const std::size_t n)
+  {
+    std::vector<std::size_t> numbers(n);
+    std::iota(numbers.begin(), numbers.end(), std::size_t(0));
+    return numbers;
+  }
+
   /// Every fiber of @p catalog against @p all (geometry, unit, type).
   void expect_fibers(const fibers::FiberCatalog &catalog, const std::vector<fibers::Fiber> &all)
   {
@@ -589,10 +601,76 @@ TEST(FiberCatalog, MotorUnitCatalogOverAFiberFileIsThatOfTheFileReadWhole)
   const fibers::MotorNeuronPool pool(p);
   auto                          all = fibers::read_fiber_file(path);
   pool.assign_territories(all);
-  expect_fibers(fibers::MotorUnitFiberCatalog(std::make_shared<const fibers::FileFiberCatalog>(path, MPI_COMM_WORLD),
-                                              pool, MPI_COMM_WORLD),
-                all);
+  const fibers::MotorUnitFiberCatalog catalog(std::make_shared<const fibers::FileFiberCatalog>(path, MPI_COMM_WORLD),
+                                              pool, MPI_COMM_WORLD);
+  catalog.localize({}, all_numbers(all.size()), MPI_COMM_WORLD); // every fiber, by number
+  expect_fibers(catalog, all);
   MPI_Barrier(MPI_COMM_WORLD);
   if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
+    std::remove(path.c_str());
+}
+
+TEST(FiberCatalog, FileCatalogRankKnowsOnlyItsBlockAndTheFibersNearItsRegion)
+{
+  // 12 straight fibers per rank, stacked in z (0.1 cm apart); rank r asks
+  // about the slab of the blocks of rank P - 1 - r. It knows its block (12)
+  // and the fibers through that slab (12), whatever the rank count: no
+  // record, number or box per fiber of the muscle.
+  const unsigned rank = dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD);
+  const unsigned P    = dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD);
+  const unsigned per  = 12;
+  std::vector<fibers::Fiber> all(per * P);
+  for (std::size_t f = 0; f < all.size(); ++f)
+    for (unsigned i = 0; i <= 200; ++i)
+      all[f].nodes.push_back({{0.01 * i, 0.5, 0.1 * (f + 0.5)}});
+  std::string path;
+  if (rank == 0)
+    {
+      path = "file_catalog_slabs.txt";
+      fibers::write_fiber_file(path, all, "FiberCatalog test fibers in slabs");
+    }
+  path = dealii::Utilities::MPI::broadcast(MPI_COMM_WORLD, path, 0);
+  const fibers::ListFiberCatalog list(all);
+  const fibers::FileFiberCatalog file(path, MPI_COMM_WORLD);
+  EXPECT_EQ(file.n_known_fibers(), per); // its block alone
+  const unsigned               other = P - 1 - rank;
+  const dealii::BoundingBox<3> slab(
+    std::make_pair(dealii::Point<3>(-0.1, 0, 0.1 * per * other + 0.01), dealii::Point<3>(2.1, 1, 0.1 * per * (other + 1) - 0.01)));
+  file.localize({slab}, {}, MPI_COMM_WORLD);
+  EXPECT_EQ(file.n_known_fibers(), other == rank ? per : 2 * per);
+  EXPECT_FALSE(file.beyond_regions());
+  expect_same_pieces(file, list, slab);
+  expect_same_pieces(file, list, dealii::BoundingBox<3>(std::make_pair(dealii::Point<3>(0.5, 0.4, 0.1 * per * other + 0.2),
+                                                                     dealii::Point<3>(0.7, 0.6, 0.1 * per * other + 0.4))));
+  for (std::size_t f = per * other; f < per * (other + 1); ++f)
+    {
+      EXPECT_EQ(file.fiber(f).nodes, all[f].nodes);
+      EXPECT_EQ(file.first_node(f), list.first_node(f));
+      EXPECT_EQ(file.fiber_of_node(list.first_node(f) + 7), f);
+    }
+  EXPECT_FALSE(file.beyond_regions());
+  if (P > 2 && other != rank)
+    {
+      // Asked beyond the slab, it says so; asked about a fiber it does not
+      // know, it refuses.
+      const dealii::Tensor<1, 3>   half_cm({0.0, 0.0, 0.5});
+      const dealii::BoundingBox<3> taller(std::make_pair(dealii::Point<3>(slab.get_boundary_points().first - half_cm),
+                                                         dealii::Point<3>(slab.get_boundary_points().second + half_cm)));
+      file.pieces(taller);
+      EXPECT_TRUE(file.beyond_regions());
+      unsigned q = 0; // a block that is neither its own nor the slab's
+      while (q == rank || q == other)
+        ++q;
+      EXPECT_THROW(file.fiber(per * q), std::logic_error);
+      EXPECT_THROW(file.first_node(per * q + 1), std::logic_error);
+    }
+  // A fiber asked for by number comes from its block rank.
+  const std::size_t wanted = (per * (rank + 2) + 3) % (per * P);
+  file.localize({slab}, {wanted}, MPI_COMM_WORLD);
+  EXPECT_FALSE(file.beyond_regions());
+  EXPECT_EQ(file.fiber(wanted).nodes, all[wanted].nodes);
+  EXPECT_EQ(file.n_nodes(wanted), all[wanted].nodes.size());
+  MPI_Barrier(MPI_COMM_WORLD);
+  if (rank == 0)
     std::remove(path.c_str());
 }

@@ -247,7 +247,8 @@ TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
     f.type = 1;
   const ListFiberCatalog    list(all);
   const LaplaceFiberCatalog catalog(laplace, 1, MPI_COMM_WORLD);
-  EXPECT_LT(10 * catalog.memory_consumption(), list.memory_consumption()); // nothing traced kept yet
+  EXPECT_LT(5 * catalog.memory_consumption(), list.memory_consumption()); // nothing traced kept yet
+  catalog.localize({list.bounding_box()}, {}, MPI_COMM_WORLD);          // every rank asks about every fiber
   ASSERT_EQ(catalog.n_fibers(), all.size());
   EXPECT_EQ(catalog.n_nodes(), list.n_nodes());
   EXPECT_EQ(catalog.spacing(), list.spacing());

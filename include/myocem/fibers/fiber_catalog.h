@@ -4,6 +4,7 @@
 #include <myocem/fibers/fiber_set.h>
 
 #include <deal.II/base/bounding_box.h>
+#include <deal.II/grid/tria.h>
 
 #include <mpi.h>
 
@@ -61,7 +62,26 @@ namespace myocem::fibers
     virtual double spacing() const = 0;
     /// Bytes this object holds.
     virtual std::size_t memory_consumption() const = 0;
+    /// Collective over @p comm: the fibers this rank can be asked about
+    /// (by number, node or region) until the next call. A rank always
+    /// knows the fibers of its block of the numbering, [n r / P,
+    /// n (r + 1) / P); beside them, those whose segments come near one of
+    /// @p regions (its cells, grown by the margin of its searches) and
+    /// those numbered in @p fibers (the ones it owns). Catalogs that
+    /// compute or keep every fiber (box, list) know all of them and do
+    /// nothing.
+    virtual void localize(const std::vector<dealii::BoundingBox<3>> &regions, const std::vector<std::size_t> &fibers,
+                          MPI_Comm comm) const;
+    /// Whether pieces() was asked, since the last localize(), for a box
+    /// that reaches beyond its regions (within the bounding box of all
+    /// nodes), so that it may have left out fibers there: a collective
+    /// caller then localizes to larger regions and asks again.
+    virtual bool beyond_regions() const;
   };
+
+  /// The bounding box of the locally owned active cells of @p mesh, grown
+  /// by @p margin (cm) on every side: none if the rank owns no cell.
+  std::vector<dealii::BoundingBox<3>> owned_region(const dealii::Triangulation<3> &mesh, double margin);
 
   /// Box fibers (make_box_fibers()), each computed from its number.
   class BoxFiberCatalog : public FiberCatalog
@@ -117,12 +137,17 @@ namespace myocem::fibers
    * Fibers made again where they are needed instead of kept (read from a
    * file, traced through a potential): the base of FileFiberCatalog and
    * LaplaceFiberCatalog. The ranks make the fibers between them once, each
-   * a share of them, and combine() what they found, so that every rank
-   * keeps per fiber a key (what remake() needs to make it again), its node
-   * numbers and a box around every run of 128 segments (below 1 B per node,
-   * where the nodes take 24); fiber() and pieces() make the fibers they
-   * need again and keep the latest of them, 64 MiB of nodes at most,
-   * whatever the muscle's size.
+   * a share of them, and combine() what they found into a directory spread
+   * over the ranks: rank r keeps the record of every fiber of its block of
+   * the numbering, [n r / P, n (r + 1) / P): a key (what remake() needs to
+   * make it again), its node numbers and a box around every run of 128
+   * segments (below 1 B per node, where the nodes take 24). localize()
+   * brings a rank the records of the fibers near its cells and of those it
+   * owns from their block ranks; no rank holds a record, a number or a box
+   * per fiber of the muscle. fiber() and pieces() make the fibers they need
+   * again and keep the latest of them, 64 MiB of nodes at most, whatever
+   * the muscle's size. Asked about a fiber it does not know, a rank throws
+   * (a programming error: localize() first).
    */
   class RemadeFiberCatalog : public FiberCatalog
   {
@@ -138,6 +163,11 @@ namespace myocem::fibers
     dealii::BoundingBox<3>  bounding_box() const override;
     double                  spacing() const override;
     std::size_t             memory_consumption() const override;
+    void                    localize(const std::vector<dealii::BoundingBox<3>> &regions,
+                                     const std::vector<std::size_t> &fibers, MPI_Comm comm) const override;
+    bool                    beyond_regions() const override;
+    /// The number of fibers this rank knows now.
+    std::size_t n_known_fibers() const;
 
   protected:
     /// What one rank made of the fibers, in their order.
@@ -154,13 +184,14 @@ namespace myocem::fibers
 
     RemadeFiberCatalog();
     /// Collective over @p comm: the shares of all ranks in rank order
-    /// become the catalog's fibers, numbered in that order.
+    /// become the catalog's fibers, numbered in that order, their records
+    /// on the ranks of their blocks.
     void combine(const Share &mine, MPI_Comm comm);
     /// Throws, on every rank, the InputError @p message of the lowest rank
     /// that has one (empty: none). Collective over @p comm.
     static void throw_first_error(const std::string &message, MPI_Comm comm);
-    /// The key of fiber @p f.
-    long long key(std::size_t f) const { return keys[f]; }
+    /// The key of fiber @p f (one this rank knows).
+    long long key(std::size_t f) const;
     /// Fiber @p f made again (from key(f)).
     virtual Fiber remake(std::size_t f) const = 0;
     /// Bytes the derived class holds beyond this one's.
@@ -170,10 +201,16 @@ namespace myocem::fibers
     struct Index;
     /// Fiber @p f from the cache or remade.
     const Fiber &cached(std::size_t f) const;
+    /// The block rank of fiber @p f.
+    unsigned block_of(std::size_t f) const;
 
-    std::vector<long long>   keys;
-    std::vector<std::size_t> first; ///< global number of each fiber's node 0, and the total
-    std::unique_ptr<Index>   index; ///< an R-tree of the fibers' boxes, the cache
+    std::size_t              all_fibers = 0;
+    std::size_t              all_nodes  = 0;
+    unsigned                 n_ranks    = 1;
+    std::size_t              block_first = 0; ///< this rank's block: [block_first, block_first + home_start.size() - 1)
+    std::vector<double>      home;            ///< the records of the block's fibers, back to back
+    std::vector<std::size_t> home_start;      ///< where each record starts in home, and its end
+    std::unique_ptr<Index>   index;           ///< the fibers known now, an R-tree of their boxes, the cache
     dealii::BoundingBox<3>   box;
     double                   typical_spacing = 1;
   };

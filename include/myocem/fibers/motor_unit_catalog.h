@@ -37,6 +37,9 @@ namespace myocem::fibers
     dealii::BoundingBox<3>  bounding_box() const override;
     double                  spacing() const override;
     std::size_t             memory_consumption() const override;
+    void                    localize(const std::vector<dealii::BoundingBox<3>> &regions,
+                                     const std::vector<std::size_t> &fibers, MPI_Comm comm) const override;
+    bool                    beyond_regions() const override;
 
   private:
     std::shared_ptr<const FiberCatalog> base;

@@ -115,6 +115,14 @@ namespace myocem::mechanics
       std::function<double(const dealii::Triangulation<3>::cell_iterator &)> extra_cell_work;
       /// a0(X), normalized by the solver; constant (1, 0, 0) if empty.
       std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)> fiber_direction;
+      /// Where extra_cell_work and fiber_direction come from fibers that a
+      /// rank knows only near its own cells (fibers::FiberCatalog::
+      /// localize()): called, collectively, with the mesh before they are
+      /// asked for, and again with attempt 1, 2, ... (a wider margin) while
+      /// fibers_beyond() says, on some rank, that a search went beyond the
+      /// fibers it knew. Empty: they know every fiber.
+      std::function<void(const dealii::Triangulation<3> &, unsigned attempt)> localize_fibers;
+      std::function<bool()>                                                    fibers_beyond;
       /// a0 per hexahedron of the mesh file (its `$ElementData`); if set, it
       /// replaces fiber_direction, every cell taking its coarse cell's value.
       std::shared_ptr<const ElementVectors> element_fiber_directions;
