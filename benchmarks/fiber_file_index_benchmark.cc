@@ -2,8 +2,10 @@
 // fibers of the 12 x 2 x 2 cm strong-scaling cuboid at 500 um (241 nodes
 // each), written once by rank 0, then indexed by all ranks together. Each
 // rank reads and parses its share of the file's bytes, so that the time
-// falls with the rank count while the index every rank ends with (below
-// 1 B per node) stays the same.
+// falls with the rank count. A rank keeps the records of its block of the
+// fibers (below 1 B per node of the block), and after localize() to its
+// slab of the cuboid those of the fibers through the slab: both fall with
+// the rank count, as the muscle's share of a rank does.
 //
 //   build/bin/fiber_file_index_benchmark
 //   mpirun -np 2 build/bin/fiber_file_index_benchmark
@@ -42,7 +44,7 @@ namespace
   {
     const std::string path   = write_cuboid_fibers(state.range(0));
     const MPI_Comm    comm   = state.range(1) ? MPI_COMM_WORLD : MPI_COMM_SELF;
-    std::size_t       nodes  = 0, bytes = 0;
+    std::size_t       nodes  = 0, bytes = 0, localized = 0, known = 0;
     for (auto _ : state)
       {
         MPI_Barrier(MPI_COMM_WORLD);
@@ -50,10 +52,27 @@ namespace
         nodes = catalog.n_nodes();
         bytes = catalog.memory_consumption();
         MPI_Barrier(MPI_COMM_WORLD); // the slowest rank's time
+        state.PauseTiming();
+        // What a rank then knows of a slab of the cuboid in y, its share,
+        // before it asks for a fiber (no cached nodes).
+        const unsigned rank = dealii::Utilities::MPI::this_mpi_process(comm);
+        const unsigned P    = dealii::Utilities::MPI::n_mpi_processes(comm);
+        const auto     whole    = catalog.bounding_box();
+        const auto    &[lo, hi] = whole.get_boundary_points();
+        dealii::Point<3> a = lo, b = hi;
+        a[1]                   = lo[1] + (hi[1] - lo[1]) * rank / P;
+        b[1]                   = lo[1] + (hi[1] - lo[1]) * (rank + 1) / P;
+        catalog.localize({dealii::BoundingBox<3>(std::make_pair(a, b))}, {}, comm);
+        localized = dealii::Utilities::MPI::max(catalog.memory_consumption(), MPI_COMM_WORLD);
+        known     = dealii::Utilities::MPI::max(catalog.n_known_fibers(), MPI_COMM_WORLD);
+        bytes     = dealii::Utilities::MPI::max(bytes, MPI_COMM_WORLD);
+        state.ResumeTiming();
       }
-    state.counters["nodes"]             = nodes;
-    state.counters["index_B_per_node"]  = double(bytes) / nodes;
-    state.counters["ranks"]             = dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD);
+    state.counters["nodes"]                = nodes;
+    state.counters["index_B_per_node"]     = double(bytes) / nodes;   // the largest rank's, after reading
+    state.counters["localized_B_per_node"] = double(localized) / nodes; // after localize() to its slab
+    state.counters["known_fibers"]         = known;
+    state.counters["ranks"]                = dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD);
     MPI_Barrier(MPI_COMM_WORLD);
     if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
       std::remove(path.c_str());
