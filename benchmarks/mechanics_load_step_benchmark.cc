@@ -58,6 +58,7 @@ namespace
     // ADAPTIVE=0: every GMRES solve to the linear tolerance (1e-8).
     p.reuse_factorization       = environment_number("REUSE", p.reuse_factorization) != 0;
     p.adaptive_linear_tolerance = environment_number("ADAPTIVE", p.adaptive_linear_tolerance) != 0;
+    p.largest_linear_tolerance  = environment_number("LARGEST_LINEAR_TOLERANCE", p.largest_linear_tolerance);
     // SCHUR=mass: the lumped pressure mass over mu for the Schur complement
     // (default: the least-squares commutator).
     // MG=geometric: geometric multigrid on K instead of the AMG V-cycle, the

@@ -190,10 +190,12 @@ namespace myocem::mechanics
     // tangent and preconditioner at every iteration (doc/scaling.md).
     double                        reduction = 0;
     // The GMRES tolerance (forcing term) of inexact Newton: Eisenstat &
-    // Walker (1996), choice 2 with gamma = 0.9, alpha = 2, at most 1e-2
-    // (their safeguard only acts above 0.1); no tighter than the Newton
-    // tolerance asks for.
-    constexpr double forcing_max = 1e-2;
+    // Walker (1996), choice 2 with gamma = 0.9, alpha = 2, at most the
+    // largest adaptive linear tolerance (0.1; their safeguard only acts
+    // above it); no tighter than the Newton tolerance asks for. With a kept
+    // tangent |R| falls by up to the refactorization threshold (0.3) per
+    // iteration: a tighter solve than that does not make Newton faster.
+    const double forcing_max = parameters.largest_linear_tolerance;
     double           forcing     = forcing_max;
     TrilinosWrappers::MPI::Vector update(owned, comm), rhs(owned, comm), start(owned, comm);
     for (unsigned it = 0; it < parameters.max_newton_iterations; ++it)

@@ -148,8 +148,13 @@ namespace myocem::mechanics
     prm.declare_entry("Adaptive linear tolerance", "true", Patterns::Bool(),
                       "Inexact Newton for the iterative solver: each GMRES solve only as accurate as the "
                       "Newton iteration needs (Eisenstat and Walker's second forcing term, between the "
-                      "linear tolerance and 1e-2). The converged state is the same, the Newton test "
-                      "judges it.");
+                      "linear tolerance and the largest adaptive linear tolerance). The converged state is "
+                      "the same, the Newton test judges it.");
+    prm.declare_entry("Largest adaptive linear tolerance", "0.1", Patterns::Double(0, 1),
+                      "The loosest GMRES residual reduction of an adaptive linear tolerance. A kept tangent "
+                      "(Reuse factorization) reduces |R| by up to the refactorization threshold per Newton "
+                      "iteration, so a tighter solve buys no faster convergence: 0.1 took 13-25 % less time "
+                      "than 1e-2 (doc/scaling.md).");
     prm.declare_entry("Schur complement approximation", "least squares commutator",
                       Patterns::Selection("pressure mass|least squares commutator"),
                       "The iterative solver's stand-in for the Schur complement B K^-1 B^T. pressure mass: "
@@ -289,6 +294,7 @@ namespace myocem::mechanics
     p.direct_solver         = prm.get("Direct solver package");
     p.linear_tolerance      = prm.get_double("Linear tolerance");
     p.adaptive_linear_tolerance = prm.get_bool("Adaptive linear tolerance");
+    p.largest_linear_tolerance  = prm.get_double("Largest adaptive linear tolerance");
     p.reuse_factorization   = prm.get_bool("Reuse factorization");
     p.discontinuous_pressure = prm.get("Pressure element") == "P1 discontinuous";
     p.schur_approximation    = prm.get("Schur complement approximation") == "pressure mass"

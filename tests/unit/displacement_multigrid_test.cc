@@ -86,6 +86,9 @@ TEST(GeometricMultigrid, IterationsStayAsTheMeshIsRefined)
         auto p                        = refined_cuboid(refinements);
         p.displacement_preconditioner = block;
         p.schur_approximation         = QuasiStaticSolver::SchurApproximation::pressure_mass;
+        // Every solve at least 1e-2 deep, so that the counts are those of
+        // the preconditioner rather than of how loosely a solve may stop.
+        p.largest_linear_tolerance = 1e-2;
         QuasiStaticSolver solver(m, p);
         solver.solve_stretch(1.2);
         EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(1.2),

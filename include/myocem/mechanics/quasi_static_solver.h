@@ -159,6 +159,7 @@ namespace myocem::mechanics
       /// forcing term, at most 1e-2, at least linear_tolerance); false:
       /// every solve to linear_tolerance.
       bool         adaptive_linear_tolerance = true;
+      double       largest_linear_tolerance  = 0.1; ///< the adaptive tolerance's loosest value
       /// Q2-P1 with a discontinuous linear pressure instead of Taylor-Hood Q2-Q1.
       bool         discontinuous_pressure = false;
       SchurApproximation schur_approximation = SchurApproximation::least_squares_commutator;
