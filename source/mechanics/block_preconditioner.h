@@ -4,6 +4,7 @@
 #ifndef MYOCEM_SOURCE_MECHANICS_BLOCK_PRECONDITIONER_H
 #define MYOCEM_SOURCE_MECHANICS_BLOCK_PRECONDITIONER_H
 
+#include "block_tangent.h"
 #include "displacement_multigrid.h"
 
 #include <deal.II/base/index_set.h>
@@ -36,8 +37,9 @@ namespace myocem::mechanics
    *
    *  - -M_p / μ, the lumped pressure mass matrix over the shear modulus
    *    (spectrally equivalent to S for an isotropic incompressible solid,
-   *    Elman, Silvester & Wathen), without @p pressure_coupling;
-   *  - the least-squares commutator with @p pressure_coupling = B^T:
+   *    Elman, Silvester & Wathen);
+   *  - with @p least_squares_commutator, the least-squares commutator
+   *    (@p pressure_coupling = B^T, which both use for B^T z_p):
    *    S^-1 ≈ -C^-1 (B D^-1 K D^-1 B^T) C^-1 with C = B D^-1 B^T and
    *    D = |diag(K)|, C^-1 @p commutator_cycles AMG V-cycles (a stationary
    *    iteration; on fine meshes one V-cycle resolves C's wide stencil
@@ -56,16 +58,15 @@ namespace myocem::mechanics
   class BlockPreconditioner
   {
   public:
-    BlockPreconditioner(const TrilinosWrappers::SparseMatrix &tangent, const TrilinosWrappers::SparseMatrix &K,
-                        const TrilinosWrappers::SparseMatrix *pressure_coupling,
-                        const std::vector<std::vector<double>> &rigid_body_modes, const IndexSet &owned,
-                        const IndexSet &owned_u, const IndexSet &owned_p, types::global_dof_index n_u,
+    BlockPreconditioner(const TrilinosWrappers::SparseMatrix &K, const TrilinosWrappers::SparseMatrix &pressure_coupling,
+                        const bool least_squares_commutator,
+                        const std::vector<std::vector<double>> &rigid_body_modes, const IndexSet &owned_u, const IndexSet &owned_p, types::global_dof_index n_u,
                         const std::vector<double> &scaled_mass, MPI_Comm comm, bool exact_K,
                         const DisplacementMultigrid *multigrid = nullptr, const unsigned commutator_cycles = 1,
                         const bool exact_C = false)
-      : tangent(tangent)
-      , K(K)
-      , Bt(pressure_coupling)
+      : K(K)
+      , Bt(least_squares_commutator ? &pressure_coupling : nullptr)
+      , coupling_block(pressure_coupling)
       , owned_u(owned_u)
       , owned_p(owned_p)
       , n_u(n_u)
@@ -105,48 +106,37 @@ namespace myocem::mechanics
         set_up_commutator(comm, exact_C);
       else
         {
-          pressure_only.reinit(owned, comm);
-          coupling.reinit(owned, comm);
+          src_p.reinit(owned_p, comm);
+          work_u.reinit(owned_u, comm);
         }
     }
 
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
     {
+      // z_p, into dst's pressure block; then r_u - B^T z_p.
       if (Bt)
         {
           apply_commutator(src);
-          for (const auto i : owned_p)
-            dst(n_u + i) = -src_p(i);
           src_p *= -1.0;
-          Bt->vmult(work_u, src_p); // B^T z_p, from B^T alone
-          for (const auto i : owned_u)
-            src_u(i) = src(i) - work_u(i);
         }
       else
         {
-          pressure_only = 0;
-          std::size_t k = 0;
-          for (const auto i : owned_p)
-            {
-              const double z = -src(n_u + i) / scaled_mass[k++];
-              dst(n_u + i)           = z;
-              pressure_only(n_u + i) = z;
-            }
-          pressure_only.compress(VectorOperation::insert);
-          tangent.vmult(coupling, pressure_only); // B^T z_p in the u rows
-          for (const auto i : owned_u)
-            src_u(i) = src(i) - coupling(i);
+          blocks::extract(src, src_p, true);
+          auto z = src_p.begin();
+          for (std::size_t k = 0; k < scaled_mass.size(); ++k)
+            z[k] = -z[k] / scaled_mass[k];
         }
-      src_u.compress(VectorOperation::insert);
+      blocks::insert(dst, src_p, true);
+      coupling_block.vmult(work_u, src_p); // B^T z_p, from B^T alone
+      blocks::extract(src, src_u, false);
+      src_u -= work_u;
       if (exact)
         exact->solve(dst_u, src_u);
       else if (multigrid)
         multigrid->vmult(dst_u, src_u);
       else
         amg.vmult(dst_u, src_u);
-      for (const auto i : owned_u)
-        dst(i) = dst_u(i);
-      dst.compress(VectorOperation::insert);
+      blocks::insert(dst, dst_u, false);
     }
 
   private:
@@ -203,9 +193,7 @@ namespace myocem::mechanics
     /// src_p = C^-1 B D^-1 K D^-1 B^T C^-1 r_p (the sign is the caller's).
     void apply_commutator(const TrilinosWrappers::MPI::Vector &src) const
     {
-      for (const auto i : owned_p)
-        work_p(i) = src(n_u + i);
-      work_p.compress(VectorOperation::insert);
+      blocks::extract(src, work_p, true);
       apply_poisson_inverse(src_p, work_p);
       Bt->vmult(work_u, src_p);
       work_u.scale(inverse_diagonal);
@@ -215,8 +203,9 @@ namespace myocem::mechanics
       apply_poisson_inverse(src_p, work_p);
     }
 
-    const TrilinosWrappers::SparseMatrix &tangent, &K;
+    const TrilinosWrappers::SparseMatrix &K;
     const TrilinosWrappers::SparseMatrix *Bt; // null: the pressure mass
+    const TrilinosWrappers::SparseMatrix &coupling_block; // B^T, for either
     const IndexSet                       &owned_u, &owned_p;
     const types::global_dof_index         n_u;
     const std::vector<double>            &scaled_mass;
@@ -227,7 +216,6 @@ namespace myocem::mechanics
     SolverControl                                   control; // unused by a direct solver
     std::unique_ptr<TrilinosWrappers::SolverDirect> exact;   // K^-1 exactly, if asked for
     mutable TrilinosWrappers::MPI::Vector src_u, dst_u;
-    mutable TrilinosWrappers::MPI::Vector pressure_only, coupling; // the pressure mass's: B^T z_p via the tangent
     // The least-squares commutator's.
     TrilinosWrappers::MPI::Vector         inverse_diagonal;
     TrilinosWrappers::SparseMatrix        poisson; // B D^-1 B^T

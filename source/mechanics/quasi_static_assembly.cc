@@ -107,9 +107,11 @@ namespace myocem::mechanics
     std::vector<unsigned>                u_local, p_local;
     std::vector<types::global_dof_index> p_indices;
     FullMatrix<double>                   cell_up;
-    if (with_matrix)
+    // The direct solver's whole tangent, or the iterative solver's blocks.
+    const bool with_whole = with_matrix && parameters.linear_solver == LinearSolver::direct;
+    if (with_whole)
       tangent = 0;
-    const bool with_up = with_uu && parameters.schur_approximation == SchurApproximation::least_squares_commutator;
+    const bool with_up = with_uu;
     if (with_uu)
       tangent_uu = 0;
     if (with_up)
@@ -229,7 +231,7 @@ namespace myocem::mechanics
           }
         // Into the cell matrix (cell dof order); the p-u block is the
         // transpose of the u-p block, the p-p block zero.
-        if (with_matrix)
+        if (with_whole)
           for (unsigned a = 0; a < nu; ++a)
             {
               const unsigned i = u_local[a];
@@ -253,7 +255,7 @@ namespace myocem::mechanics
                       cell_residual[i] -= traction * face_values.shape_value_component(i, q, 0) * face_values.JxW(q);
               }
         unconstrained_residual.add(dof_indices, cell_residual);
-        if (with_matrix)
+        if (with_whole)
           constraints.distribute_local_to_global(cell_matrix, cell_residual, dof_indices, tangent, residual);
         else
           constraints.distribute_local_to_global(cell_residual, dof_indices, residual);
@@ -273,7 +275,7 @@ namespace myocem::mechanics
                                                    tangent_up);
           }
       }
-    if (with_matrix)
+    if (with_whole)
       tangent.compress(VectorOperation::add);
     if (with_uu)
       tangent_uu.compress(VectorOperation::add);

@@ -7,6 +7,7 @@
 #include <myocem/mechanics/quasi_static_solver.h>
 
 #include "block_preconditioner.h"
+#include "block_tangent.h"
 #include "sparse_direct_solver.h"
 #include "quasi_static_common.h"
 
@@ -57,7 +58,7 @@ namespace myocem::mechanics
         if (multigrid)
           multigrid->initialize(tangent_uu, constraints, zero_update_faces());
         preconditioner = std::make_unique<BlockPreconditioner>(
-          tangent, tangent_uu, commutator ? &tangent_up : nullptr, rigid_body_modes, owned, owned_u, owned_p, n_u,
+          tangent_uu, tangent_up, commutator, rigid_body_modes, owned_u, owned_p, n_u,
           lumped_pressure_mass, comm, parameters.exact_displacement_block, multigrid.get(),
           parameters.commutator_cycles, parameters.exact_commutator_poisson);
       }
@@ -81,7 +82,7 @@ namespace myocem::mechanics
     x = 0;
     try
       {
-        gmres.solve(tangent, x, b, *preconditioner);
+        gmres.solve(BlockTangent(tangent_uu, tangent_up, owned_u, owned_p, comm), x, b, *preconditioner);
       }
     catch (const SolverControl::NoConvergence &e)
       {

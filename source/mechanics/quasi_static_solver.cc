@@ -470,22 +470,25 @@ namespace myocem::mechanics
     ghosted.reinit(owned, relevant, comm);
 
     // All couplings of the cells (no constraints): the pattern stays valid
-    // whichever faces are constrained.
-    TrilinosWrappers::SparsityPattern sparsity(owned, owned, relevant, comm);
-    DoFTools::make_sparsity_pattern(dof_handler, sparsity, AffineConstraints<double>(), true,
-                                    Utilities::MPI::this_mpi_process(comm));
-    sparsity.compress();
-    tangent.reinit(sparsity);
+    // whichever faces are constrained. The direct solver factorizes the
+    // whole tangent; the iterative one applies it from its blocks K and
+    // B^T (BlockTangent), which its preconditioner needs anyway.
+    if (parameters.linear_solver == LinearSolver::direct)
+      {
+        TrilinosWrappers::SparsityPattern sparsity(owned, owned, relevant, comm);
+        DoFTools::make_sparsity_pattern(dof_handler, sparsity, AffineConstraints<double>(), true,
+                                        Utilities::MPI::this_mpi_process(comm));
+        sparsity.compress();
+        tangent.reinit(sparsity);
+      }
     direct.reset(); // the analysis of the old pattern
     if (parameters.linear_solver == LinearSolver::iterative)
       {
-        // K and, for the least-squares commutator, B^T (the u rows, the p
-        // columns counted from 0), from the same cells.
-        const bool     with_up    = parameters.schur_approximation == SchurApproximation::least_squares_commutator;
+        // K and B^T (the u rows, the p columns counted from 0), from the
+        // same cells.
         const IndexSet relevant_u = relevant.get_view(0, n_u);
-        TrilinosWrappers::SparsityPattern sparsity_uu(owned_u, owned_u, relevant_u, comm), sparsity_up;
-        if (with_up)
-          sparsity_up.reinit(owned_u, owned_p, relevant_u, comm);
+        TrilinosWrappers::SparsityPattern sparsity_uu(owned_u, owned_u, relevant_u, comm),
+          sparsity_up(owned_u, owned_p, relevant_u, comm);
         std::vector<types::global_dof_index> indices(fe.n_dofs_per_cell()), u_indices, p_indices;
         for (const auto &cell : dof_handler.active_cell_iterators())
           if (cell->is_locally_owned())
@@ -501,18 +504,14 @@ namespace myocem::mechanics
               for (const auto row : u_indices)
                 {
                   sparsity_uu.add_entries(row, u_indices.begin(), u_indices.end());
-                  if (with_up)
-                    sparsity_up.add_entries(row, p_indices.begin(), p_indices.end());
+                  sparsity_up.add_entries(row, p_indices.begin(), p_indices.end());
                 }
             }
         sparsity_uu.compress();
         tangent_uu.reinit(sparsity_uu);
-        if (with_up)
-          {
-            sparsity_up.compress();
-            tangent_up.reinit(sparsity_up);
-          }
-        else
+        sparsity_up.compress();
+        tangent_up.reinit(sparsity_up);
+        if (parameters.schur_approximation == SchurApproximation::pressure_mass)
           assemble_pressure_mass(); // the Schur complement's approximation -M_p / mu
         if (multigrid_levels())
           multigrid = std::make_unique<DisplacementMultigrid>(dof_handler, n_u, owned_u, comm);

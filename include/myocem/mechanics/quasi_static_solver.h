@@ -346,8 +346,10 @@ namespace myocem::mechanics
     dealii::IndexSet                                owned, relevant, owned_u, owned_p;
     dealii::types::global_dof_index                 n_u = 0;
     dealii::AffineConstraints<double>               constraints; ///< homogeneous, for Newton updates
+    /// The whole tangent (direct solver); K alone (iterative solver).
     dealii::TrilinosWrappers::SparseMatrix          tangent, tangent_uu;
-    /// B^T alone (owned u rows, p columns numbered from 0): the least-squares commutator's.
+    /// B^T alone (owned u rows, p columns numbered from 0), iterative solver:
+    /// with K, the tangent it applies (BlockTangent) and its preconditioner's.
     dealii::TrilinosWrappers::SparseMatrix          tangent_up;
     dealii::TrilinosWrappers::MPI::Vector           solution, ghosted, residual, unconstrained_residual;
     std::vector<double>                             lumped_pressure_mass; ///< owned p dofs, scaled 1/μ; only for SchurApproximation::pressure_mass
