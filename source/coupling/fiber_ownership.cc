@@ -150,22 +150,12 @@ namespace myocem::coupling
     //    cells, among the fibers that pass through its subdomain's box.
     std::map<unsigned, std::vector<std::size_t>> claims;
     {
-      bool                   any = false;
-      dealii::BoundingBox<3> region;
-      for (const auto &cell : mesh.active_cell_iterators())
-        if (cell->is_locally_owned())
-          {
-            if (any)
-              region.merge_with(cell->bounding_box());
-            else
-              region = cell->bounding_box();
-            any = true;
-          }
-      if (any)
+      const auto region = fibers::owned_region(mesh, 0); // none if the rank owns no cell
+      if (!region.empty())
         {
           const OwnedCellLocator locator(mesh);
           std::set<std::size_t>  claimed;
-          for (const auto &piece : catalog.pieces(region))
+          for (const auto &piece : catalog.pieces(region[0]))
             {
               const std::size_t middle = catalog.n_nodes(piece.fiber) / 2;
               if (middle >= piece.first && middle < piece.first + piece.nodes.size())
@@ -225,14 +215,8 @@ namespace myocem::coupling
 
   unsigned FiberOwnership::block_of(const std::size_t f) const
   {
-    // The inverse of fibers::fiber_owners_in_blocks(): f lies in
-    // [n r / P, n (r + 1) / P).
-    unsigned r = unsigned(std::min<std::size_t>(n_ranks - 1, f * n_ranks / std::max<std::size_t>(n_fibers, 1)));
-    while (r + 1 < n_ranks && n_fibers * (r + 1) / n_ranks <= f)
-      ++r;
-    while (r > 0 && n_fibers * r / n_ranks > f)
-      --r;
-    return r;
+    // The inverse of fibers::fiber_owners_in_blocks().
+    return fibers::block_rank_of(f, n_fibers, n_ranks);
   }
 
   std::map<std::size_t, unsigned> FiberOwnership::owners_of(const std::vector<std::size_t> &fibers) const

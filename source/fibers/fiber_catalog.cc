@@ -140,6 +140,17 @@ namespace myocem::fibers
 
   bool FiberCatalog::beyond_regions() const { return false; }
 
+  unsigned block_rank_of(const std::size_t f, const std::size_t n, const unsigned n_ranks)
+  {
+    // A guess from the proportion, then corrected by the blocks' own bounds.
+    unsigned r = unsigned(std::min<std::size_t>(n_ranks - 1, f * n_ranks / std::max<std::size_t>(n, 1)));
+    while (r + 1 < n_ranks && n * (r + 1) / n_ranks <= f)
+      ++r;
+    while (r > 0 && n * r / n_ranks > f)
+      --r;
+    return r;
+  }
+
   std::vector<dealii::BoundingBox<3>> owned_region(const dealii::Triangulation<3> &mesh, const double margin)
   {
     bool                   any = false;
@@ -501,16 +512,7 @@ namespace myocem::fibers
 
   RemadeFiberCatalog::~RemadeFiberCatalog() = default;
 
-  unsigned RemadeFiberCatalog::block_of(const std::size_t f) const
-  {
-    // f lies in [n r / P, n (r + 1) / P).
-    unsigned r = unsigned(std::min<std::size_t>(n_ranks - 1, f * n_ranks / std::max<std::size_t>(all_fibers, 1)));
-    while (r + 1 < n_ranks && all_fibers * (r + 1) / n_ranks <= f)
-      ++r;
-    while (r > 0 && all_fibers * r / n_ranks > f)
-      --r;
-    return r;
-  }
+  unsigned RemadeFiberCatalog::block_of(const std::size_t f) const { return block_rank_of(f, all_fibers, n_ranks); }
 
   void RemadeFiberCatalog::combine(const Share &mine, const MPI_Comm comm)
   {

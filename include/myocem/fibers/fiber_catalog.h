@@ -79,6 +79,10 @@ namespace myocem::fibers
     virtual bool beyond_regions() const;
   };
 
+  /// The rank whose block of the numbering, [n r / P, n (r + 1) / P) for
+  /// @p n numbers and @p n_ranks ranks P, holds number @p f.
+  unsigned block_rank_of(std::size_t f, std::size_t n, unsigned n_ranks);
+
   /// The bounding box of the locally owned active cells of @p mesh, grown
   /// by @p margin (cm) on every side: none if the rank owns no cell.
   std::vector<dealii::BoundingBox<3>> owned_region(const dealii::Triangulation<3> &mesh, double margin);
