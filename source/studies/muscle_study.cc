@@ -371,7 +371,7 @@ namespace myocem::studies
     };
     if (root)
       {
-        unsigned            block = 0; // the block in `fibers`
+        unsigned            block = 0; // the block in `fibers_of_block`
         std::vector<fibers::Fiber> fibers_of_block;
         const auto          unpack = [&](const std::vector<double> &packed) {
           fibers_of_block.clear();
@@ -471,8 +471,9 @@ namespace myocem::studies
       g.fiber_direction = coupling::nearest_fiber_direction(catalog, direction_bytes);
     if (node_partition_work > 0 && dealii::Utilities::MPI::n_mpi_processes(context.comm) > 1)
       g.extra_cell_work = coupling::fiber_node_work(catalog, node_partition_work);
-    // A rank knows the fibers near its cells alone (their margin that of
-    // a0's tiles, 4 spacings, and the first margin of their search, 1).
+    // A rank knows the fibers near its cells alone: within 6 spacings of
+    // them (a0's tiles are 4 wide, the first margin of their search 1), a
+    // wider margin where a search went beyond it.
     g.localize_fibers = [catalog, comm = context.comm](const dealii::Triangulation<3> &mesh, const unsigned attempt) {
       catalog->localize(fibers::owned_region(mesh, std::ldexp(6 * catalog->spacing(), int(attempt))), {}, comm);
     };
