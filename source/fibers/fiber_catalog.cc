@@ -349,14 +349,20 @@ namespace myocem::fibers
     std::deque<std::size_t>             cache_order; ///< oldest first
     std::size_t                         cached_bytes = 0;
 
-    const Known &at(const std::size_t f) const
+    /// Fiber @p f if this rank knows it, else null.
+    const Known *find(const std::size_t f) const
     {
       const auto it = std::lower_bound(known.begin(), known.end(), f,
                                        [](const Known &k, const std::size_t x) { return k.fiber < x; });
-      if (it == known.end() || it->fiber != f)
-        throw std::logic_error("fiber catalog: fiber " + std::to_string(f) +
-                               " is not among the fibers this rank knows (localize() first)");
-      return *it;
+      return it == known.end() || it->fiber != f ? nullptr : &*it;
+    }
+
+    const Known &at(const std::size_t f) const
+    {
+      if (const Known *k = find(f))
+        return *k;
+      throw std::logic_error("fiber catalog: fiber " + std::to_string(f) +
+                             " is not among the fibers this rank knows (localize() first)");
     }
 
     /// The fibers of the records in @p sources (each record once).
@@ -637,8 +643,7 @@ namespace myocem::fibers
     index->beyond  = false;
     // The cache keeps only fibers known now.
     for (auto it = index->cache_order.begin(); it != index->cache_order.end();)
-      if (std::binary_search(index->known.begin(), index->known.end(), Index::Known{*it, 0, 0, 0},
-                             [](const Index::Known &a, const Index::Known &b) { return a.fiber < b.fiber; }))
+      if (index->find(*it))
         ++it;
       else
         {

@@ -60,7 +60,8 @@ namespace myocem::mechanics
   public:
     BlockPreconditioner(const TrilinosWrappers::SparseMatrix &K, const TrilinosWrappers::SparseMatrix &pressure_coupling,
                         const bool least_squares_commutator,
-                        const std::vector<std::vector<double>> &rigid_body_modes, const IndexSet &owned_u, const IndexSet &owned_p, types::global_dof_index n_u,
+                        const std::vector<std::vector<double>> &rigid_body_modes, const IndexSet &owned_u,
+                        const IndexSet &owned_p,
                         const std::vector<double> &scaled_mass, MPI_Comm comm, bool exact_K,
                         const DisplacementMultigrid *multigrid = nullptr, const unsigned commutator_cycles = 1,
                         const bool exact_C = false)
@@ -69,7 +70,6 @@ namespace myocem::mechanics
       , coupling_block(pressure_coupling)
       , owned_u(owned_u)
       , owned_p(owned_p)
-      , n_u(n_u)
       , scaled_mass(scaled_mass)
       , multigrid(multigrid)
       , commutator_cycles(commutator_cycles)
@@ -207,7 +207,6 @@ namespace myocem::mechanics
     const TrilinosWrappers::SparseMatrix *Bt; // null: the pressure mass
     const TrilinosWrappers::SparseMatrix &coupling_block; // B^T, for either
     const IndexSet                       &owned_u, &owned_p;
-    const types::global_dof_index         n_u;
     const std::vector<double>            &scaled_mass;
     const DisplacementMultigrid          *multigrid; // null: the AMG V-cycle
     const unsigned                        commutator_cycles; // V-cycles on C per application of C^-1

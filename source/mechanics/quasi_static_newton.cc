@@ -58,7 +58,7 @@ namespace myocem::mechanics
         if (multigrid)
           multigrid->initialize(tangent_uu, constraints, zero_update_faces());
         preconditioner = std::make_unique<BlockPreconditioner>(
-          tangent_uu, tangent_up, commutator, rigid_body_modes, owned_u, owned_p, n_u,
+          tangent_uu, tangent_up, commutator, rigid_body_modes, owned_u, owned_p,
           lumped_pressure_mass, comm, parameters.exact_displacement_block, multigrid.get(),
           parameters.commutator_cycles, parameters.exact_commutator_poisson);
       }
