@@ -7,6 +7,7 @@
 #include <myocem/io/plot.h>
 #include <myocem/io/timeseries_writer.h>
 #include <myocem/studies/half_sarcomere_study.h>
+#include <myocem/studies/hill_fit.h>
 #include <myocem/studies/paper_compatibility.h>
 
 #include <deal.II/base/parameter_handler.h>
@@ -22,35 +23,6 @@ namespace myocem::studies
 {
   namespace
   {
-    /// Least-squares fit of Hill's relation v/vmax = (1 - F)(1 + F/kappa)^-1
-    /// (Heidlauf & Roehrle 2014, eq. 10) to shortening points (x = v/vmax
-    /// in [0, 1], F = force relative to isometric): golden-section search
-    /// over log kappa in [1e-3, 1e3].
-    double fit_hill_kappa(const std::vector<double> &x, const std::vector<double> &F)
-    {
-      const auto misfit = [&](const double log_kappa) {
-        const double kappa = std::exp(log_kappa);
-        double       sum   = 0;
-        for (std::size_t i = 0; i < x.size(); ++i)
-          {
-            const double r = x[i] - (1 - F[i]) / (1 + F[i] / kappa);
-            sum += r * r;
-          }
-        return sum;
-      };
-      double       a = std::log(1e-3), b = std::log(1e3);
-      const double g = 0.5 * (std::sqrt(5.0) - 1);
-      for (int i = 0; i < 200 && b - a > 1e-12; ++i)
-        {
-          const double c = b - g * (b - a), d = a + g * (b - a);
-          if (misfit(c) < misfit(d))
-            b = d;
-          else
-            a = c;
-        }
-      return std::exp(0.5 * (a + b));
-    }
-
     std::string number_text(const double x)
     {
       std::ostringstream s;
@@ -461,7 +433,7 @@ namespace myocem::studies
 
   void HalfSarcomereStudy::run_force_velocity(const RunContext &context)
   {
-    std::vector<double> vmax, ratio_max, nus, thetas, kappas;
+    std::vector<double> vmax, ratio_max, nus, thetas, kappas, kappas_force;
     // Shortening rate over vmax from -1 (lengthening) to 1, the same for all
     // sets, so that one table holds the figure.
     std::vector<double> x(velocity_points);
@@ -496,7 +468,8 @@ namespace myocem::studies
               }
           }
         csv.close();
-        kappas.push_back(fit_hill_kappa(x_short, F_short));
+        kappas.push_back(fit_hill_kappa(x_short, F_short, HillResidual::velocity));
+        kappas_force.push_back(fit_hill_kappa(x_short, F_short, HillResidual::force));
         ratios.push_back(ratio);
         columns.push_back("gamma_over_gamma_iso_" + tag);
         vmax.push_back(v);
@@ -525,6 +498,7 @@ namespace myocem::studies
     context.summary->add("vmax_um_per_ms", vmax);
     context.summary->add("max_lengthening_ratio", ratio_max);
     context.summary->add("hill_kappa", kappas);
+    context.summary->add("hill_kappa_force_residuals", kappas_force);
   }
 
   namespace

@@ -9,6 +9,7 @@
 #include <myocem/io/plot.h>
 #include <myocem/io/summary_writer.h>
 #include <myocem/io/timeseries_writer.h>
+#include <myocem/studies/hill_fit.h>
 #include <myocem/studies/muscle_study.h>
 
 #include <deal.II/base/timer.h>
@@ -141,27 +142,24 @@ namespace myocem::studies
         (f > 0 ? f_lo : f_hi) = f;
       }
     // The curve, Hill's kappa fitted to the shortening points (eq. 10:
-    // v / vmax = (1 - f) / (1 + f / kappa)), the largest lengthening force.
+    // v / vmax = (1 - f) / (1 + f / kappa)) with the velocity and with the
+    // force as the response (studies/hill_fit.h), the largest lengthening
+    // force.
     std::vector<double> fractions = velocity_fractions, forces;
     for (const double x : fractions)
       forces.push_back(ratio(x * vmax));
-    const auto misfit = [&](const double kappa) {
-      double sum = 0;
-      for (std::size_t i = 0; i < fractions.size(); ++i)
-        if (fractions[i] > 0)
-          {
-            const double d = fractions[i] - (1 - forces[i]) / (1 + forces[i] / kappa);
-            sum += d * d;
-          }
-      return sum;
-    };
-    double a = std::log(1e-3), b = std::log(1e2); // golden section on log(kappa)
-    for (int k = 0; k < 100; ++k)
-      {
-        const double c = b - 0.618034 * (b - a), d = a + 0.618034 * (b - a);
-        (misfit(std::exp(c)) < misfit(std::exp(d)) ? b : a) = (misfit(std::exp(c)) < misfit(std::exp(d)) ? d : c);
-      }
-    const double kappa       = std::exp(0.5 * (a + b));
+    std::vector<double> x_short, F_short;
+    for (std::size_t i = 0; i < fractions.size(); ++i)
+      if (fractions[i] > 0)
+        {
+          x_short.push_back(fractions[i]);
+          F_short.push_back(forces[i]);
+        }
+    // (null in the summary without a shortening point, as the lengthening
+    // ratio is without a lengthening one)
+    const bool   fit         = !x_short.empty();
+    const double kappa       = fit ? fit_hill_kappa(x_short, F_short, HillResidual::velocity) : std::nan("");
+    const double kappa_force = fit ? fit_hill_kappa(x_short, F_short, HillResidual::force) : std::nan("");
     double       lengthening = std::nan("");
     for (std::size_t i = 0; i < fractions.size(); ++i)
       if (fractions[i] < 0)
@@ -190,6 +188,7 @@ namespace myocem::studies
     out.add("isometric_active_nominal_stress_N_per_cm2", isometric);
     out.add("vmax_lengths_per_s", vmax);
     out.add("hill_kappa", kappa);
+    out.add("hill_kappa_force_residuals", kappa_force);
     out.add("max_lengthening_force_ratio", lengthening);
     out.add("velocity_fractions", fractions);
     out.add("force_ratios", forces);

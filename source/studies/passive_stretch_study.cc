@@ -79,7 +79,7 @@ namespace myocem::studies
         g.box_refinements += level;
         g.global_refinements += level;
         stress.clear();
-        double dofs = 0, balance = 0;
+        double dofs = 0, balance = 0, linear_iterations = 0, linear_solves = 0;
         for (const int direction : {+1, -1})
           {
             mechanics::QuasiStaticSolver solver(*material, g, context.comm);
@@ -122,9 +122,16 @@ namespace myocem::studies
                                               std::max(std::fabs(solver.reaction_force()), 1e-3));
               }
             dofs = solver.n_dofs();
+            linear_iterations += solver.n_linear_iterations();
+            linear_solves += solver.n_linear_solves();
           }
         if (context.log)
-          *context.log << "  level " << level << ": " << dofs << " degrees of freedom" << std::endl;
+          {
+            *context.log << "  level " << level << ": " << dofs << " degrees of freedom";
+            if (linear_iterations > 0)
+              *context.log << ", " << linear_iterations / linear_solves << " GMRES iterations per Newton iteration";
+            *context.log << std::endl;
+          }
         per_level_stress.push_back(0.1 * stress[stretches.back()].first);
         per_level_dofs.push_back(dofs);
         per_level_balance.push_back(balance);
