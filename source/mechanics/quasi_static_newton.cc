@@ -82,7 +82,9 @@ namespace myocem::mechanics
     x = 0;
     try
       {
-        gmres.solve(BlockTangent(tangent_uu, tangent_up, owned_u, owned_p, comm), x, b, *preconditioner);
+        if (!block_tangent)
+          block_tangent = std::make_unique<BlockTangent>(tangent_uu, tangent_up, owned_u, owned_p, comm);
+        gmres.solve(*block_tangent, x, b, *preconditioner);
       }
     catch (const SolverControl::NoConvergence &e)
       {

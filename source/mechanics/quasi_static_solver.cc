@@ -9,6 +9,7 @@
 #include <myocem/mechanics/quasi_static_solver.h>
 
 #include "block_preconditioner.h"
+#include "block_tangent.h"
 #include "displacement_multigrid.h"
 #include "sparse_direct_solver.h"
 #include "quasi_static_common.h"

@@ -43,6 +43,7 @@ namespace myocem::mechanics
   struct FusiformMuscle;
 
   class BlockPreconditioner;
+  class BlockTangent;
   class DisplacementMultigrid;
 
   class SparseDirectSolver;
@@ -373,6 +374,8 @@ namespace myocem::mechanics
     bool                                            end_free = false;
     std::unique_ptr<SparseDirectSolver>             direct; ///< kept with its analysis of the pattern
     std::unique_ptr<BlockPreconditioner>            preconditioner;
+    /// The iterative solver's operator from K and B^T, with its work vectors (made once).
+    std::unique_ptr<BlockTangent>                   block_tangent;
     std::unique_ptr<DisplacementMultigrid>          multigrid; ///< DisplacementPreconditioner::geometric_multigrid
     bool                                            factorized     = false;
     unsigned                                        factorizations = 0, linear_iterations = 0, linear_solves = 0;
