@@ -85,6 +85,8 @@ namespace
         p.length  = 2;
         p.cells_x = p.cells_y;
       }
+    // P1DISC=1: the discontinuous P1 pressure (Q2-P1disc) instead of Q1.
+    p.discontinuous_pressure = environment_number("P1DISC", p.discontinuous_pressure) != 0;
     if (const char *schur = std::getenv("SCHUR"))
       if (std::string(schur) == "mass")
         p.schur_approximation = QuasiStaticSolver::SchurApproximation::pressure_mass;

@@ -180,7 +180,9 @@ namespace myocem::mechanics
                       "doc/scaling.md).");
     prm.declare_entry("Pressure element", "Q1", Patterns::Selection("Q1|P1 discontinuous"),
                       "Q1: Taylor-Hood Q2-Q1 (the original work); P1 discontinuous: Q2-P1, incompressible "
-                      "in the mean of every cell.");
+                      "in the mean of every cell. With P1 discontinuous, the pressure mass for the Schur "
+                      "complement and geometric multigrid on the displacement block keep the GMRES counts "
+                      "nearly constant as the mesh is refined, at peak activation too (doc/scaling.md).");
     prm.declare_entry("Reuse factorization", "true", Patterns::Bool(),
                       "Keep the factorization (or the preconditioner) while it still reduces the residual "
                       "tenfold per iteration, also across load steps; false: full Newton.");

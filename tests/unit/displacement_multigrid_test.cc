@@ -101,6 +101,58 @@ TEST(GeometricMultigrid, IterationsStayAsTheMeshIsRefined)
   EXPECT_LT(geometric[1], algebraic[1]);
 }
 
+TEST(GeometricMultigrid, IterationsStayAtPeakActivationWithTheDiscontinuousPressure)
+{
+  // Peak activation (doc/scaling.md, session 26): the benchmark's
+  // PeakActivation, stretched to 1.2, then gamma peaking at the centre in
+  // steps of 0.25 up to 1. With the discontinuous P1 pressure and its mass
+  // for the Schur complement the GMRES counts hardly grow as the mesh is
+  // refined (12.4, 14.0, 15.3 at 13 k, 96 k, 729 k dofs in the benchmark),
+  // where with the continuous Q1 pressure and the commutator they double
+  // per refinement (6.7, 13.4, 28.8). First the state against the direct
+  // solver's.
+  const TransverselyIsotropicMuscle m;
+  const auto peak_activation = [](QuasiStaticSolver &solver) {
+    solver.solve_stretch(1.2);
+    for (const double gamma : {0.25, 0.5, 0.75, 1.0})
+      {
+        solver.set_active_stress(central_gamma(gamma));
+        solver.solve_stretch(1.2);
+      }
+  };
+  const auto discontinuous = [](const unsigned refinements) {
+    auto p                   = refined_cuboid(refinements);
+    p.discontinuous_pressure = true;
+    p.schur_approximation    = QuasiStaticSolver::SchurApproximation::pressure_mass;
+    return p;
+  };
+  {
+    auto p             = discontinuous(1);
+    p.linear_tolerance = 1e-10;
+    p.adaptive_linear_tolerance = false;
+    QuasiStaticSolver iterative(m, p);
+    p.linear_solver = Solver::direct;
+    QuasiStaticSolver direct(m, p);
+    peak_activation(iterative);
+    peak_activation(direct);
+    EXPECT_NEAR(iterative.nominal_stress(), direct.nominal_stress(), 1e-8 * std::fabs(direct.nominal_stress()));
+  }
+  // The counts from 24 x 4 x 4 to 48 x 8 x 8 cells (13 k and 96 k dofs;
+  // from 12 x 2 x 2 the coarsest mesh still adds some: 8.1 -> 10.9, and
+  // the commutator's 4.1 -> 6.2).
+  double counts[2];
+  for (const unsigned refinements : {2u, 3u})
+    {
+      QuasiStaticSolver solver(m, discontinuous(refinements));
+      peak_activation(solver);
+      counts[refinements - 2] = iterations_per_solve(solver);
+    }
+  std::cout << "GMRES iterations per solve at peak activation, Q2-P1disc with the pressure mass, 24 x 4 x 4 / "
+               "48 x 8 x 8 cells: "
+            << counts[0] << " / " << counts[1] << std::endl;
+  EXPECT_LE(counts[1], 1.2 * counts[0]);
+}
+
 TEST(GeometricMultigrid, NeedsAMeshRefinedAsAWhole)
 {
   const TransverselyIsotropicMuscle m;
