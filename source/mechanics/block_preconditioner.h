@@ -66,8 +66,8 @@ namespace myocem::mechanics
                         const DisplacementMultigrid *multigrid = nullptr, const unsigned commutator_cycles = 1,
                         const bool exact_C = false)
       : K(K)
-      , Bt(least_squares_commutator ? &pressure_coupling : nullptr)
-      , coupling_block(pressure_coupling)
+      , Bt(pressure_coupling)
+      , commutator(least_squares_commutator)
       , owned_u(owned_u)
       , owned_p(owned_p)
       , scaled_mass(scaled_mass)
@@ -102,7 +102,7 @@ namespace myocem::mechanics
         }
       else if (!multigrid)
         amg.initialize(K, list);
-      if (Bt)
+      if (commutator)
         set_up_commutator(comm, exact_C);
       else
         {
@@ -114,7 +114,7 @@ namespace myocem::mechanics
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
     {
       // z_p, into dst's pressure block; then r_u - B^T z_p.
-      if (Bt)
+      if (commutator)
         {
           apply_commutator(src);
           src_p *= -1.0;
@@ -127,7 +127,7 @@ namespace myocem::mechanics
             z[k] = -z[k] / scaled_mass[k];
         }
       blocks::insert(dst, src_p, true);
-      coupling_block.vmult(work_u, src_p); // B^T z_p, from B^T alone
+      Bt.vmult(work_u, src_p); // B^T z_p, from B^T alone
       blocks::extract(src, src_u, false);
       src_u -= work_u;
       if (exact)
@@ -150,7 +150,7 @@ namespace myocem::mechanics
           inverse_diagonal(i) = d > 0 ? 1.0 / d : 0.0;
         }
       inverse_diagonal.compress(VectorOperation::insert);
-      Bt->Tmmult(poisson, *Bt, inverse_diagonal);
+      Bt.Tmmult(poisson, Bt, inverse_diagonal);
       TrilinosWrappers::PreconditionAMG::AdditionalData data;
       data.elliptic              = true;
       data.higher_order_elements = false;
@@ -195,17 +195,17 @@ namespace myocem::mechanics
     {
       blocks::extract(src, work_p, true);
       apply_poisson_inverse(src_p, work_p);
-      Bt->vmult(work_u, src_p);
+      Bt.vmult(work_u, src_p);
       work_u.scale(inverse_diagonal);
       K.vmult(work_Ku, work_u);
       work_Ku.scale(inverse_diagonal);
-      Bt->Tvmult(work_p, work_Ku);
+      Bt.Tvmult(work_p, work_Ku);
       apply_poisson_inverse(src_p, work_p);
     }
 
     const TrilinosWrappers::SparseMatrix &K;
-    const TrilinosWrappers::SparseMatrix *Bt; // null: the pressure mass
-    const TrilinosWrappers::SparseMatrix &coupling_block; // B^T, for either
+    const TrilinosWrappers::SparseMatrix &Bt;         // B^T, for either approximation
+    const bool                            commutator; // false: the pressure mass
     const IndexSet                       &owned_u, &owned_p;
     const std::vector<double>            &scaled_mass;
     const DisplacementMultigrid          *multigrid; // null: the AMG V-cycle

@@ -111,10 +111,9 @@ namespace myocem::mechanics
     const bool with_whole = with_matrix && parameters.linear_solver == LinearSolver::direct;
     if (with_whole)
       tangent = 0;
-    const bool with_up = with_uu;
     if (with_uu)
       tangent_uu = 0;
-    if (with_up)
+    if (with_uu)
       tangent_up = 0;
     const AffineConstraints<double> no_pressure_constraints; // p carries none
     residual               = 0;
@@ -266,7 +265,7 @@ namespace myocem::mechanics
               u_indices.push_back(dof_indices[u_local[a]]);
             constraints.distribute_local_to_global(cell_uu, u_indices, tangent_uu);
           }
-        if (with_up)
+        if (with_uu)
           {
             p_indices.clear();
             for (const unsigned b : p_local)
@@ -279,7 +278,7 @@ namespace myocem::mechanics
       tangent.compress(VectorOperation::add);
     if (with_uu)
       tangent_uu.compress(VectorOperation::add);
-    if (with_up)
+    if (with_uu)
       tangent_up.compress(VectorOperation::add);
     residual.compress(VectorOperation::add);
     unconstrained_residual.compress(VectorOperation::add);

@@ -157,7 +157,8 @@ namespace myocem::mechanics
       std::string  direct_solver       = "Amesos_Mumps"; ///< an Amesos package
       double       linear_tolerance    = 1e-8;         ///< GMRES, relative to |rhs|
       /// GMRES only as far as Newton needs (Eisenstat & Walker's second
-      /// forcing term, at most 1e-2, at least linear_tolerance); false:
+      /// forcing term, at most largest_linear_tolerance, at least
+      /// linear_tolerance); false:
       /// every solve to linear_tolerance.
       bool         adaptive_linear_tolerance = true;
       double       largest_linear_tolerance  = 0.1; ///< the adaptive tolerance's loosest value
