@@ -69,6 +69,11 @@ if(MYOCEM_NATIVE)
 endif()
 set_source_files_properties(${CMAKE_SOURCE_DIR}/source/mechanics/quasi_static_assembly.cc
   PROPERTIES COMPILE_OPTIONS "${MYOCEM_ASSEMBLY_FLAGS}")
+# The same for the multigrid's float block products, whose loop over the
+# four rows of a block's columns is an OpenMP SIMD loop
+# (source/mechanics/node_block_matrix.cc).
+set_source_files_properties(${CMAKE_SOURCE_DIR}/source/mechanics/node_block_matrix.cc
+  PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;${MYOCEM_ASSEMBLY_FLAGS}")
 
 # -------------------------------------------------------------------- library
 file(GLOB_RECURSE MYOCEM_SOURCES CONFIGURE_DEPENDS

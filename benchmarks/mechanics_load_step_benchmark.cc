@@ -73,6 +73,9 @@ namespace
           for (unsigned cells = 6; cells < unsigned(state.range(0)); cells *= 2)
             ++p.box_refinements;
         }
+    // MG_DOUBLE=1: geometric multigrid's smoothing with the double
+    // matrices instead of their float blocks.
+    p.single_precision_smoothing = environment_number("MG_DOUBLE", 0) == 0;
     // C_CYCLES=n: the least-squares commutator's V-cycles on B D^-1 B^T
     // (default 1); EXACT_C=1: that matrix solved exactly (a diagnostic).
     p.commutator_cycles = unsigned(environment_number("C_CYCLES", p.commutator_cycles));
@@ -91,6 +94,15 @@ namespace
       if (std::string(schur) == "mass")
         p.schur_approximation = QuasiStaticSolver::SchurApproximation::pressure_mass;
     return p;
+  }
+
+  /// LOG=1: Newton's residuals (and GMRES counts) of every load step of
+  /// PeakActivation, from rank 0.
+  std::ostream *newton_log()
+  {
+    return environment_number("LOG", 0) != 0 && dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0
+             ? &std::cout
+             : nullptr;
   }
 
   /// gamma of a twitch travelling from the centre (6 cm) to both ends at
@@ -178,7 +190,7 @@ namespace
             solver.set_active_stress([gamma, drop](const dealii::Point<3> &x) {
               return gamma * (1 - drop * std::fabs(x[0] - 6.0) / 6.0);
             });
-            iterations += solver.solve_stretch(stretch);
+            iterations += solver.solve_stretch(stretch, newton_log());
           }
         state.counters["newton_iterations"] = iterations;
         report(timer, state, solver);

@@ -16,11 +16,13 @@
 namespace myocem::mechanics
 {
   DisplacementMultigrid::DisplacementMultigrid(const DoFHandler<3> &mixed, const types::global_dof_index n_u,
-                                               const IndexSet &owned_u, const MPI_Comm comm)
+                                               const IndexSet &owned_u, const MPI_Comm comm,
+                                               const bool single_precision)
     : mixed(mixed)
     , n_u(n_u)
     , owned_u(owned_u)
     , comm(comm)
+    , single_precision(single_precision)
     , fe_u(FE_Q<3>(2), 3)
     , dof_u(mixed.get_triangulation())
   {
@@ -42,6 +44,7 @@ namespace myocem::mechanics
     prolongation.resize(n_levels);
     level_matrix.resize(fine_level);
     smoother.resize(n_levels);
+    level_operator.resize(n_levels);
     x_level.resize(n_levels);
     b_level.resize(n_levels);
     r_level.resize(n_levels);
@@ -95,7 +98,12 @@ namespace myocem::mechanics
       }
     for (unsigned l = 1; l <= fine_level; ++l)
       {
-        const auto &A      = matrix(l);
+        const auto &A  = matrix(l);
+        auto       &op = level_operator[l];
+        if (!op) // kept across renewals: the smoother holds a pointer to it
+          op = std::make_unique<LevelOperator>();
+        op->matrix     = &A;
+        op->use_blocks = single_precision && op->blocks.initialize(A, comm);
         auto        jacobi = std::make_shared<TrilinosWrappers::PreconditionJacobi>();
         jacobi->initialize(A); // D^-1
         Smoother::AdditionalData data;
@@ -104,7 +112,7 @@ namespace myocem::mechanics
         data.eig_cg_n_iterations = 12;
         data.preconditioner      = jacobi;
         smoother[l]              = std::make_unique<Smoother>();
-        smoother[l]->initialize(A, data);
+        smoother[l]->initialize(*op, data);
       }
     coarse = std::make_unique<TrilinosWrappers::SolverDirect>(
       coarse_control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Klu"));
@@ -198,7 +206,7 @@ namespace myocem::mechanics
       }
     Vector &r = r_level[level];
     smoother[level]->vmult(x, b);
-    matrix(level).vmult(r, x);
+    level_operator[level]->vmult(r, x);
     r.sadd(-1.0, 1.0, b);
     prolongation[level].Tvmult(b_level[level - 1], r);
     v_cycle(level - 1, x_level[level - 1], b_level[level - 1]);

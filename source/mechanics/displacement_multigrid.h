@@ -5,7 +5,10 @@
 #ifndef MYOCEM_SOURCE_MECHANICS_DISPLACEMENT_MULTIGRID_H
 #define MYOCEM_SOURCE_MECHANICS_DISPLACEMENT_MULTIGRID_H
 
+#include <myocem/mechanics/node_block_matrix.h>
+
 #include <deal.II/base/index_set.h>
+#include <deal.II/base/subscriptor.h>
 #include <deal.II/dofs/dof_handler.h>
 #include <deal.II/fe/fe_system.h>
 #include <deal.II/lac/affine_constraints.h>
@@ -46,7 +49,9 @@ namespace myocem::mechanics
    * spaces are subspaces of the constrained fine one.
    *
    * Smoother: Chebyshev iteration of degree 3 around the point Jacobi
-   * preconditioner; coarsest level: a direct solve (KLU).
+   * preconditioner, with the level's matrix in 3 x 3 float blocks for it
+   * and the residuals (NodeBlockMatrix; unless asked for in double);
+   * coarsest level: a direct solve (KLU).
    */
   class DisplacementMultigrid
   {
@@ -54,8 +59,10 @@ namespace myocem::mechanics
     /// @p mixed: the solver's dofs, (u_x, u_y, u_z, p) with the u block
     /// first (n_u dofs, owned_u of them here). Throws if the mesh is not
     /// uniformly refined at least once.
+    /// @p single_precision: smoothing and residuals with the level
+    /// matrices in float blocks (NodeBlockMatrix) where their rows allow.
     DisplacementMultigrid(const DoFHandler<3> &mixed, types::global_dof_index n_u, const IndexSet &owned_u,
-                          MPI_Comm comm);
+                          MPI_Comm comm, bool single_precision = true);
     ~DisplacementMultigrid();
 
     /// The hierarchy for @p K (the u block, in the mixed numbering), whose
@@ -72,7 +79,24 @@ namespace myocem::mechanics
 
   private:
     using Vector   = TrilinosWrappers::MPI::Vector;
-    using Smoother = PreconditionChebyshev<TrilinosWrappers::SparseMatrix, Vector, TrilinosWrappers::PreconditionJacobi>;
+    /// A level's matrix for smoothing and residuals: its 3 x 3 float
+    /// blocks where they were made, else the double matrix itself.
+    struct LevelOperator : public Subscriptor
+    {
+      const TrilinosWrappers::SparseMatrix *matrix = nullptr;
+      NodeBlockMatrix                       blocks;
+      bool                                  use_blocks = false;
+      void vmult(Vector &dst, const Vector &src) const
+      {
+        if (use_blocks)
+          blocks.vmult(dst, src);
+        else
+          matrix->vmult(dst, src);
+      }
+      types::global_dof_index m() const { return matrix->m(); }
+      types::global_dof_index n() const { return matrix->n(); }
+    };
+    using Smoother = PreconditionChebyshev<LevelOperator, Vector, TrilinosWrappers::PreconditionJacobi>;
 
     /// P_level: level - 1 to level (level == fine_level: to the mixed u block).
     void make_prolongation(unsigned level, const AffineConstraints<double> &constraints);
@@ -83,6 +107,7 @@ namespace myocem::mechanics
     const types::global_dof_index                n_u;
     const IndexSet                               owned_u;
     const MPI_Comm                               comm;
+    const bool                                   single_precision;
     FESystem<3>                                  fe_u; ///< Q2^3, the u part of the mixed element
     DoFHandler<3>                                dof_u;
     unsigned                                     fine_level = 0;
@@ -92,6 +117,7 @@ namespace myocem::mechanics
     std::vector<TrilinosWrappers::SparseMatrix>  level_matrix;   ///< [l], l < fine_level
     const TrilinosWrappers::SparseMatrix        *fine = nullptr;
     std::vector<std::unique_ptr<Smoother>>       smoother; ///< [l], l >= 1
+    std::vector<std::unique_ptr<LevelOperator>>  level_operator; ///< [l], l >= 1
     SolverControl                                coarse_control;
     std::unique_ptr<TrilinosWrappers::SolverDirect> coarse;
     mutable std::vector<Vector>                  x_level, b_level, r_level;

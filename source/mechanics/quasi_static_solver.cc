@@ -178,6 +178,12 @@ namespace myocem::mechanics
                       "refinements; not the fusiform shape), Galerkin coarse operators P^T K P, Chebyshev-"
                       "Jacobi smoothing, a direct solve on the coarse mesh (iteration counts in "
                       "doc/scaling.md).");
+    prm.declare_entry("Multigrid smoother precision", "single", Patterns::Selection("single|double"),
+                      "Geometric multigrid's level matrices for its Chebyshev smoothing and residuals. "
+                      "single: copies in 3 x 3 blocks of floats, which a sparse product reads at half the "
+                      "bytes (GMRES's own product and the coarse solve stay in double precision; the GMRES "
+                      "counts hardly change, doc/scaling.md); double: the double-precision matrices "
+                      "themselves.");
     prm.declare_entry("Pressure element", "Q1", Patterns::Selection("Q1|P1 discontinuous"),
                       "Q1: Taylor-Hood Q2-Q1 (the original work); P1 discontinuous: Q2-P1, incompressible "
                       "in the mean of every cell. With P1 discontinuous, the pressure mass for the Schur "
@@ -304,6 +310,7 @@ namespace myocem::mechanics
                                  ? SchurApproximation::pressure_mass
                                  : SchurApproximation::least_squares_commutator;
     p.commutator_cycles           = prm.get_integer("Commutator V-cycles");
+    p.single_precision_smoothing  = prm.get("Multigrid smoother precision") == "single";
     p.displacement_preconditioner = prm.get("Displacement block preconditioner") == "geometric multigrid"
                                       ? DisplacementPreconditioner::geometric_multigrid
                                       : DisplacementPreconditioner::algebraic_multigrid;
@@ -517,7 +524,8 @@ namespace myocem::mechanics
         if (parameters.schur_approximation == SchurApproximation::pressure_mass)
           assemble_pressure_mass(); // the Schur complement's approximation -M_p / mu
         if (multigrid_levels())
-          multigrid = std::make_unique<DisplacementMultigrid>(dof_handler, n_u, owned_u, comm);
+          multigrid = std::make_unique<DisplacementMultigrid>(dof_handler, n_u, owned_u, comm,
+                                                              parameters.single_precision_smoothing);
       }
 
     // Reference x of the owned dofs of u_x (the predictor), the owned u_x

@@ -158,3 +158,33 @@ TEST(GeometricMultigrid, NeedsAMeshRefinedAsAWhole)
   const TransverselyIsotropicMuscle m;
   EXPECT_THROW(QuasiStaticSolver(m, refined_cuboid(0)), myocem::InputError);
 }
+
+TEST(GeometricMultigrid, FloatSmoothingKeepsTheStateAndTheIterations)
+{
+  // The V-cycle's smoothing and residuals with the level matrices in float
+  // blocks (the default) against the double matrices: the same converged
+  // state, as Newton's test decides it, and nearly the same GMRES counts,
+  // at the peak of the central activation with either pressure element.
+  const TransverselyIsotropicMuscle m;
+  for (const bool discontinuous : {false, true})
+    {
+      double stress[2], iterations[2];
+      for (const bool single : {false, true})
+        {
+          auto p                       = refined_cuboid(1);
+          p.discontinuous_pressure     = discontinuous;
+          p.schur_approximation        = discontinuous ? QuasiStaticSolver::SchurApproximation::pressure_mass
+                                                       : QuasiStaticSolver::SchurApproximation::least_squares_commutator;
+          p.single_precision_smoothing = single;
+          QuasiStaticSolver solver(m, p);
+          stretch_and_activate_centre(solver);
+          stress[single]     = solver.nominal_stress();
+          iterations[single] = iterations_per_solve(solver);
+        }
+      std::cout << (discontinuous ? "Q2-P1disc" : "Q2-Q1") << ": GMRES iterations per solve, double " << iterations[0]
+                << ", float blocks " << iterations[1] << std::endl;
+      EXPECT_NEAR(stress[1], stress[0], 1e-7 * std::fabs(stress[0]));
+      EXPECT_LE(iterations[1], 1.05 * iterations[0]);
+      EXPECT_GE(iterations[1], 0.95 * iterations[0]);
+    }
+}

@@ -170,6 +170,10 @@ namespace myocem::mechanics
       /// preconditioner stays linear).
       unsigned     commutator_cycles = 1;
       DisplacementPreconditioner displacement_preconditioner = DisplacementPreconditioner::algebraic_multigrid;
+      /// Geometric multigrid's smoothing and residuals with its level
+      /// matrices in 3 x 3 float blocks (mechanics::NodeBlockMatrix: some
+      /// half the bytes per product); false: Epetra's double matrices.
+      bool         single_precision_smoothing = true;
       /// A diagnostic of the iterative solver (benchmarks only, not a .prm
       /// entry): the displacement block of the preconditioner solved exactly
       /// (MUMPS) instead of by one AMG V-cycle, so that the GMRES iterations

@@ -1,0 +1,153 @@
+// mechanics::NodeBlockMatrix: the product of a matrix in 3 x 3 float blocks
+// is that of the matrix rounded to floats, exactly up to the order of the
+// sums, whatever the rank count (also run on 3 ranks: tests/CMakeLists.txt),
+// with rows that miss entries of their blocks; a matrix whose rows are not
+// whole triples is refused.
+#include <myocem/mechanics/node_block_matrix.h>
+
+#include <deal.II/base/index_set.h>
+#include <deal.II/base/mpi.h>
+#include <deal.II/distributed/tria.h>
+#include <deal.II/dofs/dof_handler.h>
+#include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_q.h>
+#include <deal.II/fe/fe_system.h>
+#include <deal.II/grid/grid_generator.h>
+#include <deal.II/lac/affine_constraints.h>
+#include <deal.II/lac/trilinos_sparsity_pattern.h>
+#include <deal.II/numerics/vector_tools.h>
+
+#include <Epetra_CrsMatrix.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace dealii;
+using myocem::mechanics::NodeBlockMatrix;
+
+namespace
+{
+  /// An entry of the matrix that depends on its indices alone (so that
+  /// every rank count makes the same matrix), with digits beyond a float's.
+  double entry(const types::global_dof_index i, const types::global_dof_index j)
+  {
+    return std::sin(0.37 * double(i) + 1.91 * double(j)) + (i == j ? 30.0 : 0.0) + 1e-9 * double(j % 7);
+  }
+
+  /// The Q2 vector element's pattern on a 4 x 2 x 2 box, its entries
+  /// entry(i, j) and their copies rounded to float; with @p constrained,
+  /// the rows of the dofs on x = 0 keep only their diagonal, as
+  /// AffineConstraints leaves them (blocks with entries missing).
+  struct Pair
+  {
+    parallel::distributed::Triangulation<3> mesh{MPI_COMM_WORLD};
+    FESystem<3>                             fe{FE_Q<3>(2), 3};
+    DoFHandler<3>                           dofs;
+    TrilinosWrappers::SparseMatrix          exact, rounded;
+    IndexSet                                owned;
+
+    explicit Pair(const bool constrained)
+    {
+      GridGenerator::subdivided_hyper_rectangle(mesh, {4, 2, 2}, Point<3>(), Point<3>(4, 2, 2), true);
+      dofs.reinit(mesh);
+      dofs.distribute_dofs(fe);
+      owned = dofs.locally_owned_dofs();
+      IndexSet relevant;
+      DoFTools::extract_locally_relevant_dofs(dofs, relevant);
+      AffineConstraints<double> constraints(relevant);
+      if (constrained)
+        VectorTools::interpolate_boundary_values(dofs, 0, Functions::ZeroFunction<3>(3), constraints);
+      constraints.close();
+      TrilinosWrappers::SparsityPattern pattern(owned, owned, relevant, MPI_COMM_WORLD);
+      DoFTools::make_sparsity_pattern(dofs, pattern, constraints, false);
+      pattern.compress();
+      exact.reinit(pattern);
+      rounded.reinit(pattern);
+      // Every entry of the pattern, row by row (the columns from Epetra's
+      // view of the row).
+      const Epetra_CrsMatrix              &E = exact.trilinos_matrix();
+      std::vector<types::global_dof_index> columns;
+      std::vector<double>                  values, rounded_values;
+      for (int r = 0; r < E.NumMyRows(); ++r)
+        {
+          int     n     = 0;
+          double *view  = nullptr;
+          int    *local = nullptr;
+          E.ExtractMyRowView(r, n, view, local);
+          const types::global_dof_index row = E.RowMap().GID(r);
+          columns.resize(n);
+          values.resize(n);
+          rounded_values.resize(n);
+          for (int k = 0; k < n; ++k)
+            {
+              columns[k]        = E.ColMap().GID(local[k]);
+              values[k]         = entry(row, columns[k]);
+              rounded_values[k] = double(float(values[k]));
+            }
+          exact.set(row, columns, values);
+          rounded.set(row, columns, rounded_values);
+        }
+      exact.compress(VectorOperation::insert);
+      rounded.compress(VectorOperation::insert);
+    }
+
+    TrilinosWrappers::MPI::Vector vector() const
+    {
+      TrilinosWrappers::MPI::Vector x(owned, MPI_COMM_WORLD);
+      for (const auto i : owned)
+        x(i) = std::cos(0.013 * double(i)) + 0.5;
+      x.compress(VectorOperation::insert);
+      return x;
+    }
+  };
+
+  /// max |a - b| over max |b|, over all ranks.
+  double relative_difference(const TrilinosWrappers::MPI::Vector &a, const TrilinosWrappers::MPI::Vector &b)
+  {
+    TrilinosWrappers::MPI::Vector d(a);
+    d -= b;
+    return d.linfty_norm() / b.linfty_norm();
+  }
+} // namespace
+
+TEST(NodeBlockMatrix, ProductIsThatOfTheMatrixRoundedToFloats)
+{
+  for (const bool constrained : {false, true})
+    {
+      const Pair      pair(constrained);
+      NodeBlockMatrix blocks;
+      ASSERT_TRUE(blocks.initialize(pair.exact, MPI_COMM_WORLD));
+      EXPECT_EQ(blocks.m(), pair.exact.m());
+      EXPECT_EQ(blocks.n(), pair.exact.n());
+      const auto x = pair.vector();
+      auto       y = x, y_rounded = x, y_exact = x;
+      blocks.vmult(y, x);
+      pair.rounded.vmult(y_rounded, x);
+      pair.exact.vmult(y_exact, x);
+      // The rounded matrix's product, to the rounding of the sums...
+      EXPECT_LT(relative_difference(y, y_rounded), 1e-13) << "constrained rows: " << constrained;
+      // ...and so not the exact one's, which it approximates to float
+      // precision.
+      const double to_exact = relative_difference(y, y_exact);
+      EXPECT_GT(to_exact, 1e-10);
+      EXPECT_LT(to_exact, 1e-6);
+      // The blocks hold every entry once; the diagonal rows of constrained
+      // dofs add zeros to fill their blocks.
+      if (constrained)
+        EXPECT_GT(blocks.fill_ratio(), 1.0);
+      else
+        EXPECT_DOUBLE_EQ(blocks.fill_ratio(), 1.0);
+    }
+}
+
+TEST(NodeBlockMatrix, RefusesRowsThatAreNotWholeTriples)
+{
+  // Eight rows on one rank: the last triple is not whole.
+  const IndexSet                 rows = complete_index_set(8);
+  TrilinosWrappers::SparseMatrix A(rows, rows, MPI_COMM_SELF, 1);
+  for (unsigned i = 0; i < 8; ++i)
+    A.set(i, i, 1.0 + i);
+  A.compress(VectorOperation::insert);
+  NodeBlockMatrix blocks;
+  EXPECT_FALSE(blocks.initialize(A, MPI_COMM_SELF));
+}
