@@ -197,7 +197,10 @@ namespace myocem::mechanics
       apply_poisson_inverse(src_p, work_p);
       Bt.vmult(work_u, src_p);
       work_u.scale(inverse_diagonal);
-      K.vmult(work_Ku, work_u);
+      if (multigrid) // K's float blocks: a preconditioner need not be exact
+        multigrid->vmult_finest(work_Ku, work_u);
+      else
+        K.vmult(work_Ku, work_u);
       work_Ku.scale(inverse_diagonal);
       Bt.Tvmult(work_p, work_Ku);
       apply_poisson_inverse(src_p, work_p);

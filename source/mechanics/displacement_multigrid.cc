@@ -216,4 +216,9 @@ namespace myocem::mechanics
   }
 
   void DisplacementMultigrid::vmult(Vector &dst, const Vector &src) const { v_cycle(fine_level, dst, src); }
+
+  void DisplacementMultigrid::vmult_finest(Vector &dst, const Vector &src) const
+  {
+    level_operator[fine_level]->vmult(dst, src);
+  }
 } // namespace myocem::mechanics

@@ -73,6 +73,10 @@ namespace myocem::mechanics
 
     /// dst = one V-cycle applied to src (owned u dofs).
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const;
+    /// dst = K src with the finest level's matrix as the smoother has it
+    /// (its float blocks, unless in double): for products inside the
+    /// preconditioner, such as the least-squares commutator's.
+    void vmult_finest(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const;
 
     /// Levels, the coarsest (0) to the active mesh.
     unsigned n_levels() const { return fine_level + 1; }
