@@ -68,37 +68,36 @@ namespace myocem::mechanics
     values.clear();
     block_column.reserve(std::size_t(E.NumMyNonzeros()) / 9 + 1);
     values.reserve(floats_per_block * block_column.capacity());
+    // Calls f(k, local column, value) for every entry of the rows r + k,
+    // k = 0, 1, 2, of a block row.
+    const auto for_each_entry = [&E](const int r, const auto &f) {
+      for (int k = 0; k < 3; ++k)
+        {
+          int     n_entries = 0;
+          double *v         = nullptr;
+          int    *columns   = nullptr;
+          E.ExtractMyRowView(r + k, n_entries, v, columns);
+          for (int e = 0; e < n_entries; ++e)
+            f(k, columns[e], v[e]);
+        }
+    };
     for (int r = 0; r < n_mine; r += 3)
       {
         // The block row's node columns in the order its rows name them
         // (a slot per node column, so that each gets one block).
         const std::size_t first = block_column.size();
-        for (int k = 0; k < 3; ++k)
-          {
-            int     n_entries = 0;
-            double *v         = nullptr;
-            int    *columns   = nullptr;
-            E.ExtractMyRowView(r + k, n_entries, v, columns);
-            for (int e = 0; e < n_entries; ++e)
-              {
-                const unsigned j = node_of[columns[e]];
-                if (slot[j] < 0)
-                  {
-                    slot[j] = int(block_column.size());
-                    block_column.push_back(j);
-                  }
-              }
-          }
+        for_each_entry(r, [&](int, const int c, double) {
+          const unsigned j = node_of[c];
+          if (slot[j] < 0)
+            {
+              slot[j] = int(block_column.size());
+              block_column.push_back(j);
+            }
+        });
         values.resize(floats_per_block * block_column.size(), 0.0f);
-        for (int k = 0; k < 3; ++k)
-          {
-            int     n_entries = 0;
-            double *v         = nullptr;
-            int    *columns   = nullptr;
-            E.ExtractMyRowView(r + k, n_entries, v, columns);
-            for (int e = 0; e < n_entries; ++e)
-              values[floats_per_block * slot[node_of[columns[e]]] + 4 * component_of[columns[e]] + k] = float(v[e]);
-          }
+        for_each_entry(r, [&](const int k, const int c, const double v) {
+          values[floats_per_block * slot[node_of[c]] + 4 * component_of[c] + k] = float(v);
+        });
         for (std::size_t b = first; b < block_column.size(); ++b)
           slot[block_column[b]] = -1;
         block_row_start.push_back(unsigned(block_column.size()));
