@@ -179,11 +179,11 @@ namespace myocem::mechanics
                       "Jacobi smoothing, a direct solve on the coarse mesh (iteration counts in "
                       "doc/scaling.md).");
     prm.declare_entry("Multigrid smoother precision", "single", Patterns::Selection("single|double"),
-                      "Geometric multigrid's level matrices for its Chebyshev smoothing and residuals. "
-                      "single: copies in 3 x 3 blocks of floats, which a sparse product reads at half the "
-                      "bytes (GMRES's own product and the coarse solve stay in double precision; the GMRES "
-                      "counts hardly change, doc/scaling.md); double: the double-precision matrices "
-                      "themselves.");
+                      "Geometric multigrid's level matrices for its Chebyshev smoothing and residuals, and "
+                      "the finest one for the least-squares commutator's product with K. single: copies in "
+                      "3 x 3 blocks of floats, which a sparse product reads at half the bytes (GMRES's own "
+                      "product and the coarse solve stay in double precision; the GMRES counts hardly "
+                      "change, doc/scaling.md); double: the double-precision matrices themselves.");
     prm.declare_entry("Pressure element", "Q1", Patterns::Selection("Q1|P1 discontinuous"),
                       "Q1: Taylor-Hood Q2-Q1 (the original work); P1 discontinuous: Q2-P1, incompressible "
                       "in the mean of every cell. With P1 discontinuous, the pressure mass for the Schur "
