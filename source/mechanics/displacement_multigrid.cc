@@ -217,6 +217,14 @@ namespace myocem::mechanics
 
   void DisplacementMultigrid::vmult(Vector &dst, const Vector &src) const { v_cycle(fine_level, dst, src); }
 
+  unsigned DisplacementMultigrid::n_float_levels() const
+  {
+    unsigned n = 0;
+    for (const auto &op : level_operator)
+      n += op && op->use_blocks;
+    return n;
+  }
+
   void DisplacementMultigrid::vmult_finest(Vector &dst, const Vector &src) const
   {
     level_operator[fine_level]->vmult(dst, src);

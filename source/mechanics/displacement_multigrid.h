@@ -80,6 +80,9 @@ namespace myocem::mechanics
 
     /// Levels, the coarsest (0) to the active mesh.
     unsigned n_levels() const { return fine_level + 1; }
+    /// Levels whose smoothing and residuals use float blocks (0 in double;
+    /// the coarsest has none: it is solved directly).
+    unsigned n_float_levels() const;
 
   private:
     using Vector   = TrilinosWrappers::MPI::Vector;

@@ -144,11 +144,4 @@ namespace myocem::mechanics
         y[3 * b + 2] = y4[2];
       }
   }
-
-  std::size_t NodeBlockMatrix::memory_consumption() const
-  {
-    return block_row_start.size() * sizeof(unsigned) + block_column.size() * sizeof(unsigned) +
-           values.size() * sizeof(float) + node_columns.size() * sizeof(int) + node_src.size() * sizeof(double) +
-           (ghosted ? std::size_t(ghosted->MyLength()) * sizeof(double) : 0);
-  }
 } // namespace myocem::mechanics

@@ -111,10 +111,11 @@ namespace myocem::mechanics
     const bool with_whole = with_matrix && parameters.linear_solver == LinearSolver::direct;
     if (with_whole)
       tangent = 0;
-    if (with_uu)
-      tangent_uu = 0;
-    if (with_uu)
-      tangent_up = 0;
+    if (with_uu) // with its coupling block B^T
+      {
+        tangent_uu = 0;
+        tangent_up = 0;
+      }
     const AffineConstraints<double> no_pressure_constraints; // p carries none
     residual               = 0;
     unconstrained_residual = 0;
@@ -264,9 +265,6 @@ namespace myocem::mechanics
             for (unsigned a = 0; a < nu; ++a)
               u_indices.push_back(dof_indices[u_local[a]]);
             constraints.distribute_local_to_global(cell_uu, u_indices, tangent_uu);
-          }
-        if (with_uu)
-          {
             p_indices.clear();
             for (const unsigned b : p_local)
               p_indices.push_back(dof_indices[b] - n_u);
@@ -277,9 +275,10 @@ namespace myocem::mechanics
     if (with_whole)
       tangent.compress(VectorOperation::add);
     if (with_uu)
-      tangent_uu.compress(VectorOperation::add);
-    if (with_uu)
-      tangent_up.compress(VectorOperation::add);
+      {
+        tangent_uu.compress(VectorOperation::add);
+        tangent_up.compress(VectorOperation::add);
+      }
     residual.compress(VectorOperation::add);
     unconstrained_residual.compress(VectorOperation::add);
   }

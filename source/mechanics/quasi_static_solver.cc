@@ -399,6 +399,8 @@ namespace myocem::mechanics
 
   const Quadrature<3> &QuasiStaticSolver::get_cell_quadrature() const { return cell_quadrature; }
 
+  unsigned QuasiStaticSolver::n_float_multigrid_levels() const { return multigrid ? multigrid->n_float_levels() : 0; }
+
   bool QuasiStaticSolver::multigrid_levels() const
   {
     return parameters.linear_solver == LinearSolver::iterative &&

@@ -113,12 +113,7 @@ TEST(GeometricMultigrid, IterationsStayAtPeakActivationWithTheDiscontinuousPress
   // solver's.
   const TransverselyIsotropicMuscle m;
   const auto peak_activation = [](QuasiStaticSolver &solver) {
-    solver.solve_stretch(1.2);
-    for (const double gamma : {0.25, 0.5, 0.75, 1.0})
-      {
-        solver.set_active_stress(central_gamma(gamma));
-        solver.solve_stretch(1.2);
-      }
+    stretch_and_activate_centre(solver, 1.2, {0.25, 0.5, 0.75, 1.0});
   };
   const auto discontinuous = [](const unsigned refinements) {
     auto p                   = refined_cuboid(refinements);
@@ -180,6 +175,9 @@ TEST(GeometricMultigrid, FloatSmoothingKeepsTheStateAndTheIterations)
           stretch_and_activate_centre(solver);
           stress[single]     = solver.nominal_stress();
           iterations[single] = iterations_per_solve(solver);
+          // 6 x 1 x 1 cells refined once: one level above the coarse one,
+          // and it is smoothed on float blocks exactly when asked for.
+          EXPECT_EQ(solver.n_float_multigrid_levels(), single ? 1u : 0u);
         }
       std::cout << (discontinuous ? "Q2-P1disc" : "Q2-Q1") << ": GMRES iterations per solve, double " << iterations[0]
                 << ", float blocks " << iterations[1] << std::endl;

@@ -56,7 +56,6 @@ namespace myocem::mechanics
     size_type n() const { return n_columns; }
     /// Stored floats over A's own entries (1: no zeros added).
     double fill_ratio() const { return fill; }
-    std::size_t memory_consumption() const;
 
   private:
     const TrilinosWrappers::SparseMatrix *source = nullptr;

@@ -256,6 +256,9 @@ namespace myocem::mechanics
     unsigned n_linear_iterations() const { return linear_iterations; }
     /// Linear solves so far (one per Newton iteration).
     unsigned n_linear_solves() const { return linear_solves; }
+    /// Geometric multigrid's levels whose smoothing ran on float blocks at
+    /// the latest preconditioner set-up (0 without geometric multigrid).
+    unsigned n_float_multigrid_levels() const;
     /// Sets the two counts above (a restart from a checkpoint: those of the
     /// run up to it).
     void set_linear_counts(const unsigned iterations, const unsigned solves)
