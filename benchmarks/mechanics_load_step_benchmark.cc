@@ -93,6 +93,9 @@ namespace
     if (const char *schur = std::getenv("SCHUR"))
       if (std::string(schur) == "mass")
         p.schur_approximation = QuasiStaticSolver::SchurApproximation::pressure_mass;
+    // PRESSURE_WEIGHT=w: GMRES's weight of the pressure rows (default: the
+    // solver's for the Schur complement approximation in use).
+    p.pressure_residual_weight = environment_number("PRESSURE_WEIGHT", p.pressure_residual_weight);
     return p;
   }
 

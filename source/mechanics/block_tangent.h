@@ -69,9 +69,15 @@ namespace myocem::mechanics
       Bt.vmult(work_u, src_p);
       dst_u += work_u;
       Bt.Tvmult(dst_p, src_u);
+      if (pressure_row_weight != 1.0)
+        dst_p *= pressure_row_weight;
       blocks::insert(dst, dst_u, false);
       blocks::insert(dst, dst_p, true);
     }
+
+    /// The pressure rows (B u) times this: the tangent whose residual
+    /// GMRES minimizes with a pressure residual weight (1: the tangent).
+    double pressure_row_weight = 1.0;
 
   private:
     const TrilinosWrappers::SparseMatrix &K, &Bt;

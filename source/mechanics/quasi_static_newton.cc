@@ -76,20 +76,35 @@ namespace myocem::mechanics
         direct->solve(x, b);
         return;
       }
-    SolverControl control(2000, relative_tolerance * b.l2_norm());
+    // With a pressure residual weight w, GMRES solves the system whose
+    // pressure rows are multiplied by w: the same solution, but its
+    // residual, and so the point where an inexact solve stops, counts the
+    // incompressibility w times as much.
+    const double                  w = pressure_row_weight();
+    TrilinosWrappers::MPI::Vector weighted_b(b);
+    if (w != 1.0)
+      {
+        TrilinosWrappers::MPI::Vector b_p(owned_p, comm);
+        blocks::extract(b, b_p, true);
+        b_p *= w;
+        blocks::insert(weighted_b, b_p, true);
+      }
+    SolverControl control(2000, relative_tolerance * weighted_b.l2_norm());
     SolverGMRES<TrilinosWrappers::MPI::Vector> gmres(
       control, SolverGMRES<TrilinosWrappers::MPI::Vector>::AdditionalData(200, true));
     x = 0;
+    if (!block_tangent)
+      block_tangent = std::make_unique<BlockTangent>(tangent_uu, tangent_up, owned_u, owned_p, comm);
+    block_tangent->pressure_row_weight = w;
     try
       {
-        if (!block_tangent)
-          block_tangent = std::make_unique<BlockTangent>(tangent_uu, tangent_up, owned_u, owned_p, comm);
-        gmres.solve(*block_tangent, x, b, *preconditioner);
+        gmres.solve(*block_tangent, x, weighted_b, *preconditioner);
       }
     catch (const SolverControl::NoConvergence &e)
       {
         // An inexact step: the line search and the Newton test judge it.
       }
+    block_tangent->pressure_row_weight = 1.0;
     linear_iterations += control.last_step();
   }
 

@@ -156,6 +156,15 @@ namespace myocem::mechanics
                       "(Reuse factorization) reduces |R| by up to the refactorization threshold per Newton "
                       "iteration, so a tighter solve buys no faster convergence: 0.1 took 13-25 % less time "
                       "than 1e-2 (doc/scaling.md).");
+    prm.declare_entry("Pressure residual weight", "automatic", Patterns::Anything(),
+                      "automatic, or a number from 0.01 to 100: the iterative solver's GMRES measures its "
+                      "residual with the pressure (incompressibility) rows times this, in kPa/cm (the Newton "
+                      "residual counts them once). A converged solve has the same solution; an inexact one "
+                      "(Adaptive linear tolerance) stops only once the volume constraint is met the closer. "
+                      "automatic: 4 with the pressure mass for the Schur complement, which is poor in the "
+                      "active state (a third fewer Newton iterations and half the renewals of the tangent at "
+                      "peak activation, with either pressure element), 1 with the least squares commutator, "
+                      "for which more is slower (doc/scaling.md).");
     prm.declare_entry("Schur complement approximation", "least squares commutator",
                       Patterns::Selection("pressure mass|least squares commutator"),
                       "The iterative solver's stand-in for the Schur complement B K^-1 B^T. pressure mass: "
@@ -304,6 +313,21 @@ namespace myocem::mechanics
     p.linear_tolerance      = prm.get_double("Linear tolerance");
     p.adaptive_linear_tolerance = prm.get_bool("Adaptive linear tolerance");
     p.largest_linear_tolerance  = prm.get_double("Largest adaptive linear tolerance");
+    if (const auto weight = prm.get("Pressure residual weight"); weight != "automatic")
+      {
+        std::size_t end = 0;
+        try
+          {
+            p.pressure_residual_weight = std::stod(weight, &end);
+          }
+        catch (const std::exception &)
+          {
+            end = 0;
+          }
+        file.check(end > 0 && end == weight.size() && p.pressure_residual_weight >= 0.01 &&
+                     p.pressure_residual_weight <= 100,
+                   "Mechanics/Pressure residual weight", "must be automatic or a number from 0.01 to 100");
+      }
     p.reuse_factorization   = prm.get_bool("Reuse factorization");
     p.discontinuous_pressure = prm.get("Pressure element") == "P1 discontinuous";
     p.schur_approximation    = prm.get("Schur complement approximation") == "pressure mass"

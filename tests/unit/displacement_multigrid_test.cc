@@ -89,6 +89,10 @@ TEST(GeometricMultigrid, IterationsStayAsTheMeshIsRefined)
         // Every solve at least 1e-2 deep, so that the counts are those of
         // the preconditioner rather than of how loosely a solve may stop.
         p.largest_linear_tolerance = 1e-2;
+        // The unweighted residual: the automatic weight of the pressure
+        // rows (4 with the pressure mass) is for the active state, where
+        // the mass is poor; here it only adds solves deeper in p.
+        p.pressure_residual_weight = 1;
         QuasiStaticSolver solver(m, p);
         solver.solve_stretch(1.2);
         EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(1.2),
@@ -185,4 +189,37 @@ TEST(GeometricMultigrid, FloatSmoothingKeepsTheStateAndTheIterations)
       EXPECT_LE(iterations[1], 1.05 * iterations[0]);
       EXPECT_GE(iterations[1], 0.95 * iterations[0]);
     }
+}
+
+TEST(GeometricMultigrid, PressureResidualWeightSavesNewtonIterationsWithThePressureMass)
+{
+  // With the pressure mass the Schur complement approximation is poor in
+  // the active state, and a loose GMRES solve (the adaptive tolerance)
+  // stops with the incompressibility rows hardly reduced: the Newton step
+  // then changes the volume, the line search cuts it, and modified Newton
+  // renews its tangent. Weighting the pressure rows of GMRES's residual
+  // (doc/scaling.md, session 28) keeps the converged state and takes fewer
+  // Newton iterations and renewals (53 and 23 against 41 and 15 in the
+  // benchmark at 24 x 4 x 4 cells).
+  const TransverselyIsotropicMuscle m;
+  double       stress[2];
+  unsigned     newton[2], renewals[2];
+  for (const unsigned k : {0u, 1u})
+    {
+      auto p                     = refined_cuboid(2);
+      p.discontinuous_pressure   = true;
+      p.schur_approximation      = QuasiStaticSolver::SchurApproximation::pressure_mass;
+      p.pressure_residual_weight = k == 0 ? 1.0 : 4.0;
+      QuasiStaticSolver solver(m, p);
+      stretch_and_activate_centre(solver, 1.2, {0.25, 0.5, 0.75, 1.0});
+      stress[k]   = solver.nominal_stress();
+      newton[k]   = solver.n_linear_solves();
+      renewals[k] = solver.n_factorizations();
+    }
+  std::cout << "Q2-P1disc with the pressure mass at peak activation, pressure residual weight 1 / 4: " << newton[0]
+            << " / " << newton[1] << " Newton iterations, " << renewals[0] << " / " << renewals[1] << " renewals"
+            << std::endl;
+  EXPECT_NEAR(stress[1], stress[0], 1e-8 * std::fabs(stress[0]));
+  EXPECT_LT(newton[1], 0.9 * newton[0]);
+  EXPECT_LT(renewals[1], 0.8 * renewals[0]);
 }

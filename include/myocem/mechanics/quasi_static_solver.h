@@ -162,6 +162,11 @@ namespace myocem::mechanics
       /// every solve to linear_tolerance.
       bool         adaptive_linear_tolerance = true;
       double       largest_linear_tolerance  = 0.1; ///< the adaptive tolerance's loosest value
+      /// GMRES measures its residual with the pressure (incompressibility)
+      /// rows times this, kPa/cm (the Newton residual counts them once);
+      /// 0: automatic, 4 with the pressure mass, 1 with the commutator
+      /// (pressure_row_weight()).
+      double       pressure_residual_weight  = 0;
       /// Q2-P1 with a discontinuous linear pressure instead of Taylor-Hood Q2-Q1.
       bool         discontinuous_pressure = false;
       SchurApproximation schur_approximation = SchurApproximation::least_squares_commutator;
@@ -259,6 +264,14 @@ namespace myocem::mechanics
     /// Geometric multigrid's levels whose smoothing ran on float blocks at
     /// the latest preconditioner set-up (0 without geometric multigrid).
     unsigned n_float_multigrid_levels() const;
+    /// The weight of the pressure rows in GMRES's residual (kPa/cm):
+    /// Parameters::pressure_residual_weight, or for 0 the automatic one.
+    double pressure_row_weight() const
+    {
+      if (parameters.pressure_residual_weight > 0)
+        return parameters.pressure_residual_weight;
+      return parameters.schur_approximation == SchurApproximation::pressure_mass ? 4.0 : 1.0;
+    }
     /// Sets the two counts above (a restart from a checkpoint: those of the
     /// run up to it).
     void set_linear_counts(const unsigned iterations, const unsigned solves)
