@@ -162,9 +162,9 @@ namespace myocem::mechanics
                       "residual counts them once). A converged solve has the same solution; an inexact one "
                       "(Adaptive linear tolerance) stops only once the volume constraint is met the closer. "
                       "automatic: 4 with the pressure mass for the Schur complement, which is poor in the "
-                      "active state (a third fewer Newton iterations and half the renewals of the tangent at "
-                      "peak activation, with either pressure element), 1 with the least squares commutator, "
-                      "for which more is slower (doc/scaling.md).");
+                      "active state (a fifth to a third fewer Newton iterations and about half the renewals of "
+                      "the tangent at peak activation, with either pressure element), 1 with the least squares "
+                      "commutator, for which more is slower (doc/scaling.md).");
     prm.declare_entry("Schur complement approximation", "least squares commutator",
                       Patterns::Selection("pressure mass|least squares commutator"),
                       "The iterative solver's stand-in for the Schur complement B K^-1 B^T. pressure mass: "
