@@ -31,11 +31,11 @@ foreach(ranks 3 4)
 endforeach()
 
 # Geometric multigrid's levels, prolongations and coarse operators on
-# several ranks: the direct solver's states; its float block matrices'
-# products.
+# several ranks: the direct solver's states, the weighted pressure rows and
+# the products of its float block matrices.
 add_test(NAME unit/geometric_multigrid.mpi-3
   COMMAND ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe -np 3
-    $<TARGET_FILE:myocem-unit-tests> --gtest_filter=GeometricMultigrid.ReachesTheDirectSolversState:NodeBlockMatrix.*)
+    $<TARGET_FILE:myocem-unit-tests> --gtest_filter=GeometricMultigrid.ReachesTheDirectSolversState:GeometricMultigrid.PressureResidualWeight*:NodeBlockMatrix.*)
 set_tests_properties(unit/geometric_multigrid.mpi-3 PROPERTIES LABELS unit PROCESSORS 2 TIMEOUT 300)
 
 set(MPI_FLAGS --allow-run-as-root --oversubscribe)
