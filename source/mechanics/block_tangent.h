@@ -45,14 +45,19 @@ namespace myocem::mechanics
    * the iterative solver does not assemble (or hold) the whole tangent
    * beside them, a second copy of K. The u dofs come first in the
    * numbering, [0, n_u), the pressure dofs after them; the p-p block is
-   * zero (the pressure is a Lagrange multiplier).
+   * zero (the pressure is a Lagrange multiplier). With a pressure row
+   * weight w its pressure rows are w B: GMRES on it, with a right-hand side
+   * weighed alike (weigh()), has the same solution and a residual that
+   * counts the incompressibility w times.
    */
   class BlockTangent
   {
   public:
     BlockTangent(const TrilinosWrappers::SparseMatrix &K, const TrilinosWrappers::SparseMatrix &Bt,
-                 const IndexSet &owned_u, const IndexSet &owned_p, const MPI_Comm comm)
-      : K(K)
+                 const IndexSet &owned_u, const IndexSet &owned_p, const MPI_Comm comm,
+                 const double pressure_row_weight = 1.0)
+      : pressure_row_weight(pressure_row_weight)
+      , K(K)
       , Bt(Bt)
       , src_u(owned_u, comm)
       , dst_u(owned_u, comm)
@@ -69,15 +74,20 @@ namespace myocem::mechanics
       Bt.vmult(work_u, src_p);
       dst_u += work_u;
       Bt.Tvmult(dst_p, src_u);
-      if (pressure_row_weight != 1.0)
-        dst_p *= pressure_row_weight;
       blocks::insert(dst, dst_u, false);
       blocks::insert(dst, dst_p, true);
+      weigh(dst);
     }
 
-    /// The pressure rows (B u) times this: the tangent whose residual
-    /// GMRES minimizes with a pressure residual weight (1: the tangent).
-    double pressure_row_weight = 1.0;
+    /// The pressure entries of @p whole times the pressure row weight.
+    void weigh(TrilinosWrappers::MPI::Vector &whole) const
+    {
+      if (pressure_row_weight != 1.0)
+        std::for_each(whole.end() - dst_p.locally_owned_size(), whole.end(),
+                      [this](double &v) { v *= pressure_row_weight; });
+    }
+
+    const double pressure_row_weight;
 
   private:
     const TrilinosWrappers::SparseMatrix &K, &Bt;

@@ -76,35 +76,32 @@ namespace myocem::mechanics
         direct->solve(x, b);
         return;
       }
-    // With a pressure residual weight w, GMRES solves the system whose
-    // pressure rows are multiplied by w: the same solution, but its
+    // With a pressure residual weight, GMRES solves the system whose
+    // pressure rows are weighted (BlockTangent): the same solution, but its
     // residual, and so the point where an inexact solve stops, counts the
-    // incompressibility w times as much.
-    const double                  w = pressure_row_weight();
-    TrilinosWrappers::MPI::Vector weighted_b(b);
-    if (w != 1.0)
+    // incompressibility that many times.
+    if (!block_tangent)
+      block_tangent =
+        std::make_unique<BlockTangent>(tangent_uu, tangent_up, owned_u, owned_p, comm, pressure_row_weight());
+    TrilinosWrappers::MPI::Vector weighted_b;
+    if (block_tangent->pressure_row_weight != 1.0)
       {
-        TrilinosWrappers::MPI::Vector b_p(owned_p, comm);
-        blocks::extract(b, b_p, true);
-        b_p *= w;
-        blocks::insert(weighted_b, b_p, true);
+        weighted_b = b;
+        block_tangent->weigh(weighted_b);
       }
-    SolverControl control(2000, relative_tolerance * weighted_b.l2_norm());
+    const TrilinosWrappers::MPI::Vector &rhs = block_tangent->pressure_row_weight != 1.0 ? weighted_b : b;
+    SolverControl control(2000, relative_tolerance * rhs.l2_norm());
     SolverGMRES<TrilinosWrappers::MPI::Vector> gmres(
       control, SolverGMRES<TrilinosWrappers::MPI::Vector>::AdditionalData(200, true));
     x = 0;
-    if (!block_tangent)
-      block_tangent = std::make_unique<BlockTangent>(tangent_uu, tangent_up, owned_u, owned_p, comm);
-    block_tangent->pressure_row_weight = w;
     try
       {
-        gmres.solve(*block_tangent, x, weighted_b, *preconditioner);
+        gmres.solve(*block_tangent, x, rhs, *preconditioner);
       }
     catch (const SolverControl::NoConvergence &e)
       {
         // An inexact step: the line search and the Newton test judge it.
       }
-    block_tangent->pressure_row_weight = 1.0;
     linear_iterations += control.last_step();
   }
 

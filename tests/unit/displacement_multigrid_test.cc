@@ -199,8 +199,9 @@ TEST(GeometricMultigrid, PressureResidualWeightSavesNewtonIterationsWithThePress
   // then changes the volume, the line search cuts it, and modified Newton
   // renews its tangent. Weighting the pressure rows of GMRES's residual
   // (doc/scaling.md, session 28) keeps the converged state and takes fewer
-  // Newton iterations and renewals (53 and 23 against 41 and 15 in the
-  // benchmark at 24 x 4 x 4 cells).
+  // Newton iterations and renewals (65 and 23 against 55 and 14 here with
+  // the weight 4; 53 and 23 against 41 and 15 with 3 in the benchmark's
+  // PeakActivation at 24 x 4 x 4 cells).
   const TransverselyIsotropicMuscle m;
   double       stress[2];
   unsigned     newton[2], renewals[2];
