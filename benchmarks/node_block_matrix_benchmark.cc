@@ -101,7 +101,9 @@ namespace
       }
     for (auto _ : state)
       blocks.vmult(e.y, e.x);
-    state.counters["fill_ratio"] = blocks.fill_ratio();
+    state.counters["fill_ratio"]   = blocks.fill_ratio();
+    state.counters["symmetric"]    = blocks.symmetric();
+    state.counters["bytes_per_entry"] = blocks.stored_bytes() / double(e.K.n_nonzero_elements());
   }
 } // namespace
 

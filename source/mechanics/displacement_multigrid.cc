@@ -225,6 +225,14 @@ namespace myocem::mechanics
     return n;
   }
 
+  unsigned DisplacementMultigrid::n_mirrored_levels() const
+  {
+    unsigned n = 0;
+    for (const auto &op : level_operator)
+      n += op && op->use_blocks && op->blocks.symmetric();
+    return n;
+  }
+
   void DisplacementMultigrid::vmult_finest(Vector &dst, const Vector &src) const
   {
     level_operator[fine_level]->vmult(dst, src);

@@ -83,6 +83,9 @@ namespace myocem::mechanics
     /// Levels whose smoothing and residuals use float blocks (0 in double;
     /// the coarsest has none: it is solved directly).
     unsigned n_float_levels() const;
+    /// Of those, the levels whose blocks were found symmetric and are stored
+    /// by the blocks above the diagonal (NodeBlockMatrix::symmetric()).
+    unsigned n_mirrored_levels() const;
 
   private:
     using Vector   = TrilinosWrappers::MPI::Vector;

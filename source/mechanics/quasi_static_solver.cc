@@ -424,6 +424,10 @@ namespace myocem::mechanics
   const Quadrature<3> &QuasiStaticSolver::get_cell_quadrature() const { return cell_quadrature; }
 
   unsigned QuasiStaticSolver::n_float_multigrid_levels() const { return multigrid ? multigrid->n_float_levels() : 0; }
+  unsigned QuasiStaticSolver::n_mirrored_multigrid_levels() const
+  {
+    return multigrid ? multigrid->n_mirrored_levels() : 0;
+  }
 
   bool QuasiStaticSolver::multigrid_levels() const
   {

@@ -98,6 +98,13 @@ TEST(GeometricMultigrid, IterationsStayAsTheMeshIsRefined)
         EXPECT_NEAR(solver.nominal_stress(), m.uniaxial_nominal_stress(1.2),
                     1e-7 * m.uniaxial_nominal_stress(1.2));
         (block == Block::geometric_multigrid ? geometric : algebraic)[refinements - 1] = iterations_per_solve(solver);
+        // Every level above the coarsest in float blocks, each found
+        // symmetric: the Galerkin products P^T K P of the symmetric K are.
+        if (block == Block::geometric_multigrid)
+          {
+            EXPECT_EQ(solver.n_float_multigrid_levels(), refinements);
+            EXPECT_EQ(solver.n_mirrored_multigrid_levels(), refinements);
+          }
       }
   std::cout << "GMRES iterations per solve, 2.0 k / 12.5 k dofs: geometric multigrid " << geometric[0] << " / "
             << geometric[1] << ", algebraic " << algebraic[0] << " / " << algebraic[1] << std::endl;
@@ -180,8 +187,12 @@ TEST(GeometricMultigrid, FloatSmoothingKeepsTheStateAndTheIterations)
           stress[single]     = solver.nominal_stress();
           iterations[single] = iterations_per_solve(solver);
           // 6 x 1 x 1 cells refined once: one level above the coarse one,
-          // and it is smoothed on float blocks exactly when asked for.
+          // and it is smoothed on float blocks exactly when asked for; the
+          // tangent's displacement block, at peak activation too, is found
+          // symmetric (a hyperelastic energy's), so stored by its blocks
+          // above the diagonal.
           EXPECT_EQ(solver.n_float_multigrid_levels(), single ? 1u : 0u);
+          EXPECT_EQ(solver.n_mirrored_multigrid_levels(), single ? 1u : 0u);
         }
       std::cout << (discontinuous ? "Q2-P1disc" : "Q2-Q1") << ": GMRES iterations per solve, double " << iterations[0]
                 << ", float blocks " << iterations[1] << std::endl;

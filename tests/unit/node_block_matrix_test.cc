@@ -1,8 +1,9 @@
 // mechanics::NodeBlockMatrix: the product of a matrix in 3 x 3 float blocks
 // is that of the matrix rounded to floats, exactly up to the order of the
 // sums, whatever the rank count (also run on 3 ranks: tests/CMakeLists.txt),
-// with rows that miss entries of their blocks; a matrix whose rows are not
-// whole triples is refused.
+// with rows that miss entries of their blocks, for a matrix stored whole and
+// for a symmetric one stored by its blocks above the diagonal; a matrix whose
+// rows are not whole triples is refused.
 #include <myocem/mechanics/node_block_matrix.h>
 
 #include <deal.II/base/index_set.h>
@@ -34,6 +35,24 @@ namespace
     return std::sin(0.37 * double(i) + 1.91 * double(j)) + (i == j ? 30.0 : 0.0) + 1e-9 * double(j % 7);
   }
 
+  /// Which matrix a Pair holds: entry(i, j); its symmetric part's pattern,
+  /// entry(min, max); or that with 1e-4 added below the diagonal (an
+  /// asymmetry of some 3e-6 of the largest entries, 1e-4 of the smallest:
+  /// far above the rounding of a float, 6e-8 of an entry).
+  enum class Symmetry
+  {
+    none,
+    exact,
+    nearly
+  };
+
+  double entry(const types::global_dof_index i, const types::global_dof_index j, const Symmetry symmetry)
+  {
+    if (symmetry == Symmetry::none)
+      return entry(i, j);
+    return entry(std::min(i, j), std::max(i, j)) + (symmetry == Symmetry::nearly && i > j ? 1e-4 : 0.0);
+  }
+
   /// The Q2 vector element's pattern on a 4 x 2 x 2 box, its entries
   /// entry(i, j) and their copies rounded to float; with @p constrained,
   /// the rows of the dofs on x = 0 keep only their diagonal, as
@@ -46,7 +65,7 @@ namespace
     TrilinosWrappers::SparseMatrix          exact, rounded;
     IndexSet                                owned;
 
-    explicit Pair(const bool constrained)
+    explicit Pair(const bool constrained, const Symmetry symmetry = Symmetry::none)
     {
       GridGenerator::subdivided_hyper_rectangle(mesh, {4, 2, 2}, Point<3>(), Point<3>(4, 2, 2), true);
       dofs.reinit(mesh);
@@ -81,7 +100,7 @@ namespace
           for (int k = 0; k < n; ++k)
             {
               columns[k]        = E.ColMap().GID(local[k]);
-              values[k]         = entry(row, columns[k]);
+              values[k]         = entry(row, columns[k], symmetry);
               rounded_values[k] = double(float(values[k]));
             }
           exact.set(row, columns, values);
@@ -117,6 +136,7 @@ TEST(NodeBlockMatrix, ProductIsThatOfTheMatrixRoundedToFloats)
       const Pair      pair(constrained);
       NodeBlockMatrix blocks;
       ASSERT_TRUE(blocks.initialize(pair.exact, MPI_COMM_WORLD));
+      EXPECT_FALSE(blocks.symmetric());
       EXPECT_EQ(blocks.m(), pair.exact.m());
       EXPECT_EQ(blocks.n(), pair.exact.n());
       const auto x = pair.vector();
@@ -138,6 +158,49 @@ TEST(NodeBlockMatrix, ProductIsThatOfTheMatrixRoundedToFloats)
       else
         EXPECT_DOUBLE_EQ(blocks.fill_ratio(), 1.0);
     }
+}
+
+TEST(NodeBlockMatrix, SymmetricMatrixIsStoredByItsUpperBlocks)
+{
+  for (const bool constrained : {false, true})
+    {
+      const Pair      pair(constrained, Symmetry::exact), whole(constrained, Symmetry::none);
+      NodeBlockMatrix blocks, whole_blocks;
+      ASSERT_TRUE(blocks.initialize(pair.exact, MPI_COMM_WORLD));
+      ASSERT_TRUE(whole_blocks.initialize(whole.exact, MPI_COMM_WORLD));
+      EXPECT_TRUE(blocks.symmetric());
+      const auto x = pair.vector();
+      auto       y = x, y_rounded = x, y_exact = x;
+      blocks.vmult(y, x);
+      pair.rounded.vmult(y_rounded, x);
+      pair.exact.vmult(y_exact, x);
+      // The mirrored blocks give the rounded matrix's product as the
+      // stored ones do, to the rounding of the sums; the blocks stand for
+      // every entry once.
+      EXPECT_LT(relative_difference(y, y_rounded), 1e-13) << "constrained rows: " << constrained;
+      EXPECT_GT(relative_difference(y, y_exact), 1e-10);
+      if (!constrained)
+        {
+          EXPECT_DOUBLE_EQ(blocks.fill_ratio(), 1.0);
+        }
+      // Fewer bytes than the same pattern stored whole: on one rank, a
+      // little over half (the diagonal blocks are stored whole); with more
+      // ranks, the ghost columns' blocks are stored whole as well.
+      const double share = blocks.stored_bytes() / whole_blocks.stored_bytes();
+      EXPECT_LT(share, Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD) == 1 ? 0.6 : 0.9);
+      EXPECT_GT(share, 0.5);
+    }
+  // An asymmetry of 1e-4 against entries of 30 is found: stored whole,
+  // with the rounded matrix's product.
+  const Pair      nearly(true, Symmetry::nearly);
+  NodeBlockMatrix blocks;
+  ASSERT_TRUE(blocks.initialize(nearly.exact, MPI_COMM_WORLD));
+  EXPECT_FALSE(blocks.symmetric());
+  const auto x = nearly.vector();
+  auto       y = x, y_rounded = x;
+  blocks.vmult(y, x);
+  nearly.rounded.vmult(y_rounded, x);
+  EXPECT_LT(relative_difference(y, y_rounded), 1e-13);
 }
 
 TEST(NodeBlockMatrix, RefusesRowsThatAreNotWholeTriples)

@@ -4,6 +4,7 @@
 #ifndef MYOCEM_MECHANICS_NODE_BLOCK_MATRIX_H
 #define MYOCEM_MECHANICS_NODE_BLOCK_MATRIX_H
 
+#include <deal.II/base/aligned_vector.h>
 #include <deal.II/lac/trilinos_sparse_matrix.h>
 #include <deal.II/lac/trilinos_vector.h>
 
@@ -25,11 +26,20 @@ namespace myocem::mechanics
    * Why: the V-cycle on K is a chain of sparse products (Chebyshev
    * smoothing, residuals), and a sparse product is bound by the bytes it
    * reads. Epetra's rows cost 12 B per entry (a double and an int); a
-   * block of three float columns, padded to four rows, with one int costs
-   * 5.8 B per entry, and its product runs in vectors of four lanes. A
+   * block of nine floats with one int costs 4.4 B per entry. A
    * preconditioner need not be exact: its matrix rounded to 7 digits
    * changes the GMRES iterations little (doc/scaling.md, session 27), while
    * GMRES's own product and the coarsest solve stay in double precision.
+   *
+   * A symmetric matrix (K and its Galerkin products are: the tangent of a
+   * hyperelastic energy) is stored by its diagonal blocks and the blocks
+   * above them among the rank's own rows, each such block serving its
+   * mirror image too (A_ji = A_ij^T): 2.2 B per entry of those rows. The
+   * blocks of the ghost columns are stored whole, their mirrors being rows
+   * of another rank. Whether A is symmetric is tested entry by entry
+   * against its mirror in floats, to 1e-6 of its largest entry (rounding
+   * to floats changes an entry by up to 6e-8 of itself); a matrix that is
+   * not is stored whole.
    *
    * Any matrix whose owned rows come in whole triples can be stored: an
    * entry missing from a block is a zero of it. Rows whose triples are not
@@ -54,22 +64,37 @@ namespace myocem::mechanics
 
     size_type m() const { return n_rows; }
     size_type n() const { return n_columns; }
-    /// Stored floats over A's own entries (1: no zeros added).
+    /// Entries the blocks stand for (the stored ones and, when symmetric,
+    /// their mirrors) over A's own entries (1: no zeros added).
     double fill_ratio() const { return fill; }
+    /// Whether the blocks above the diagonal stand for those below.
+    bool symmetric() const { return mirrored; }
+    /// Bytes of the blocks and their column numbers, summed over the ranks.
+    double stored_bytes() const { return bytes; }
 
   private:
     const TrilinosWrappers::SparseMatrix *source = nullptr;
     size_type                              n_rows = 0, n_columns = 0;
-    double                                 fill   = 0;
-    std::vector<unsigned>                  block_row_start; ///< per block row, into block_column; then the end
-    std::vector<unsigned>                  block_column;    ///< node column of each block
-    /// A block's floats: its three columns of four rows, the fourth row a
-    /// zero (so that a column is one vector of four lanes).
-    static constexpr std::size_t           floats_per_block = 12;
-    std::vector<float>                     values;          ///< floats_per_block per block, column by column
+    double                                 fill   = 0, bytes = 0;
+    bool                                   mirrored = false;
+    /// Per block row, into block_column; then the end. When symmetric, a
+    /// block row's first block is its diagonal block and the blocks up to
+    /// mirrored_end stand for their mirrors too.
+    std::vector<unsigned>                  block_row_start;
+    std::vector<unsigned>                  mirrored_end;
+    /// Node column of each block: the rank's own nodes first, numbered as
+    /// their block rows, then the ghost nodes.
+    std::vector<unsigned>                  block_column;
+    /// A block's nine floats, column by column. The product reads a column
+    /// as a vector of four lanes whose fourth lane (the next column's first
+    /// entry) it discards: three floats of padding follow the last block.
+    static constexpr std::size_t           floats_per_block = 9;
+    std::vector<float>                     values;
     std::vector<int>                       node_columns;    ///< per node column, A's local column of x, y, z (-1: none)
     mutable std::unique_ptr<Epetra_Vector> ghosted;         ///< src in A's column map
     mutable std::vector<double>            node_src;        ///< src by node columns
+    /// The owned rows' sums, four doubles per node, aligned to 32 B.
+    mutable AlignedVector<double>          node_dst;
   };
 } // namespace myocem::mechanics
 

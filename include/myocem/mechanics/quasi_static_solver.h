@@ -264,6 +264,9 @@ namespace myocem::mechanics
     /// Geometric multigrid's levels whose smoothing ran on float blocks at
     /// the latest preconditioner set-up (0 without geometric multigrid).
     unsigned n_float_multigrid_levels() const;
+    /// Of those, the levels stored by their blocks above the diagonal, the
+    /// level matrix having been found symmetric.
+    unsigned n_mirrored_multigrid_levels() const;
     /// The weight of the pressure rows in GMRES's residual (kPa/cm):
     /// Parameters::pressure_residual_weight, or for 0 the automatic one.
     double pressure_row_weight() const
