@@ -93,7 +93,7 @@ namespace
   void BM_NodeBlockProduct(benchmark::State &state)
   {
     Elasticity                            e(state.range(0));
-    myocem::mechanics::NodeBlockMatrix    blocks;
+    myocem::mechanics::NodeBlockMatrix<float> blocks;
     if (!blocks.initialize(e.K, MPI_COMM_WORLD))
       {
         state.SkipWithError("the rows are not in whole triples");
@@ -105,8 +105,33 @@ namespace
     state.counters["symmetric"]    = blocks.symmetric();
     state.counters["bytes_per_entry"] = blocks.stored_bytes() / double(e.K.n_nonzero_elements());
   }
+
+  /// A copy's set-up (at every renewal of the tangent), in floats (the
+  /// V-cycle's) or doubles (GMRES's product with K).
+  template <typename Number>
+  void BM_NodeBlockInitialize(benchmark::State &state)
+  {
+    Elasticity                                 e(state.range(0));
+    myocem::mechanics::NodeBlockMatrix<Number> blocks;
+    for (auto _ : state)
+      blocks.initialize(e.K, MPI_COMM_WORLD);
+    state.counters["symmetric"] = blocks.symmetric();
+  }
+
+  void BM_DoubleBlockProduct(benchmark::State &state)
+  {
+    Elasticity                                 e(state.range(0));
+    myocem::mechanics::NodeBlockMatrix<double> blocks;
+    blocks.initialize(e.K, MPI_COMM_WORLD);
+    for (auto _ : state)
+      blocks.vmult(e.y, e.x);
+    state.counters["bytes_per_entry"] = blocks.stored_bytes() / double(e.K.n_nonzero_elements());
+  }
 } // namespace
 
+BENCHMARK_TEMPLATE(BM_NodeBlockInitialize, float)->Arg(24)->Arg(48)->Iterations(5)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_NodeBlockInitialize, double)->Arg(24)->Arg(48)->Iterations(5)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DoubleBlockProduct)->Arg(24)->Arg(48)->Iterations(200)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EpetraProduct)->Arg(24)->Arg(48)->Iterations(200)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_NodeBlockProduct)->Arg(24)->Arg(48)->Iterations(200)->Unit(benchmark::kMillisecond);
 

@@ -3,6 +3,8 @@
 #ifndef MYOCEM_SOURCE_MECHANICS_BLOCK_TANGENT_H
 #define MYOCEM_SOURCE_MECHANICS_BLOCK_TANGENT_H
 
+#include <myocem/mechanics/node_block_matrix.h>
+
 #include <deal.II/base/index_set.h>
 #include <deal.II/lac/trilinos_sparse_matrix.h>
 #include <deal.II/lac/trilinos_vector.h>
@@ -49,6 +51,12 @@ namespace myocem::mechanics
    * weight w its pressure rows are w B: GMRES on it, with a right-hand side
    * weighed alike (weigh()), has the same solution and a residual that
    * counts the incompressibility w times.
+   *
+   * K is applied from a copy in 3 x 3 double blocks (NodeBlockMatrix),
+   * by its blocks above the diagonal where it is symmetric, as the
+   * tangent of a hyperelastic energy is: the same product to the rounding
+   * of the sums from a third of the bytes that Epetra's rows read. The copy
+   * is made at construction: a new K needs a new BlockTangent.
    */
   class BlockTangent
   {
@@ -64,13 +72,18 @@ namespace myocem::mechanics
       , work_u(owned_u, comm)
       , src_p(owned_p, comm)
       , dst_p(owned_p, comm)
-    {}
+    {
+      K_in_blocks = K_blocks.initialize(K, comm);
+    }
 
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const
     {
       blocks::extract(src, src_u, false);
       blocks::extract(src, src_p, true);
-      K.vmult(dst_u, src_u);
+      if (K_in_blocks)
+        K_blocks.vmult(dst_u, src_u);
+      else
+        K.vmult(dst_u, src_u);
       Bt.vmult(work_u, src_p);
       dst_u += work_u;
       Bt.Tvmult(dst_p, src_u);
@@ -78,6 +91,9 @@ namespace myocem::mechanics
       blocks::insert(dst, dst_p, true);
       weigh(dst);
     }
+
+    /// K's double blocks, if its rows allowed them (else nullptr).
+    const NodeBlockMatrix<double> *displacement_blocks() const { return K_in_blocks ? &K_blocks : nullptr; }
 
     /// The pressure entries of @p whole times the pressure row weight.
     void weigh(TrilinosWrappers::MPI::Vector &whole) const
@@ -91,6 +107,8 @@ namespace myocem::mechanics
 
   private:
     const TrilinosWrappers::SparseMatrix &K, &Bt;
+    NodeBlockMatrix<double>               K_blocks;
+    bool                                  K_in_blocks = false;
     mutable TrilinosWrappers::MPI::Vector src_u, dst_u, work_u, src_p, dst_p;
   };
 } // namespace myocem::mechanics

@@ -66,7 +66,8 @@ namespace myocem::mechanics
 
   void DisplacementMultigrid::initialize(const TrilinosWrappers::SparseMatrix &K,
                                          const AffineConstraints<double>      &constraints,
-                                         const std::vector<ZeroDisplacement>  &zero)
+                                         const std::vector<ZeroDisplacement>  &zero,
+                                         const NodeBlockMatrix<double>        *K_blocks)
   {
     fine = &K;
     // The constrained dofs of every level: those of the same faces and
@@ -103,7 +104,13 @@ namespace myocem::mechanics
         if (!op) // kept across renewals: the smoother holds a pointer to it
           op = std::make_unique<LevelOperator>();
         op->matrix     = &A;
-        op->use_blocks = single_precision && op->blocks.initialize(A, comm);
+        if (single_precision && l == fine_level && K_blocks)
+          {
+            op->blocks.initialize(*K_blocks, comm);
+            op->use_blocks = true;
+          }
+        else
+          op->use_blocks = single_precision && op->blocks.initialize(A, comm);
         auto        jacobi = std::make_shared<TrilinosWrappers::PreconditionJacobi>();
         jacobi->initialize(A); // D^-1
         Smoother::AdditionalData data;

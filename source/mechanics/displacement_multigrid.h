@@ -68,8 +68,11 @@ namespace myocem::mechanics
     /// The hierarchy for @p K (the u block, in the mixed numbering), whose
     /// constrained dofs are those of @p constraints; @p zero names the
     /// boundaries and components that carry them, for the levels.
+    /// @p K_blocks: K's double blocks where the caller has them (GMRES's
+    /// product, BlockTangent), from which the finest level's float blocks
+    /// are rounded instead of being made from K again.
     void initialize(const TrilinosWrappers::SparseMatrix &K, const AffineConstraints<double> &constraints,
-                    const std::vector<ZeroDisplacement> &zero);
+                    const std::vector<ZeroDisplacement> &zero, const NodeBlockMatrix<double> *K_blocks = nullptr);
 
     /// dst = one V-cycle applied to src (owned u dofs).
     void vmult(TrilinosWrappers::MPI::Vector &dst, const TrilinosWrappers::MPI::Vector &src) const;
@@ -94,7 +97,7 @@ namespace myocem::mechanics
     struct LevelOperator : public Subscriptor
     {
       const TrilinosWrappers::SparseMatrix *matrix = nullptr;
-      NodeBlockMatrix                       blocks;
+      NodeBlockMatrix<float>                blocks;
       bool                                  use_blocks = false;
       void vmult(Vector &dst, const Vector &src) const
       {

@@ -1,4 +1,4 @@
-// A level matrix in 3 x 3 float blocks (node_block_matrix.h).
+// A matrix in 3 x 3 blocks of floats or doubles (node_block_matrix.h).
 #include <myocem/mechanics/node_block_matrix.h>
 
 #include <deal.II/base/mpi.h>
@@ -16,8 +16,10 @@
 
 namespace myocem::mechanics
 {
-  NodeBlockMatrix::NodeBlockMatrix()  = default;
-  NodeBlockMatrix::~NodeBlockMatrix() = default;
+  template <typename Number>
+  NodeBlockMatrix<Number>::NodeBlockMatrix() = default;
+  template <typename Number>
+  NodeBlockMatrix<Number>::~NodeBlockMatrix() = default;
 
   namespace
   {
@@ -28,7 +30,8 @@ namespace myocem::mechanics
     }
   } // namespace
 
-  bool NodeBlockMatrix::initialize(const TrilinosWrappers::SparseMatrix &A, const MPI_Comm comm)
+  template <typename Number>
+  bool NodeBlockMatrix<Number>::initialize(const TrilinosWrappers::SparseMatrix &A, const MPI_Comm comm)
   {
     const Epetra_CrsMatrix &E      = A.trilinos_matrix();
     const int               n_mine = E.NumMyRows();
@@ -89,11 +92,11 @@ namespace myocem::mechanics
         }
     };
     std::vector<int>      slot(node_columns.size() / 3, -1);
-    std::vector<unsigned> row_nodes;
+    std::vector<unsigned> row_nodes, lower_nodes;
     double                mirrors = 0;
     // The blocks, when @p mirror those on and above the diagonal among the
     // rank's rows (and the ghost columns'); returns the largest entry and,
-    // when @p mirror, the largest difference of a float entry below the
+    // when @p mirror, the largest difference of an entry below the
     // diagonal from its mirror's.
     const auto store = [&](const bool mirror) {
       mirrored = mirror;
@@ -103,77 +106,110 @@ namespace myocem::mechanics
       block_column.clear();
       values.clear();
       block_column.reserve(std::size_t(E.NumMyNonzeros()) / (mirror ? 18 : 9) + n_block_rows + 1);
-      values.reserve(floats_per_block * block_column.capacity() + 3);
+      values.reserve(numbers_per_block * block_column.capacity() + 3);
       double largest = 0, asymmetry = 0;
       for (unsigned b = 0; b < n_block_rows; ++b)
         {
           // The block row's node columns in ascending order (mirrored: its
           // diagonal block, those of its own rows after it, the ghosts), a
-          // slot per node column, so that each gets one block.
+          // slot per node column, so that each gets one block; mirrored, the
+          // nodes below the diagonal get the place of their mirror block
+          // (j, b) in row j instead, found once per block (-2: none).
           const auto kept = [&](const unsigned j) { return !mirror || j >= b; };
           row_nodes.clear();
+          lower_nodes.clear();
           if (mirror)
-            row_nodes.push_back(b);
+            {
+              row_nodes.push_back(b);
+              slot[b] = 0;
+            }
           for_each_entry(3 * b, [&](int, const int c, double) {
             const unsigned j = node_of[c];
-            if (kept(j) && slot[j] < 0)
+            if (slot[j] == -1)
               {
                 slot[j] = 0;
-                row_nodes.push_back(j);
+                (kept(j) ? row_nodes : lower_nodes).push_back(j);
               }
           });
           std::sort(row_nodes.begin(), row_nodes.end());
-          row_nodes.erase(std::unique(row_nodes.begin(), row_nodes.end()), row_nodes.end());
           const std::size_t first = block_column.size();
           for (const unsigned j : row_nodes)
             {
               slot[j] = int(block_column.size());
               block_column.push_back(j);
             }
-          values.resize(floats_per_block * block_column.size(), 0.0f);
+          for (const unsigned j : lower_nodes)
+            {
+              const auto begin = block_column.begin() + block_row_start[j],
+                         end   = block_column.begin() + mirrored_end[j];
+              const auto at    = std::lower_bound(begin, end, b);
+              slot[j]          = at != end && *at == b ? int(at - block_column.begin()) : -2;
+            }
+          values.resize(numbers_per_block * block_column.size(), Number(0));
           for_each_entry(3 * b, [&](const int k, const int c, const double v) {
             largest          = std::max(largest, std::fabs(v));
             const unsigned j = node_of[c];
             if (kept(j))
               {
-                values[floats_per_block * slot[j] + 3 * component_of[c] + k] = float(v);
+                values[numbers_per_block * slot[j] + 3 * component_of[c] + k] = Number(v);
                 return;
               }
             // Below the diagonal: the mirror is entry (component, k) of
             // block (j, b), stored with row j (0 if it has none).
-            const auto begin = block_column.begin() + block_row_start[j],
-                       end   = block_column.begin() + mirrored_end[j];
-            const auto at    = std::lower_bound(begin, end, b);
-            const float mirror_value =
-              at != end && *at == b ? values[floats_per_block * (at - block_column.begin()) + 3 * k + component_of[c]]
-                                    : 0.0f;
-            asymmetry = std::max(asymmetry, double(std::fabs(float(v) - mirror_value)));
+            const Number mirror_value =
+              slot[j] >= 0 ? values[numbers_per_block * slot[j] + 3 * k + component_of[c]] : Number(0);
+            asymmetry = std::max(asymmetry, double(std::fabs(Number(v) - mirror_value)));
           });
-          for (std::size_t e = first; e < block_column.size(); ++e)
-            slot[block_column[e]] = -1;
+          for (const unsigned j : row_nodes)
+            slot[j] = -1;
+          for (const unsigned j : lower_nodes)
+            slot[j] = -1;
           const auto own_nodes = std::lower_bound(row_nodes.begin(), row_nodes.end(), n_block_rows) - row_nodes.begin();
           mirrored_end.push_back(unsigned(mirror ? first + own_nodes : first));
           if (mirror)
             mirrors += double(own_nodes - 1);
           block_row_start.push_back(unsigned(block_column.size()));
         }
-      values.resize(values.size() + 3, 0.0f); // the last column's fourth lane
+      values.resize(values.size() + 3, Number(0)); // the last column's fourth lane
       return std::make_pair(Utilities::MPI::max(largest, comm), Utilities::MPI::max(asymmetry, comm));
     };
     // Mirrored if every entry below the diagonal is its mirror's to 1e-6
-    // of the largest entry (the floats of a symmetric matrix differ by
-    // their rounding at most, 6e-8 of an entry); otherwise stored whole.
+    // of the largest entry in floats (the floats of a symmetric matrix
+    // differ by their rounding at most, 6e-8 of an entry), to 1e-12 in
+    // doubles (a rounding of the sums that assembled it); otherwise stored
+    // whole.
+    const double tolerance          = sizeof(Number) == sizeof(float) ? 1e-6 : 1e-12;
     const auto [largest, asymmetry] = store(true);
-    if (asymmetry > 1e-6 * largest)
+    if (asymmetry > tolerance * largest)
       store(false);
     const double stored = Utilities::MPI::sum(9.0 * (double(block_column.size()) + mirrors), comm);
     const double own    = Utilities::MPI::sum(double(E.NumMyNonzeros()), comm);
     fill                = own > 0 ? stored / own : 1.0;
-    bytes = Utilities::MPI::sum(double(sizeof(float) * values.size() + sizeof(unsigned) * block_column.size()), comm);
+    bytes = Utilities::MPI::sum(double(sizeof(Number) * values.size() + sizeof(unsigned) * block_column.size()), comm);
     ghosted = std::make_unique<Epetra_Vector>(E.ColMap());
     node_src.assign(node_columns.size(), 0.0);
     node_dst.resize_fast(4 * std::size_t(n_block_rows));
     return true;
+  }
+
+  template <typename Number>
+  template <typename Other>
+  void NodeBlockMatrix<Number>::initialize(const NodeBlockMatrix<Other> &other, const MPI_Comm comm)
+  {
+    source          = other.source;
+    n_rows          = other.n_rows;
+    n_columns       = other.n_columns;
+    fill            = other.fill;
+    mirrored        = other.mirrored;
+    block_row_start = other.block_row_start;
+    mirrored_end    = other.mirrored_end;
+    block_column    = other.block_column;
+    node_columns    = other.node_columns;
+    values.assign(other.values.begin(), other.values.end()); // rounded to Number
+    bytes   = Utilities::MPI::sum(double(sizeof(Number) * values.size() + sizeof(unsigned) * block_column.size()), comm);
+    ghosted = std::make_unique<Epetra_Vector>(source->trilinos_matrix().ColMap());
+    node_src.assign(node_columns.size(), 0.0);
+    node_dst.resize_fast(other.node_dst.size());
   }
 
   namespace
@@ -188,6 +224,11 @@ namespace myocem::mechanics
         : c0(_mm256_cvtps_pd(_mm_loadu_ps(a)))
         , c1(_mm256_cvtps_pd(_mm_loadu_ps(a + 3)))
         , c2(_mm256_cvtps_pd(_mm_loadu_ps(a + 6)))
+      {}
+      explicit BlockColumns(const double *a)
+        : c0(_mm256_loadu_pd(a))
+        , c1(_mm256_loadu_pd(a + 3))
+        , c2(_mm256_loadu_pd(a + 6))
       {}
       /// A x in lanes 0-2 (lane 3 a sum of stray entries).
       __m256d times(const double *x) const
@@ -209,7 +250,8 @@ namespace myocem::mechanics
 #endif
   } // namespace
 
-  void NodeBlockMatrix::vmult(Vector &dst, const Vector &src) const
+  template <typename Number>
+  void NodeBlockMatrix<Number>::vmult(Vector &dst, const Vector &src) const
   {
     const Epetra_CrsMatrix &E = source->trilinos_matrix();
     const double           *x = src.trilinos_vector()[0];
@@ -221,7 +263,7 @@ namespace myocem::mechanics
     for (std::size_t i = 0; i < node_columns.size(); ++i)
       node_src[i] = node_columns[i] >= 0 ? x[node_columns[i]] : 0.0;
     const double *xs           = node_src.data();
-    const float  *block        = values.data();
+    const Number *block        = values.data();
     const auto    n_block_rows = block_row_start.size() - 1;
 #ifdef __AVX2__
     // The rows' sums, four doubles per node (the fourth a zero), so that a
@@ -241,18 +283,18 @@ namespace myocem::mechanics
           {
             // The diagonal block, then those above it and their mirrors:
             // row j of the rank gets A^T x_b.
-            sum[0]           = BlockColumns(block + floats_per_block * std::size_t(k)).times(xb);
+            sum[0]           = BlockColumns(block + numbers_per_block * std::size_t(k)).times(xb);
             const __m256d x4 = _mm256_set_pd(0.0, xb[2], xb[1], xb[0]);
             for (++k; k < mirrored_end[b]; ++k)
               {
-                const BlockColumns a(block + floats_per_block * std::size_t(k));
+                const BlockColumns a(block + numbers_per_block * std::size_t(k));
                 const std::size_t  j = block_column[k];
                 sum[k & 1]           = _mm256_add_pd(sum[k & 1], a.times(xs + 3 * j));
                 _mm256_store_pd(y4 + 4 * j, _mm256_add_pd(_mm256_load_pd(y4 + 4 * j), a.transpose_times(x4)));
               }
           }
         for (; k < block_row_start[b + 1]; ++k)
-          sum[k & 1] = _mm256_add_pd(sum[k & 1], BlockColumns(block + floats_per_block * std::size_t(k))
+          sum[k & 1] = _mm256_add_pd(sum[k & 1], BlockColumns(block + numbers_per_block * std::size_t(k))
                                                    .times(xs + 3 * std::size_t(block_column[k])));
         _mm256_store_pd(y4 + 4 * b, _mm256_add_pd(_mm256_load_pd(y4 + 4 * b), _mm256_add_pd(sum[0], sum[1])));
       }
@@ -268,17 +310,17 @@ namespace myocem::mechanics
         const double *xb = xs + 3 * b;
         unsigned      k  = block_row_start[b];
         double y3[3] = {0, 0, 0};
-        // y3 += A x for the block at @p a (nine floats, column by column).
-        const auto add_product = [&y3](const float *a, const double *xj) {
+        // y3 += A x for the block at @p a (nine numbers, column by column).
+        const auto add_product = [&y3](const Number *a, const double *xj) {
           for (unsigned r = 0; r < 3; ++r)
             y3[r] += double(a[r]) * xj[0] + double(a[3 + r]) * xj[1] + double(a[6 + r]) * xj[2];
         };
         if (mirrored)
           {
-            add_product(block + floats_per_block * std::size_t(k), xb);
+            add_product(block + numbers_per_block * std::size_t(k), xb);
             for (++k; k < mirrored_end[b]; ++k)
               {
-                const float      *a = block + floats_per_block * std::size_t(k);
+                const Number     *a = block + numbers_per_block * std::size_t(k);
                 const std::size_t j = 3 * std::size_t(block_column[k]);
                 add_product(a, xs + j);
                 for (unsigned c = 0; c < 3; ++c)
@@ -286,10 +328,13 @@ namespace myocem::mechanics
               }
           }
         for (; k < block_row_start[b + 1]; ++k)
-          add_product(block + floats_per_block * std::size_t(k), xs + 3 * std::size_t(block_column[k]));
+          add_product(block + numbers_per_block * std::size_t(k), xs + 3 * std::size_t(block_column[k]));
         for (unsigned r = 0; r < 3; ++r)
           y[3 * b + r] += y3[r];
       }
 #endif
   }
+  template class NodeBlockMatrix<float>;
+  template class NodeBlockMatrix<double>;
+  template void NodeBlockMatrix<float>::initialize(const NodeBlockMatrix<double> &, MPI_Comm);
 } // namespace myocem::mechanics

@@ -55,8 +55,12 @@ namespace myocem::mechanics
     else
       {
         const bool commutator = parameters.schur_approximation == SchurApproximation::least_squares_commutator;
+        // GMRES's operator, with its copy of this K (whose floats the
+        // V-cycle's finest level takes).
+        block_tangent =
+          std::make_unique<BlockTangent>(tangent_uu, tangent_up, owned_u, owned_p, comm, pressure_row_weight());
         if (multigrid)
-          multigrid->initialize(tangent_uu, constraints, zero_update_faces());
+          multigrid->initialize(tangent_uu, constraints, zero_update_faces(), block_tangent->displacement_blocks());
         preconditioner = std::make_unique<BlockPreconditioner>(
           tangent_uu, tangent_up, commutator, rigid_body_modes, owned_u, owned_p,
           lumped_pressure_mass, comm, parameters.exact_displacement_block, multigrid.get(),
@@ -80,9 +84,6 @@ namespace myocem::mechanics
     // pressure rows are weighted (BlockTangent): the same solution, but its
     // residual, and so the point where an inexact solve stops, counts the
     // incompressibility that many times.
-    if (!block_tangent)
-      block_tangent =
-        std::make_unique<BlockTangent>(tangent_uu, tangent_up, owned_u, owned_p, comm, pressure_row_weight());
     TrilinosWrappers::MPI::Vector weighted_b;
     if (block_tangent->pressure_row_weight != 1.0)
       {

@@ -2,8 +2,9 @@
 // is that of the matrix rounded to floats, exactly up to the order of the
 // sums, whatever the rank count (also run on 3 ranks: tests/CMakeLists.txt),
 // with rows that miss entries of their blocks, for a matrix stored whole and
-// for a symmetric one stored by its blocks above the diagonal; a matrix whose
-// rows are not whole triples is refused.
+// for a symmetric one stored by its blocks above the diagonal; in double
+// blocks it is the matrix's own product; a matrix whose rows are not whole
+// triples is refused.
 #include <myocem/mechanics/node_block_matrix.h>
 
 #include <deal.II/base/index_set.h>
@@ -24,7 +25,8 @@
 #include <cmath>
 
 using namespace dealii;
-using myocem::mechanics::NodeBlockMatrix;
+using FloatBlocks  = myocem::mechanics::NodeBlockMatrix<float>;
+using DoubleBlocks = myocem::mechanics::NodeBlockMatrix<double>;
 
 namespace
 {
@@ -134,7 +136,7 @@ TEST(NodeBlockMatrix, ProductIsThatOfTheMatrixRoundedToFloats)
   for (const bool constrained : {false, true})
     {
       const Pair      pair(constrained);
-      NodeBlockMatrix blocks;
+      FloatBlocks blocks;
       ASSERT_TRUE(blocks.initialize(pair.exact, MPI_COMM_WORLD));
       EXPECT_FALSE(blocks.symmetric());
       EXPECT_EQ(blocks.m(), pair.exact.m());
@@ -165,7 +167,7 @@ TEST(NodeBlockMatrix, SymmetricMatrixIsStoredByItsUpperBlocks)
   for (const bool constrained : {false, true})
     {
       const Pair      pair(constrained, Symmetry::exact), whole(constrained, Symmetry::none);
-      NodeBlockMatrix blocks, whole_blocks;
+      FloatBlocks blocks, whole_blocks;
       ASSERT_TRUE(blocks.initialize(pair.exact, MPI_COMM_WORLD));
       ASSERT_TRUE(whole_blocks.initialize(whole.exact, MPI_COMM_WORLD));
       EXPECT_TRUE(blocks.symmetric());
@@ -193,7 +195,7 @@ TEST(NodeBlockMatrix, SymmetricMatrixIsStoredByItsUpperBlocks)
   // An asymmetry of 1e-4 against entries of 30 is found: stored whole,
   // with the rounded matrix's product.
   const Pair      nearly(true, Symmetry::nearly);
-  NodeBlockMatrix blocks;
+  FloatBlocks blocks;
   ASSERT_TRUE(blocks.initialize(nearly.exact, MPI_COMM_WORLD));
   EXPECT_FALSE(blocks.symmetric());
   const auto x = nearly.vector();
@@ -201,6 +203,27 @@ TEST(NodeBlockMatrix, SymmetricMatrixIsStoredByItsUpperBlocks)
   blocks.vmult(y, x);
   nearly.rounded.vmult(y_rounded, x);
   EXPECT_LT(relative_difference(y, y_rounded), 1e-13);
+}
+
+TEST(NodeBlockMatrix, DoubleBlocksGiveTheMatrixProduct)
+{
+  // GMRES's product with K: the matrix's own to the rounding of the sums,
+  // stored whole or, symmetric, by its blocks above the diagonal; an
+  // asymmetry of 1e-4 is found.
+  for (const bool constrained : {false, true})
+    for (const Symmetry symmetry : {Symmetry::none, Symmetry::exact, Symmetry::nearly})
+      {
+        const Pair   pair(constrained, symmetry);
+        DoubleBlocks blocks;
+        ASSERT_TRUE(blocks.initialize(pair.exact, MPI_COMM_WORLD));
+        EXPECT_EQ(blocks.symmetric(), symmetry == Symmetry::exact);
+        const auto x = pair.vector();
+        auto       y = x, y_exact = x;
+        blocks.vmult(y, x);
+        pair.exact.vmult(y_exact, x);
+        EXPECT_LT(relative_difference(y, y_exact), 1e-14)
+          << "constrained rows: " << constrained << ", symmetry " << int(symmetry);
+      }
 }
 
 TEST(NodeBlockMatrix, RefusesRowsThatAreNotWholeTriples)
@@ -211,6 +234,6 @@ TEST(NodeBlockMatrix, RefusesRowsThatAreNotWholeTriples)
   for (unsigned i = 0; i < 8; ++i)
     A.set(i, i, 1.0 + i);
   A.compress(VectorOperation::insert);
-  NodeBlockMatrix blocks;
+  FloatBlocks blocks;
   EXPECT_FALSE(blocks.initialize(A, MPI_COMM_SELF));
 }
