@@ -9,7 +9,7 @@
 #include <Epetra_Vector.h>
 
 #include <algorithm>
-#ifdef __AVX2__
+#if defined(__AVX2__) && defined(__FMA__)
 #include <immintrin.h>
 #endif
 #include <cmath>
@@ -214,7 +214,7 @@ namespace myocem::mechanics
 
   namespace
   {
-#ifdef __AVX2__
+#if defined(__AVX2__) && defined(__FMA__)
     /// A block's three columns as vectors of four doubles; the fourth lane
     /// of each is the next column's first entry (or padding).
     struct BlockColumns
@@ -265,7 +265,7 @@ namespace myocem::mechanics
     const double *xs           = node_src.data();
     const Number *block        = values.data();
     const auto    n_block_rows = block_row_start.size() - 1;
-#ifdef __AVX2__
+#if defined(__AVX2__) && defined(__FMA__)
     // The rows' sums, four doubles per node (the fourth a zero), so that a
     // mirrored block adds one aligned vector to the rows of its node, not
     // overlapping the next node's (which would defeat the processor's

@@ -190,8 +190,9 @@ namespace myocem::mechanics
     prm.declare_entry("Multigrid smoother precision", "single", Patterns::Selection("single|double"),
                       "Geometric multigrid's level matrices for its Chebyshev smoothing and residuals, and "
                       "the finest one for the least-squares commutator's product with K. single: copies in "
-                      "3 x 3 blocks of floats, which a sparse product reads at half the bytes (GMRES's own "
-                      "product and the coarse solve stay in double precision; the GMRES counts hardly "
+                      "3 x 3 blocks of floats, a symmetric matrix by its blocks on and above the diagonal, "
+                      "which a sparse product reads at a fifth of the bytes (GMRES's own product, from "
+                      "double blocks, and the coarse solve stay in double precision; the GMRES counts hardly "
                       "change, doc/scaling.md); double: the double-precision matrices themselves.");
     prm.declare_entry("Pressure element", "Q1", Patterns::Selection("Q1|P1 discontinuous"),
                       "Q1: Taylor-Hood Q2-Q1 (the original work); P1 discontinuous: Q2-P1, incompressible "

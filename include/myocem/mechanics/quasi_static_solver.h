@@ -177,7 +177,8 @@ namespace myocem::mechanics
       DisplacementPreconditioner displacement_preconditioner = DisplacementPreconditioner::algebraic_multigrid;
       /// Geometric multigrid's smoothing and residuals with its level
       /// matrices in 3 x 3 float blocks (mechanics::NodeBlockMatrix: some
-      /// half the bytes per product); false: Epetra's double matrices.
+      /// a fifth of the bytes per product, the symmetric level matrices
+      /// stored by their upper blocks); false: Epetra's double matrices.
       bool         single_precision_smoothing = true;
       /// A diagnostic of the iterative solver (benchmarks only, not a .prm
       /// entry): the displacement block of the preconditioner solved exactly
