@@ -129,6 +129,24 @@ namespace
     d -= b;
     return d.linfty_norm() / b.linfty_norm();
   }
+
+  /// How far the blocks' product of the pair's vector lies from the rounded
+  /// and from the exact matrix's products (relative_difference).
+  struct Distances
+  {
+    double to_rounded, to_exact;
+  };
+
+  template <typename Blocks>
+  Distances product_distances(const Blocks &blocks, const Pair &pair)
+  {
+    const auto x = pair.vector();
+    auto       y = x, y_rounded = x, y_exact = x;
+    blocks.vmult(y, x);
+    pair.rounded.vmult(y_rounded, x);
+    pair.exact.vmult(y_exact, x);
+    return {relative_difference(y, y_rounded), relative_difference(y, y_exact)};
+  }
 } // namespace
 
 TEST(NodeBlockMatrix, ProductIsThatOfTheMatrixRoundedToFloats)
@@ -141,18 +159,13 @@ TEST(NodeBlockMatrix, ProductIsThatOfTheMatrixRoundedToFloats)
       EXPECT_FALSE(blocks.symmetric());
       EXPECT_EQ(blocks.m(), pair.exact.m());
       EXPECT_EQ(blocks.n(), pair.exact.n());
-      const auto x = pair.vector();
-      auto       y = x, y_rounded = x, y_exact = x;
-      blocks.vmult(y, x);
-      pair.rounded.vmult(y_rounded, x);
-      pair.exact.vmult(y_exact, x);
+      const auto d = product_distances(blocks, pair);
       // The rounded matrix's product, to the rounding of the sums...
-      EXPECT_LT(relative_difference(y, y_rounded), 1e-13) << "constrained rows: " << constrained;
+      EXPECT_LT(d.to_rounded, 1e-13) << "constrained rows: " << constrained;
       // ...and so not the exact one's, which it approximates to float
       // precision.
-      const double to_exact = relative_difference(y, y_exact);
-      EXPECT_GT(to_exact, 1e-10);
-      EXPECT_LT(to_exact, 1e-6);
+      EXPECT_GT(d.to_exact, 1e-10);
+      EXPECT_LT(d.to_exact, 1e-6);
       // The blocks hold every entry once; the diagonal rows of constrained
       // dofs add zeros to fill their blocks.
       if (constrained)
@@ -171,16 +184,12 @@ TEST(NodeBlockMatrix, SymmetricMatrixIsStoredByItsUpperBlocks)
       ASSERT_TRUE(blocks.initialize(pair.exact, MPI_COMM_WORLD));
       ASSERT_TRUE(whole_blocks.initialize(whole.exact, MPI_COMM_WORLD));
       EXPECT_TRUE(blocks.symmetric());
-      const auto x = pair.vector();
-      auto       y = x, y_rounded = x, y_exact = x;
-      blocks.vmult(y, x);
-      pair.rounded.vmult(y_rounded, x);
-      pair.exact.vmult(y_exact, x);
       // The mirrored blocks give the rounded matrix's product as the
       // stored ones do, to the rounding of the sums; the blocks stand for
       // every entry once.
-      EXPECT_LT(relative_difference(y, y_rounded), 1e-13) << "constrained rows: " << constrained;
-      EXPECT_GT(relative_difference(y, y_exact), 1e-10);
+      const auto d = product_distances(blocks, pair);
+      EXPECT_LT(d.to_rounded, 1e-13) << "constrained rows: " << constrained;
+      EXPECT_GT(d.to_exact, 1e-10);
       if (!constrained)
         {
           EXPECT_DOUBLE_EQ(blocks.fill_ratio(), 1.0);
@@ -198,11 +207,7 @@ TEST(NodeBlockMatrix, SymmetricMatrixIsStoredByItsUpperBlocks)
   FloatBlocks blocks;
   ASSERT_TRUE(blocks.initialize(nearly.exact, MPI_COMM_WORLD));
   EXPECT_FALSE(blocks.symmetric());
-  const auto x = nearly.vector();
-  auto       y = x, y_rounded = x;
-  blocks.vmult(y, x);
-  nearly.rounded.vmult(y_rounded, x);
-  EXPECT_LT(relative_difference(y, y_rounded), 1e-13);
+  EXPECT_LT(product_distances(blocks, nearly).to_rounded, 1e-13);
 }
 
 TEST(NodeBlockMatrix, DoubleBlocksGiveTheMatrixProduct)
@@ -217,11 +222,7 @@ TEST(NodeBlockMatrix, DoubleBlocksGiveTheMatrixProduct)
         DoubleBlocks blocks;
         ASSERT_TRUE(blocks.initialize(pair.exact, MPI_COMM_WORLD));
         EXPECT_EQ(blocks.symmetric(), symmetry == Symmetry::exact);
-        const auto x = pair.vector();
-        auto       y = x, y_exact = x;
-        blocks.vmult(y, x);
-        pair.exact.vmult(y_exact, x);
-        EXPECT_LT(relative_difference(y, y_exact), 1e-14)
+        EXPECT_LT(product_distances(blocks, pair).to_exact, 1e-14)
           << "constrained rows: " << constrained << ", symmetry " << int(symmetry);
       }
 }
