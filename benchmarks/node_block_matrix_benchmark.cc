@@ -1,6 +1,7 @@
-// The sparse products of the geometric multigrid V-cycle on K: Epetra's
-// double rows against mechanics::NodeBlockMatrix's 3 x 3 float blocks, on
-// the matrix of linear elasticity (Q2 vector element) of the 12 x 2 x 2 cm
+// The sparse products of the iterative solver with K: Epetra's double rows
+// against mechanics::NodeBlockMatrix's 3 x 3 blocks in floats (the geometric
+// multigrid V-cycle's) and doubles (GMRES's), and the blocks' set-up, on the
+// matrix of linear elasticity (Q2 vector element) of the 12 x 2 x 2 cm
 // cuboid, the sparsity of the tangent's displacement block.
 //
 //   build/bin/node_block_matrix_benchmark
@@ -90,10 +91,13 @@ namespace
     state.counters["entries"] = double(e.K.n_nonzero_elements());
   }
 
+  /// The copy's product: in floats (the V-cycle's) or doubles (GMRES's
+  /// product with K).
+  template <typename Number>
   void BM_NodeBlockProduct(benchmark::State &state)
   {
-    Elasticity                            e(state.range(0));
-    myocem::mechanics::NodeBlockMatrix<float> blocks;
+    Elasticity                                 e(state.range(0));
+    myocem::mechanics::NodeBlockMatrix<Number> blocks;
     if (!blocks.initialize(e.K, MPI_COMM_WORLD))
       {
         state.SkipWithError("the rows are not in whole triples");
@@ -101,8 +105,8 @@ namespace
       }
     for (auto _ : state)
       blocks.vmult(e.y, e.x);
-    state.counters["fill_ratio"]   = blocks.fill_ratio();
-    state.counters["symmetric"]    = blocks.symmetric();
+    state.counters["fill_ratio"]      = blocks.fill_ratio();
+    state.counters["symmetric"]       = blocks.symmetric();
     state.counters["bytes_per_entry"] = blocks.stored_bytes() / double(e.K.n_nonzero_elements());
   }
 
@@ -117,23 +121,13 @@ namespace
       blocks.initialize(e.K, MPI_COMM_WORLD);
     state.counters["symmetric"] = blocks.symmetric();
   }
-
-  void BM_DoubleBlockProduct(benchmark::State &state)
-  {
-    Elasticity                                 e(state.range(0));
-    myocem::mechanics::NodeBlockMatrix<double> blocks;
-    blocks.initialize(e.K, MPI_COMM_WORLD);
-    for (auto _ : state)
-      blocks.vmult(e.y, e.x);
-    state.counters["bytes_per_entry"] = blocks.stored_bytes() / double(e.K.n_nonzero_elements());
-  }
 } // namespace
 
 BENCHMARK_TEMPLATE(BM_NodeBlockInitialize, float)->Arg(24)->Arg(48)->Iterations(5)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_NodeBlockInitialize, double)->Arg(24)->Arg(48)->Iterations(5)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_DoubleBlockProduct)->Arg(24)->Arg(48)->Iterations(200)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EpetraProduct)->Arg(24)->Arg(48)->Iterations(200)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_NodeBlockProduct)->Arg(24)->Arg(48)->Iterations(200)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_NodeBlockProduct, float)->Arg(24)->Arg(48)->Iterations(200)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_NodeBlockProduct, double)->Arg(24)->Arg(48)->Iterations(200)->Unit(benchmark::kMillisecond);
 
 int main(int argc, char **argv)
 {

@@ -224,19 +224,11 @@ namespace myocem::mechanics
 
   void DisplacementMultigrid::vmult(Vector &dst, const Vector &src) const { v_cycle(fine_level, dst, src); }
 
-  unsigned DisplacementMultigrid::n_float_levels() const
+  unsigned DisplacementMultigrid::n_float_levels(const bool only_mirrored) const
   {
     unsigned n = 0;
     for (const auto &op : level_operator)
-      n += op && op->use_blocks;
-    return n;
-  }
-
-  unsigned DisplacementMultigrid::n_mirrored_levels() const
-  {
-    unsigned n = 0;
-    for (const auto &op : level_operator)
-      n += op && op->use_blocks && op->blocks.symmetric();
+      n += op && op->use_blocks && (!only_mirrored || op->blocks.symmetric());
     return n;
   }
 

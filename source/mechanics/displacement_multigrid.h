@@ -85,10 +85,10 @@ namespace myocem::mechanics
     unsigned n_levels() const { return fine_level + 1; }
     /// Levels whose smoothing and residuals use float blocks (0 in double;
     /// the coarsest has none: it is solved directly).
-    unsigned n_float_levels() const;
-    /// Of those, the levels whose blocks were found symmetric and are stored
-    /// by the blocks above the diagonal (NodeBlockMatrix::symmetric()).
-    unsigned n_mirrored_levels() const;
+    /// @p only_mirrored: of those, the levels whose blocks were found
+    /// symmetric and are stored by the blocks above the diagonal
+    /// (NodeBlockMatrix::symmetric()).
+    unsigned n_float_levels(bool only_mirrored = false) const;
 
   private:
     using Vector   = TrilinosWrappers::MPI::Vector;

@@ -427,7 +427,7 @@ namespace myocem::mechanics
   unsigned QuasiStaticSolver::n_float_multigrid_levels() const { return multigrid ? multigrid->n_float_levels() : 0; }
   unsigned QuasiStaticSolver::n_mirrored_multigrid_levels() const
   {
-    return multigrid ? multigrid->n_mirrored_levels() : 0;
+    return multigrid ? multigrid->n_float_levels(true) : 0;
   }
 
   bool QuasiStaticSolver::multigrid_levels() const
