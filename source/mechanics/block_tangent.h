@@ -49,7 +49,7 @@ namespace myocem::mechanics
    * numbering, [0, n_u), the pressure dofs after them; the p-p block is
    * zero (the pressure is a Lagrange multiplier). With a pressure row
    * weight w its pressure rows are w B: GMRES on it, with a right-hand side
-   * weighed alike (weigh()), has the same solution and a residual that
+   * weighed alike (weighted()), has the same solution and a residual that
    * counts the incompressibility w times.
    *
    * K is applied from a copy in 3 x 3 double blocks (NodeBlockMatrix),
@@ -95,6 +95,20 @@ namespace myocem::mechanics
     /// K's double blocks, if its rows allowed them (else nullptr).
     const NodeBlockMatrix<double> *displacement_blocks() const { return K_in_blocks ? &K_blocks : nullptr; }
 
+    /// @p b with its pressure entries weighted: the right-hand side of the
+    /// weighted system (@p b itself at weight 1, else a copy held here).
+    const TrilinosWrappers::MPI::Vector &weighted(const TrilinosWrappers::MPI::Vector &b) const
+    {
+      if (pressure_row_weight == 1.0)
+        return b;
+      weighted_rhs = b;
+      weigh(weighted_rhs);
+      return weighted_rhs;
+    }
+
+    const double pressure_row_weight;
+
+  private:
     /// The pressure entries of @p whole times the pressure row weight.
     void weigh(TrilinosWrappers::MPI::Vector &whole) const
     {
@@ -103,13 +117,10 @@ namespace myocem::mechanics
                       [this](double &v) { v *= pressure_row_weight; });
     }
 
-    const double pressure_row_weight;
-
-  private:
     const TrilinosWrappers::SparseMatrix &K, &Bt;
     NodeBlockMatrix<double>               K_blocks;
     bool                                  K_in_blocks = false;
-    mutable TrilinosWrappers::MPI::Vector src_u, dst_u, work_u, src_p, dst_p;
+    mutable TrilinosWrappers::MPI::Vector src_u, dst_u, work_u, src_p, dst_p, weighted_rhs;
   };
 } // namespace myocem::mechanics
 

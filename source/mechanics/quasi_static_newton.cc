@@ -84,13 +84,7 @@ namespace myocem::mechanics
     // pressure rows are weighted (BlockTangent): the same solution, but its
     // residual, and so the point where an inexact solve stops, counts the
     // incompressibility that many times.
-    TrilinosWrappers::MPI::Vector weighted_b;
-    if (block_tangent->pressure_row_weight != 1.0)
-      {
-        weighted_b = b;
-        block_tangent->weigh(weighted_b);
-      }
-    const TrilinosWrappers::MPI::Vector &rhs = block_tangent->pressure_row_weight != 1.0 ? weighted_b : b;
+    const TrilinosWrappers::MPI::Vector &rhs = block_tangent->weighted(b);
     SolverControl control(2000, relative_tolerance * rhs.l2_norm());
     SolverGMRES<TrilinosWrappers::MPI::Vector> gmres(
       control, SolverGMRES<TrilinosWrappers::MPI::Vector>::AdditionalData(200, true));
