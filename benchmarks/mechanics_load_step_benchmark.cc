@@ -100,7 +100,7 @@ namespace
   }
 
   /// LOG=1: Newton's residuals (and GMRES counts) of every load step of
-  /// PeakActivation, from rank 0.
+  /// TwitchStep and PeakActivation, from rank 0.
   std::ostream *newton_log()
   {
     return environment_number("LOG", 0) != 0 && dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0
@@ -156,7 +156,7 @@ namespace
       {
         t += 1;
         solver.set_active_stress([t](const dealii::Point<3> &x) { return twitch_gamma(x, t); });
-        iterations += solver.solve_stretch(1.2);
+        iterations += solver.solve_stretch(1.2, newton_log());
         ++steps;
       }
     state.counters["newton_iterations_per_step"] = double(iterations) / steps;

@@ -220,6 +220,8 @@ namespace myocem::mechanics
           {
             assemble(true);
             factorize();
+            if (log)
+              *log << " |"; // a new tangent
           }
         rhs = residual;
         rhs *= -1.0;
