@@ -38,6 +38,7 @@
 #include <map>
 #include <ostream>
 #include <sstream>
+#include <string>
 namespace myocem::mechanics
 {
   using namespace dealii;
@@ -208,20 +209,26 @@ namespace myocem::mechanics
     const double forcing_max = parameters.largest_linear_tolerance;
     double           forcing     = forcing_max;
     TrilinosWrappers::MPI::Vector update(owned, comm), rhs(owned, comm), start(owned, comm);
+    // Reported at the end of the log line (the residuals stay a list of
+    // numbers that a script can read).
+    unsigned new_tangents = 0;
+    const auto counts = [&new_tangents](const unsigned iterations) {
+      return "  (" + std::to_string(iterations) + " Newton iterations, " + std::to_string(new_tangents) +
+             (new_tangents == 1 ? " new tangent)" : " new tangents)");
+    };
     for (unsigned it = 0; it < parameters.max_newton_iterations; ++it)
       {
         if (r <= tolerance)
           {
             if (log)
-              *log << "  (" << it << " Newton iterations)" << std::endl;
+              *log << counts(it) << std::endl;
             return it;
           }
         if (!factorized || !reuse || reduction > parameters.refactorization_threshold)
           {
             assemble(true);
             factorize();
-            if (log)
-              *log << " |"; // a new tangent
+            ++new_tangents;
           }
         rhs = residual;
         rhs *= -1.0;
@@ -261,7 +268,7 @@ namespace myocem::mechanics
     if (r <= tolerance)
       {
         if (log)
-          *log << "  (" << parameters.max_newton_iterations << " Newton iterations)" << std::endl;
+          *log << counts(parameters.max_newton_iterations) << std::endl;
         return parameters.max_newton_iterations;
       }
     std::ostringstream message;
