@@ -74,6 +74,11 @@ TEST(Mechanics, FullNewtonConvergesQuadratically)
   std::ostringstream log;
   const unsigned     iterations = solver.solve_stretch(1.2, &log);
   EXPECT_LE(iterations, 5u) << log.str();
+  // Full Newton: a new tangent at every iteration, as the log's count says.
+  EXPECT_NE(log.str().find("(" + std::to_string(iterations) + " Newton iterations, " + std::to_string(iterations) +
+                           " new tangents)"),
+            std::string::npos)
+    << log.str();
   std::istringstream in(log.str().substr(log.str().find("=", log.str().find("|R|")) + 1));
   std::vector<double> r;
   double              x;
