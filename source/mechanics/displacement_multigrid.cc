@@ -35,7 +35,8 @@ namespace myocem::mechanics
     if (n_levels < 2 || Utilities::MPI::sum(not_on_finest, comm) > 0)
       throw InputError("Mechanics: entry 'Displacement block preconditioner': geometric multigrid needs a mesh "
                        "refined as a whole at least once (Geometry/Box refinements for the box, Geometry/Mesh "
-                       "file refinements for a mesh file; the fusiform shape has no levels); this mesh has " +
+                       "file refinements for a mesh file, Geometry/Fusiform/Cells across refinements for the "
+                       "fusiform shape); this mesh has " +
                        std::to_string(n_levels) + " level(s)" +
                        (n_levels >= 2 ? std::string(" and cells on coarser levels") : std::string()));
     fine_level = n_levels - 1;

@@ -97,7 +97,7 @@ namespace myocem::mechanics
                       "Coarse cells along the length (at least one per tendon), before the refinements.");
     prm.declare_entry("Cells across refinements", "1", Patterns::Integer(0, 4),
                       "Refinements of the whole mesh (5 cells per section times 4 per refinement, and twice "
-                      "the cells along), on the curved surface.");
+                      "the cells along), on the curved surface; they are the levels of geometric multigrid.");
     prm.declare_entry("Bend radius", "0", Patterns::Double(0),
                       "cm; 0: straight; > 0: the curved variant, the centerline bent on a circle of this radius.");
     prm.leave_subsection();
@@ -183,8 +183,8 @@ namespace myocem::mechanics
                       Patterns::Selection("algebraic multigrid|geometric multigrid"),
                       "The iterative solver's V-cycle on the displacement block K. algebraic multigrid: "
                       "Trilinos ML, smoothed aggregation with the rigid-body modes; geometric multigrid: "
-                      "the levels of a mesh refined as a whole (Geometry/Box refinements or Mesh file "
-                      "refinements; not the fusiform shape), Galerkin coarse operators P^T K P, Chebyshev-"
+                      "the levels of a mesh refined as a whole (Geometry/Box refinements, Mesh file "
+                      "refinements or Fusiform/Cells across refinements), Galerkin coarse operators P^T K P, Chebyshev-"
                       "Jacobi smoothing, a direct solve on the coarse mesh (iteration counts in "
                       "doc/scaling.md).");
     prm.declare_entry("Multigrid smoother precision", "single", Patterns::Selection("single|double"),

@@ -4,6 +4,7 @@
 #include <myocem/io/plot.h>
 #include <myocem/io/timeseries_writer.h>
 #include <myocem/io/vtu_writer.h>
+#include <myocem/mechanics/fusiform_muscle.h>
 #include <myocem/studies/passive_stretch_study.h>
 
 #include <deal.II/base/parameter_handler.h>
@@ -73,11 +74,17 @@ namespace myocem::studies
     for (const unsigned level : refinements)
       {
         mechanics::QuasiStaticSolver::Parameters g = geometry;
-        // The box or the mesh file refined as a whole (for the box the same
-        // mesh as 2^level times the cells), with the levels that geometric
-        // multigrid needs.
+        // The box, the mesh file or the fusiform shape refined as a whole
+        // (for the box the same mesh as 2^level times the cells), with the
+        // levels that geometric multigrid needs.
         g.box_refinements += level;
         g.global_refinements += level;
+        if (g.fusiform)
+          {
+            auto shape = std::make_shared<mechanics::FusiformMuscle>(*g.fusiform);
+            shape->refinements += level;
+            g.fusiform = shape;
+          }
         stress.clear();
         double dofs = 0, balance = 0, linear_iterations = 0, linear_solves = 0;
         for (const int direction : {+1, -1})

@@ -10,14 +10,19 @@
 #include <deal.II/fe/fe_q.h>
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/fe/mapping_q1.h>
+#include <deal.II/grid/grid_generator.h>
 #include <deal.II/grid/grid_tools.h>
+#include <deal.II/grid/manifold_lib.h>
 #include <deal.II/grid/tria.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <set>
+#include <vector>
 
 using namespace myocem;
 using namespace myocem::mechanics;
@@ -126,6 +131,83 @@ TEST(FusiformMuscle, CurvedVariantKeepsTheVolumeAndBends)
   const double angle = half / shape.bend_radius;
   EXPECT_NEAR(end[1], shape.bend_radius * (std::cos(angle) - 1), 1e-3);
   EXPECT_NEAR(end[0], half + shape.bend_radius * std::sin(angle), 1e-3);
+}
+
+namespace
+{
+  /// The fusiform mesh as it was made before it had levels: deal.II's
+  /// cylinder refined on its own manifolds (cylindrical hull, transfinite
+  /// interior), every vertex then mapped onto the spindle.
+  std::vector<std::array<double, 3>> mapped_refined_cylinder(const FusiformMuscle &shape)
+  {
+    dealii::Triangulation<3> cylinder;
+    dealii::GridGenerator::subdivided_cylinder(cylinder, shape.cells_along, 1.0, 1.0);
+    cylinder.set_all_manifold_ids(1);
+    cylinder.set_all_manifold_ids_on_boundary(0, 0);
+    cylinder.set_manifold(0, dealii::CylindricalManifold<3>(0));
+    dealii::TransfiniteInterpolationManifold<3> interior;
+    interior.initialize(cylinder);
+    cylinder.set_manifold(1, interior);
+    cylinder.refine_global(shape.refinements);
+    std::vector<std::array<double, 3>> v;
+    for (const auto &cell : cylinder.active_cell_iterators())
+      for (const auto i : cell->vertex_indices())
+        {
+          const auto X = shape.from_cylinder(cell->vertex(i));
+          v.push_back({{X[0], X[1], X[2]}});
+        }
+    return v;
+  }
+
+  /// The active cells' vertices of @p mesh, cell by cell.
+  std::vector<std::array<double, 3>> cell_vertices(const dealii::Triangulation<3> &mesh)
+  {
+    std::vector<std::array<double, 3>> v;
+    for (const auto &cell : mesh.active_cell_iterators())
+      for (const auto i : cell->vertex_indices())
+        v.push_back({{cell->vertex(i)[0], cell->vertex(i)[1], cell->vertex(i)[2]}});
+    return v;
+  }
+} // namespace
+
+// The mesh is the coarse spindle refined as a whole through the cylinder's
+// manifolds, so that geometric multigrid has its levels; its cells must be
+// those of the cylinder refined first and mapped afterwards, straight and
+// bent, vertex by vertex in the same order.
+TEST(FusiformMuscle, LevelsAreTheMappedRefinedCylinder)
+{
+  for (const double bend : {0.0, 6.0})
+    for (const unsigned r : {0u, 1u, 2u})
+      {
+        FusiformMuscle shape;
+        shape.refinements = r;
+        shape.bend_radius = bend;
+        dealii::Triangulation<3> mesh;
+        make_fusiform_muscle(shape, mesh);
+        EXPECT_EQ(mesh.n_levels(), r + 1);
+        EXPECT_EQ(mesh.n_cells(0), 5 * shape.cells_along);
+        // No manifold left, on any level: a later refinement keeps the edges straight.
+        for (const auto &cell : mesh.cell_iterators())
+          {
+            EXPECT_TRUE(cell->manifold_id() == dealii::numbers::flat_manifold_id);
+            for (const auto l : cell->line_indices())
+              EXPECT_TRUE(cell->line(l)->manifold_id() == dealii::numbers::flat_manifold_id);
+          }
+        const auto expected = mapped_refined_cylinder(shape);
+        const auto got      = cell_vertices(mesh);
+        ASSERT_EQ(got.size(), expected.size());
+        double largest = 0;
+        for (std::size_t k = 0; k < got.size(); ++k)
+          for (unsigned d = 0; d < 3; ++d)
+            largest = std::max(largest, std::fabs(got[k][d] - expected[k][d]));
+        EXPECT_LT(largest, 1e-12) << "bend " << bend << ", " << r << " refinements";
+        // The map and its inverse.
+        for (const auto &X : mesh.get_vertices())
+          {
+            const auto back = shape.from_cylinder(shape.to_cylinder(X));
+            EXPECT_LT(back.distance(X), 1e-13);
+          }
+      }
 }
 
 TEST(TendonMaterial, UniaxialStressMatchesTheFiberLaw)

@@ -1,6 +1,8 @@
 #ifndef MYOCEM_MECHANICS_FUSIFORM_MUSCLE_H
 #define MYOCEM_MECHANICS_FUSIFORM_MUSCLE_H
 
+#include <deal.II/base/point.h>
+
 namespace dealii
 {
   template <int dim, int spacedim>
@@ -17,17 +19,24 @@ namespace myocem::mechanics
    *   r(s) = r_t + (r_b − r_t) cos²(π s / L),   |s| ≤ L/2 (s from the middle)
    *
    * in the belly: smooth (C¹) and r_b at the middle. Hexahedra: deal.II's
-   * cylinder (five cells per section) with a cylindrical manifold on the
-   * hull and transfinite interpolation inside, refined `refinements` times
-   * on the curved boundary, then mapped onto the spindle. The tendon–belly
+   * cylinder (five cells per section, `cells_along` along it) mapped onto
+   * the spindle as the coarse mesh, then refined `refinements` times as a
+   * whole with the cylinder's manifolds seen through the map (a cylindrical
+   * one on the hull, transfinite interpolation inside): the vertices are
+   * those of the cylinder refined on its curved boundary and then mapped
+   * (test FusiformMuscle.LevelsAreTheMappedRefinedCylinder), and the mesh
+   * has the levels that geometric multigrid needs. The tendon–belly
    * interfaces are cell faces. Tags as in a Gmsh file of a muscle:
    *   volumes (material ids): 1 muscle (belly), 2 tendon;
    *   surfaces (boundary ids): 0 origin (x = 0), 1 insertion (x = L + 2T),
    *   2 the free surface.
    * With `bend_radius` > 0 the centerline is bent on a circle of that
    * radius in the x–y plane (the curved variant); the end faces turn with it.
-   * The result is a flat mesh (no manifolds): every cell is a coarse cell,
-   * ready for a parallel::distributed::Triangulation.
+   * The result has no manifolds left (straight edges, as the vertices of a
+   * mesh file), so that a later refinement (of the Laplace fibers' copy)
+   * or a higher-order mapping sees the cells as they are; it can be a
+   * parallel::distributed::Triangulation, whose coarse cells are then those
+   * of the unrefined spindle.
    */
   struct FusiformMuscle
   {
@@ -44,6 +53,14 @@ namespace myocem::mechanics
 
     /// The radius at x (cm) along the straight spindle.
     double radius(double x) const;
+
+    /// The point of the spindle (cm) of a point of deal.II's cylinder along
+    /// x in [-1, 1] with radius 1 (of `cells_along` cells), and back.
+    dealii::Point<3> from_cylinder(const dealii::Point<3> &p) const;
+    dealii::Point<3> to_cylinder(const dealii::Point<3> &X) const;
+
+    /// The coarse cells along the length that each tendon takes.
+    unsigned tendon_cells() const;
   };
 
   /// Makes @p mesh (empty) the fusiform muscle.
