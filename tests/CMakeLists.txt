@@ -204,6 +204,13 @@ add_test(NAME checkpoint/restart_multigrid.mpi-2
     ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/multigrid-mpi-2 2
     ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/twitch_checkpoints_multigrid.prm)
 set_tests_properties(checkpoint/restart_multigrid.mpi-2 PROPERTIES LABELS checkpoint PROCESSORS 2 TIMEOUT 600)
+# The same on the fusiform muscle refined as a whole (Laplace fibers, a
+# tendon, geometric multigrid on the spindle's levels).
+add_test(NAME checkpoint/restart_fusiform_multigrid.mpi-2
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/restart_test.sh $<TARGET_FILE:myocem-bin>
+    ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/checkpoint/fusiform-multigrid-mpi-2 2
+    ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint/fusiform_checkpoints_multigrid.prm)
+set_tests_properties(checkpoint/restart_fusiform_multigrid.mpi-2 PROPERTIES LABELS checkpoint PROCESSORS 2 TIMEOUT 600)
 # The fiber study, on 1 and 2 ranks.
 foreach(ranks 1 2)
   add_test(NAME checkpoint/fiber_restart.mpi-${ranks}
