@@ -12,8 +12,9 @@
 //
 //  - PeakActivation: from the prestretched state to gamma = 1 at the centre.
 //
-// Arguments: cells along x (24: 12.5 k dofs, 48: 88 k dofs, 78: 359 k dofs,
-// 96: 660 k dofs;
+// Arguments: cells along x (24: 12.5 k dofs, 48: 88 k dofs, 72: 284 k dofs,
+// 78: 359 k dofs, 96: 660 k dofs, all with the Q1 pressure; with P1DISC=1
+// 48 gives 96.4 k, 72 313 k;
 // the y and z counts are a sixth), linear solver (0 direct, 1 iterative).
 // The counter linear_iterations_per_solve is the GMRES iterations per
 // Newton iteration (0: direct).
@@ -31,6 +32,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 
 using namespace myocem::mechanics;
@@ -63,15 +65,26 @@ namespace
     // (default: the least-squares commutator).
     // MG=geometric: geometric multigrid on K instead of the AMG V-cycle, the
     // box being 6 x 1 x 1 cells refined as a whole (cells along x = 6 * 2^n:
-    // 24, 48, 96), so that it has the levels.
+    // 24, 48, 96), so that it has the levels. MG_COARSE=n: n x n/6 x n/6
+    // coarse cells instead (n a multiple of 6; 18 gives 72 along x after two
+    // refinements, a size between 48 and 96 that MUMPS can still factorize).
+    // Other cell counts are refused (so select the sizes with
+    // --benchmark_filter: 78 has no levels).
     if (const char *mg = std::getenv("MG"))
       if (std::string(mg) == "geometric")
         {
+          const unsigned coarse = unsigned(environment_number("MG_COARSE", 6));
+          if (coarse % 6 != 0)
+            throw std::runtime_error("MG_COARSE must be a multiple of 6");
           p.displacement_preconditioner = QuasiStaticSolver::DisplacementPreconditioner::geometric_multigrid;
-          p.cells_x = 6;
-          p.cells_y = p.cells_z = 1;
-          for (unsigned cells = 6; cells < unsigned(state.range(0)); cells *= 2)
+          p.cells_x = coarse;
+          p.cells_y = p.cells_z = coarse / 6;
+          p.box_refinements     = 0;
+          unsigned cells        = coarse;
+          for (; cells < unsigned(state.range(0)); cells *= 2)
             ++p.box_refinements;
+          if (cells != unsigned(state.range(0)))
+            throw std::runtime_error("MG: the cells along x must be MG_COARSE times a power of 2");
         }
     // MG_DOUBLE=1: geometric multigrid's smoothing with the double
     // matrices instead of their float blocks.
@@ -206,7 +219,8 @@ namespace
 
 BENCHMARK(BM_Prestretch)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({78, 0})->Args({78, 1})
   ->Args({96, 1})->Iterations(1)->Unit(benchmark::kSecond);
-BENCHMARK(BM_TwitchStep)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Iterations(20)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TwitchStep)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({72, 0})->Args({72, 1})
+  ->Iterations(20)->Unit(benchmark::kMillisecond);
 // 24: 12.5 k dofs, 48: 88 k, 78: 359 k, 96: 660 k.
 BENCHMARK(BM_PeakActivation)->Args({24, 0})->Args({24, 1})->Args({48, 0})->Args({48, 1})->Args({78, 0})->Args({78, 1})
   ->Args({96, 1})->Iterations(1)->Unit(benchmark::kSecond);

@@ -32,13 +32,15 @@ namespace myocem::mechanics
     return T > 0 ? std::clamp(unsigned(std::lround(n * T / (L + 2 * T))), 1u, (n - 1) / 2) : 0;
   }
 
+  double FusiformMuscle::tendon_interface() const { return -1 + 2.0 * tendon_cells() / cells_along; }
+
   // Along x: the first and last tendon_cells() of the cylinder's cells take
   // the tendons, the others the belly; each part is stretched linearly.
   Point<3> FusiformMuscle::from_cylinder(const Point<3> &p) const
   {
     const double   T = tendon_length, L = belly_length;
     const unsigned k_t   = tendon_cells();
-    const double   t_end = -1 + 2.0 * k_t / cells_along; // the tendon–belly interface in the cylinder's x
+    const double   t_end = tendon_interface();
     const double   t     = p[0];
     double         x;
     if (k_t == 0)
@@ -70,7 +72,7 @@ namespace myocem::mechanics
         y               = std::hypot(X[0] - x_mid, X[1] + Rb) - Rb;
       }
     const unsigned k_t   = tendon_cells();
-    const double   t_end = -1 + 2.0 * k_t / cells_along;
+    const double   t_end = tendon_interface();
     double         t;
     if (k_t == 0)
       t = 2 * x / L - 1;
@@ -133,6 +135,9 @@ namespace myocem::mechanics
     // refinement below.
     auto curved = std::make_shared<Triangulation<3>>();
     GridGenerator::subdivided_cylinder(*curved, shape.cells_along, 1.0, 1.0);
+    // The coarse spindle starts as a flat copy of it.
+    Triangulation<3> coarse;
+    coarse.copy_triangulation(*curved);
     curved->set_all_manifold_ids(interior_manifold);
     curved->set_all_manifold_ids_on_boundary(0, hull_manifold);
     curved->set_manifold(hull_manifold, CylindricalManifold<3>(0));
@@ -140,10 +145,8 @@ namespace myocem::mechanics
     interior.initialize(*curved);
     curved->set_manifold(interior_manifold, interior);
 
-    // The coarse spindle: a flat copy of the cylinder, tagged and mapped.
-    Triangulation<3> coarse;
-    GridGenerator::subdivided_cylinder(coarse, shape.cells_along, 1.0, 1.0);
-    const double t_end = -1 + 2.0 * shape.tendon_cells() / shape.cells_along;
+    // The coarse spindle: the flat copy of the cylinder, tagged and mapped.
+    const double t_end = shape.tendon_interface();
     // Material ids from the cells' centres before the mapping.
     for (const auto &cell : coarse.active_cell_iterators())
       cell->set_material_id(std::fabs(cell->center()[0]) > -t_end + 1e-12 && shape.tendon_cells() > 0

@@ -61,6 +61,10 @@ namespace myocem::mechanics
 
     /// The coarse cells along the length that each tendon takes.
     unsigned tendon_cells() const;
+    /// The left tendon–belly interface in the cylinder's x (in [-1, 0]; the
+    /// right one is its negative): where tendon_cells() of the cylinder's
+    /// cells end.
+    double tendon_interface() const;
   };
 
   /// Makes @p mesh (empty) the fusiform muscle.
