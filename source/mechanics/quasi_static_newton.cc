@@ -166,10 +166,32 @@ namespace myocem::mechanics
   unsigned QuasiStaticSolver::newton(const std::string &what, std::ostream *log)
   {
     // Modified Newton first; if it fails, full Newton from the same start.
+    // With inexact GMRES solves a failure comes first from the loose solves
+    // (stiff tendons beside soft muscle: a small residual is no small error,
+    // doc/scaling.md, session 31), so the load step is taken again with
+    // every solve to the linear tolerance before Newton's own fallback.
     const TrilinosWrappers::MPI::Vector start(solution);
+    const bool inexact = parameters.linear_solver == LinearSolver::iterative && parameters.adaptive_linear_tolerance;
+    bool       exact   = !inexact;
+    if (inexact)
+      try
+        {
+          return newton_iterations(what, log, parameters.reuse_factorization, true);
+        }
+      catch (const NumericalFailure &)
+        {
+          if (log)
+            *log << "\n    inexact Newton failed; every GMRES solve to the linear tolerance, from the start of "
+                    "the load step"
+                 << std::endl;
+          solution   = start;
+          factorized = false;
+          exact      = true;
+          ++inexact_failures;
+        }
     try
       {
-        return newton_iterations(what, log, parameters.reuse_factorization);
+        return newton_iterations(what, log, parameters.reuse_factorization, !exact);
       }
     catch (const NumericalFailure &)
       {
@@ -178,11 +200,12 @@ namespace myocem::mechanics
         if (log)
           *log << "\n    modified Newton failed; full Newton from the start of the load step" << std::endl;
         solution = start;
-        return newton_iterations(what, log, false);
+        return newton_iterations(what, log, false, !exact);
       }
   }
 
-  unsigned QuasiStaticSolver::newton_iterations(const std::string &what, std::ostream *log, const bool reuse)
+  unsigned QuasiStaticSolver::newton_iterations(const std::string &what, std::ostream *log, const bool reuse,
+                                                const bool inexact)
   {
     update_ghosts();
     assemble(false);
@@ -233,7 +256,7 @@ namespace myocem::mechanics
         rhs = residual;
         rhs *= -1.0;
         double linear_tolerance = parameters.linear_tolerance;
-        if (parameters.adaptive_linear_tolerance)
+        if (parameters.adaptive_linear_tolerance && inexact)
           {
             if (it > 0)
               forcing = std::min(forcing_max, 0.9 * reduction * reduction);

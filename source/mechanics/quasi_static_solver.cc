@@ -151,8 +151,9 @@ namespace myocem::mechanics
                       "Newton iteration needs (Eisenstat and Walker's second forcing term, between the "
                       "linear tolerance and the largest adaptive linear tolerance). The converged state is "
                       "the same, the Newton test judges it. With tendons (a stiff volume beside the soft "
-                      "muscle) its loose solves can spoil the Newton path: turn it off there "
-                      "(doc/mechanics.md).");
+                      "muscle) its loose solves can spoil the Newton path; a load step whose inexact "
+                      "Newton fails is taken again with every solve to the linear tolerance, but turning "
+                      "it off there saves the failed try (doc/mechanics.md).");
     prm.declare_entry("Largest adaptive linear tolerance", "0.1", Patterns::Double(0, 1),
                       "The loosest GMRES residual reduction of an adaptive linear tolerance. A kept tangent "
                       "(Reuse factorization) reduces |R| by up to the refactorization threshold per Newton "

@@ -312,6 +312,35 @@ TEST(Mechanics, AdaptiveLinearToleranceSavesIterationsNotAccuracy)
   EXPECT_LT(2 * gmres_iterations[1], gmres_iterations[0]);
 }
 
+TEST(Mechanics, FailedInexactNewtonIsTakenAgainWithExactSolves)
+{
+  // A load step whose inexact Newton fails is taken again from its start
+  // with every solve to the linear tolerance. Here full Newton (a new
+  // tangent each iteration) with exact solves converges in n iterations;
+  // with GMRES stopped as early as 0.9 |R| it needs more, and n are all it
+  // is allowed: the inexact try fails, the exact one reaches the state of
+  // the exact run in as many iterations.
+  const TransverselyIsotropicMuscle m;
+  QuasiStaticSolver::Parameters     p = clamped_iterative_cuboid();
+  p.reuse_factorization               = false;
+  p.adaptive_linear_tolerance         = false;
+  QuasiStaticSolver exact(m, p);
+  const unsigned    exact_iterations = exact.solve_stretch(1.1);
+  EXPECT_EQ(exact.n_inexact_failures(), 0u);
+
+  p.adaptive_linear_tolerance = true;
+  p.largest_linear_tolerance  = 0.9;
+  p.max_newton_iterations     = exact_iterations;
+  QuasiStaticSolver  inexact(m, p);
+  std::ostringstream log;
+  const unsigned     iterations = inexact.solve_stretch(1.1, &log);
+  std::cout << "Newton iterations with exact solves: " << exact_iterations << "\n" << log.str() << std::endl;
+  EXPECT_EQ(inexact.n_inexact_failures(), 1u);
+  EXPECT_NE(log.str().find("inexact Newton failed"), std::string::npos);
+  EXPECT_EQ(iterations, exact_iterations);
+  EXPECT_NEAR(inexact.nominal_stress(), exact.nominal_stress(), 1e-9 * std::fabs(exact.nominal_stress()));
+}
+
 TEST(Mechanics, GmshMeshGivesTheClosedForm)
 {
   // meshes/specimen_4x2x2.msh: physical surfaces 1 (x = 0), 2 (x = L),

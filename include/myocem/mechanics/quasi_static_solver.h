@@ -262,6 +262,9 @@ namespace myocem::mechanics
     unsigned n_linear_iterations() const { return linear_iterations; }
     /// Linear solves so far (one per Newton iteration).
     unsigned n_linear_solves() const { return linear_solves; }
+    /// Load steps whose inexact Newton (adaptive GMRES tolerance) failed
+    /// and that were taken again with every solve to the linear tolerance.
+    unsigned n_inexact_failures() const { return inexact_failures; }
     /// Geometric multigrid's levels whose smoothing ran on float blocks at
     /// the latest preconditioner set-up (0 without geometric multigrid).
     unsigned n_float_multigrid_levels() const;
@@ -343,7 +346,9 @@ namespace myocem::mechanics
     /// updates are zero.
     std::vector<std::pair<dealii::types::boundary_id, unsigned>> zero_update_faces() const;
     unsigned newton(const std::string &what, std::ostream *log);
-    unsigned newton_iterations(const std::string &what, std::ostream *log, bool reuse);
+    /// @p inexact: GMRES to the adaptive tolerance (if the parameters ask
+    /// for it); false: every solve to the linear tolerance.
+    unsigned newton_iterations(const std::string &what, std::ostream *log, bool reuse, bool inexact = true);
     /// Assembles the residual (always) and the tangent.
     void   assemble(bool with_matrix);
     void   assemble_pressure_mass();
@@ -404,6 +409,7 @@ namespace myocem::mechanics
     std::unique_ptr<DisplacementMultigrid>          multigrid; ///< DisplacementPreconditioner::geometric_multigrid
     bool                                            factorized     = false;
     unsigned                                        factorizations = 0, linear_iterations = 0, linear_solves = 0;
+    unsigned                                        inexact_failures = 0;
     dealii::TimerOutput                            *timer          = nullptr;
   };
 } // namespace myocem::mechanics
