@@ -171,9 +171,7 @@ namespace myocem::mechanics
     // doc/scaling.md, session 31), so the load step is taken again with
     // every solve to the linear tolerance before Newton's own fallback.
     const TrilinosWrappers::MPI::Vector start(solution);
-    const bool inexact = parameters.linear_solver == LinearSolver::iterative && parameters.adaptive_linear_tolerance;
-    bool       exact   = !inexact;
-    if (inexact)
+    if (parameters.linear_solver == LinearSolver::iterative && parameters.adaptive_linear_tolerance)
       try
         {
           return newton_iterations(what, log, parameters.reuse_factorization, true);
@@ -186,12 +184,11 @@ namespace myocem::mechanics
                  << std::endl;
           solution   = start;
           factorized = false;
-          exact      = true;
           ++inexact_failures;
         }
     try
       {
-        return newton_iterations(what, log, parameters.reuse_factorization, !exact);
+        return newton_iterations(what, log, parameters.reuse_factorization, false);
       }
     catch (const NumericalFailure &)
       {
@@ -200,7 +197,7 @@ namespace myocem::mechanics
         if (log)
           *log << "\n    modified Newton failed; full Newton from the start of the load step" << std::endl;
         solution = start;
-        return newton_iterations(what, log, false, !exact);
+        return newton_iterations(what, log, false, false);
       }
   }
 

@@ -348,7 +348,7 @@ namespace myocem::mechanics
     unsigned newton(const std::string &what, std::ostream *log);
     /// @p inexact: GMRES to the adaptive tolerance (if the parameters ask
     /// for it); false: every solve to the linear tolerance.
-    unsigned newton_iterations(const std::string &what, std::ostream *log, bool reuse, bool inexact = true);
+    unsigned newton_iterations(const std::string &what, std::ostream *log, bool reuse, bool inexact);
     /// Assembles the residual (always) and the tangent.
     void   assemble(bool with_matrix);
     void   assemble_pressure_mass();
