@@ -659,6 +659,20 @@ namespace myocem::fibers
 
   long long RemadeFiberCatalog::key(const std::size_t f) const { return index->at(f).key; }
 
+  std::vector<std::size_t> RemadeFiberCatalog::known_fibers() const
+  {
+    std::vector<std::size_t> fibers;
+    fibers.reserve(index->known.size());
+    for (const auto &k : index->known)
+      fibers.push_back(k.fiber);
+    return fibers;
+  }
+
+  std::pair<std::size_t, std::size_t> RemadeFiberCatalog::block() const
+  {
+    return {block_first, block_first + home_start.size() - 1};
+  }
+
   std::size_t RemadeFiberCatalog::n_fibers() const { return all_fibers; }
   std::size_t RemadeFiberCatalog::n_nodes() const { return all_nodes; }
   std::size_t RemadeFiberCatalog::n_nodes(const std::size_t f) const { return index->at(f).n; }

@@ -3,88 +3,125 @@
 
 #include <deal.II/base/mpi.h>
 #include <deal.II/base/quadrature_lib.h>
+#include <deal.II/boost_adaptors/bounding_box.h>
+#include <deal.II/distributed/tria.h>
 #include <deal.II/dofs/dof_handler.h>
 #include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_q.h>
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/fe/mapping_q1.h>
 #include <deal.II/grid/grid_tools.h>
-#include <deal.II/grid/grid_tools_cache.h>
-#include <deal.II/grid/tria.h>
 #include <deal.II/lac/affine_constraints.h>
 #include <deal.II/lac/dynamic_sparsity_pattern.h>
-#include <deal.II/lac/precondition.h>
 #include <deal.II/lac/solver_cg.h>
-#include <deal.II/lac/sparse_matrix.h>
-#include <deal.II/lac/sparsity_pattern.h>
-#include <deal.II/lac/vector.h>
+#include <deal.II/lac/sparsity_tools.h>
+#include <deal.II/lac/trilinos_precondition.h>
+#include <deal.II/lac/trilinos_sparse_matrix.h>
+#include <deal.II/lac/trilinos_vector.h>
+#include <deal.II/numerics/rtree.h>
 #include <deal.II/numerics/vector_tools.h>
 
+#include <boost/geometry/index/rtree.hpp>
+
 #include <algorithm>
+#include <array>
+#include <set>
 #include <cmath>
 #include <map>
 #include <optional>
 #include <random>
 #include <sstream>
-#include <unordered_map>
 
 namespace myocem::fibers
 {
   using namespace dealii;
 
-  /// The potential and what it takes to evaluate it anywhere.
+  namespace
+  {
+    /// Where a point needs another rank's cells (LaplaceFibers::advance()).
+    struct Pending
+    {
+      dealii::Point<3> X;
+    };
+
+    BoundingBox<3> box_of(const dealii::Point<3> &X) { return BoundingBox<3>(std::make_pair(X, X)); }
+  } // namespace
+
+  /// The potential on this rank's cells and what it takes to evaluate it.
   struct LaplaceFibers::Field
   {
-    Triangulation<3>                            mesh;
-    FE_Q<3>                                     fe;
-    DoFHandler<3>                               dofs;
-    MappingQ1<3>                                mapping;
-    Vector<double>                              phi;
-    std::unique_ptr<GridTools::Cache<3>>        cache;
-    mutable Triangulation<3>::active_cell_iterator hint;
-    mutable std::vector<types::global_dof_index>   indices; ///< scratch of evaluate(), sized once
+    MPI_Comm                                comm;
+    unsigned                                rank, n_ranks;
+    parallel::distributed::Triangulation<3> mesh;
+    FE_Q<3>                                 fe;
+    DoFHandler<3>                           dofs;
+    MappingQ1<3>                            mapping;
+    TrilinosWrappers::MPI::Vector           phi; ///< with the values of the ghost cells
+    /// The owned and ghost cells (level, index) by their bounding boxes.
+    using CellEntry = std::pair<BoundingBox<3>, std::pair<int, int>>;
+    RTree<CellEntry> cells;
+    /// Every rank's owned cells' bounding box (ranks without cells: none).
+    using RankEntry = std::pair<BoundingBox<3>, unsigned>;
+    RTree<RankEntry>                             ranks;
+    BoundingBox<3>                               body_box;
+    std::function<bool(types::material_id)>      is_muscle;
+    mutable std::vector<types::global_dof_index> indices; ///< scratch of evaluate(), sized once
 
-    explicit Field(const unsigned degree)
-      : fe(degree)
+    Field(const MPI_Comm c, const unsigned degree)
+      : comm(c)
+      , rank(Utilities::MPI::this_mpi_process(c))
+      , n_ranks(Utilities::MPI::n_mpi_processes(c))
+      , mesh(c)
+      , fe(degree)
+      , dofs(mesh)
     {}
 
-    /// The cell around @p X and the point in its unit cell; false outside.
-    bool locate(const dealii::Point<3> &X, Triangulation<3>::active_cell_iterator &cell, dealii::Point<3> &unit) const
+    /// The cells of this rank (owned or ghost) that hold @p X within
+    /// @p tolerance in their unit cell, with the point there.
+    template <typename Visit>
+    void for_cells_around(const dealii::Point<3> &X, const double tolerance, const Visit &visit) const
     {
-      if (hint.state() == IteratorState::valid)
+      for (auto it = cells.qbegin(boost::geometry::index::intersects(box_of(X))); it != cells.qend(); ++it)
         {
-          // The cell of the last point, then its neighbours: most points are there.
-          const auto try_cell = [&](const Triangulation<3>::active_cell_iterator &c) {
-            try
-              {
-                const dealii::Point<3> u = mapping.transform_real_to_unit_cell(c, X);
-                if (GeometryInfo<3>::is_inside_unit_cell(u, 1e-10))
-                  {
-                    cell = c;
-                    unit = GeometryInfo<3>::project_to_unit_cell(u);
-                    return true;
-                  }
-              }
-            catch (const Mapping<3>::ExcTransformationFailed &)
-              {}
-            return false;
-          };
-          if (try_cell(hint))
-            return true;
-          for (const unsigned f : hint->face_indices())
-            if (!hint->at_boundary(f) && hint->neighbor(f)->is_active() &&
-                try_cell(Triangulation<3>::active_cell_iterator(hint->neighbor(f))))
-              {
-                hint = cell;
-                return true;
-              }
+          const Triangulation<3>::active_cell_iterator c(&mesh, it->second.first, it->second.second);
+          try
+            {
+              const dealii::Point<3> u = mapping.transform_real_to_unit_cell(c, X);
+              if (GeometryInfo<3>::is_inside_unit_cell(u, tolerance))
+                visit(c, u);
+            }
+          catch (const Mapping<3>::ExcTransformationFailed &)
+            {}
         }
-      const auto found = GridTools::find_active_cell_around_point(*cache, X, hint);
-      if (found.first == mesh.end())
-        return false;
-      cell = found.first;
-      unit = GeometryInfo<3>::project_to_unit_cell(found.second);
-      hint = cell;
+    }
+
+    /// The values at @p X if this rank can give them: X lies in one of its
+    /// owned cells (then all cells that hold it are owned or ghosts here,
+    /// and the one of lowest CellId answers), or in no rank's cells.
+    bool local(const dealii::Point<3> &X, Value &v) const
+    {
+      bool                                   owned = false, found = false;
+      Triangulation<3>::active_cell_iterator best;
+      dealii::Point<3>                       best_unit;
+      for_cells_around(X, 1e-10, [&](const Triangulation<3>::active_cell_iterator &c, const dealii::Point<3> &u) {
+        owned = owned || c->is_locally_owned();
+        if (!found || c->id() < best->id())
+          best = c, best_unit = u, found = true;
+      });
+      if (!owned)
+        {
+          if (found)
+            return false;
+          for (auto it = ranks.qbegin(boost::geometry::index::intersects(box_of(X))); it != ranks.qend(); ++it)
+            if (it->second != rank)
+              return false;
+          v.where = Value::outside;
+          return true;
+        }
+      const auto [value, gradient] = evaluate(best, GeometryInfo<3>::project_to_unit_cell(best_unit));
+      v.where    = is_muscle(best->material_id()) ? Value::muscle : Value::body;
+      v.phi      = value;
+      v.gradient = gradient;
       return true;
     }
 
@@ -124,125 +161,249 @@ namespace myocem::fibers
     }
   };
 
-  LaplaceFibers::LaplaceFibers(const Triangulation<3, 3> &mesh, const Parameters &p)
-    : field(std::make_unique<Field>(p.degree))
+  /// One direction of a seed's streamline, as far as it has come.
+  struct LaplaceFibers::Tracer
+  {
+    std::size_t                                     seed;
+    double                                          sign;
+    std::size_t                                     max_nodes;
+    std::vector<dealii::Point<3>>                   nodes;
+    std::vector<std::pair<dealii::Point<3>, Value>> answers; ///< of other ranks, for the step under way
+    bool                                            done = false;
+  };
+
+  LaplaceFibers::LaplaceFibers(const MeshMaker &make_mesh, const Parameters &p, const MPI_Comm comm)
+    : field(std::make_unique<Field>(comm, std::max(1u, p.degree)))
     , parameters(p)
   {
     if (!(p.ds > 0) || p.n_fibers == 0 || p.degree == 0)
       throw InputError("Laplace fibers need a node spacing > 0, at least one fiber and an element degree >= 1");
     Field &F = *field;
-    F.mesh.copy_triangulation(mesh);
+    make_mesh(F.mesh);
     F.mesh.refine_global(p.refinements);
+    F.is_muscle = [this](const types::material_id id) { return is_muscle(id); };
     const auto boundary = F.mesh.get_boundary_ids();
     for (const auto id : {p.origin, p.insertion})
       if (std::find(boundary.begin(), boundary.end(), id) == boundary.end())
         throw InputError("the muscle mesh has no surface with tag " + std::to_string(id) +
                          " (the origin and the insertion of the fibers)");
-    bool                                 has_muscle = false;
-    std::set<dealii::types::material_id> present;
-    for (const auto &cell : F.mesh.active_cell_iterators())
-      {
-        has_muscle = has_muscle || is_muscle(cell->material_id());
-        present.insert(cell->material_id());
-      }
+    // The volumes: of the coarse cells, which every rank has.
+    std::set<types::material_id> present;
+    for (const auto &cell : F.mesh.cell_iterators_on_level(0))
+      present.insert(cell->material_id());
+    bool has_muscle = false;
+    for (const auto id : present)
+      has_muscle = has_muscle || is_muscle(id);
     for (const auto id : p.muscle_volumes)
       if (!present.count(id))
         throw InputError("the muscle mesh has no volume with tag " + std::to_string(id) + " (a muscle volume tag)");
     if (!has_muscle)
       throw InputError("the muscle mesh has no volume with a muscle tag");
 
-    F.dofs.reinit(F.mesh);
+    // The cells of this rank and every rank's box.
+    std::vector<Field::CellEntry> entries;
+    std::vector<double>           corners{1e300, 1e300, 1e300, -1e300, -1e300, -1e300};
+    for (const auto &cell : F.mesh.active_cell_iterators())
+      if (cell->is_locally_owned() || cell->is_ghost())
+        {
+          auto box = cell->bounding_box();
+          box.extend(1e-8 * cell->diameter());
+          entries.emplace_back(box, std::make_pair(cell->level(), cell->index()));
+          if (cell->is_locally_owned())
+            for (unsigned d = 0; d < 3; ++d)
+              {
+                corners[d]     = std::min(corners[d], box.lower_bound(d));
+                corners[d + 3] = std::max(corners[d + 3], box.upper_bound(d));
+              }
+        }
+    F.cells = pack_rtree(entries);
+    std::vector<Field::RankEntry> rank_boxes;
+    double                        lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    const auto                    all   = Utilities::MPI::all_gather(comm, corners);
+    for (unsigned r = 0; r < all.size(); ++r)
+      if (all[r][0] <= all[r][3])
+        {
+          rank_boxes.emplace_back(BoundingBox<3>(std::make_pair(dealii::Point<3>(all[r][0], all[r][1], all[r][2]),
+                                                                dealii::Point<3>(all[r][3], all[r][4], all[r][5]))),
+                                  r);
+          for (unsigned d = 0; d < 3; ++d)
+            lo[d] = std::min(lo[d], all[r][d]), hi[d] = std::max(hi[d], all[r][d + 3]);
+        }
+    F.ranks    = pack_rtree(rank_boxes);
+    F.body_box = BoundingBox<3>(std::make_pair(dealii::Point<3>(lo[0], lo[1], lo[2]), dealii::Point<3>(hi[0], hi[1], hi[2])));
+
+    // Δφ = 0 with φ = 0 and 1 on the ends: CG with AMG over the ranks.
     F.dofs.distribute_dofs(F.fe);
-    AffineConstraints<double>         constraints;
-    std::map<types::global_dof_index, double> values;
-    VectorTools::interpolate_boundary_values(F.mapping, F.dofs, p.origin, Functions::ZeroFunction<3>(), values);
+    const IndexSet owned    = F.dofs.locally_owned_dofs();
+    IndexSet       relevant;
+    DoFTools::extract_locally_relevant_dofs(F.dofs, relevant);
+    AffineConstraints<double> constraints(relevant);
+    VectorTools::interpolate_boundary_values(F.mapping, F.dofs, p.origin, Functions::ZeroFunction<3>(), constraints);
     VectorTools::interpolate_boundary_values(F.mapping, F.dofs, p.insertion, Functions::ConstantFunction<3>(1.0),
-                                             values);
-    for (const auto &[dof, value] : values)
-      {
-        constraints.add_line(dof);
-        constraints.set_inhomogeneity(dof, value);
-      }
+                                             constraints);
     constraints.close();
-    DynamicSparsityPattern dsp(F.dofs.n_dofs());
+    DynamicSparsityPattern dsp(relevant);
     DoFTools::make_sparsity_pattern(F.dofs, dsp, constraints, false);
-    SparsityPattern sparsity;
-    sparsity.copy_from(dsp);
-    SparseMatrix<double> matrix(sparsity);
-    Vector<double>       rhs(F.dofs.n_dofs());
-    const QGauss<3>      quadrature(p.degree + 1);
-    FEValues<3>          fe_values(F.mapping, F.fe, quadrature, update_gradients | update_JxW_values);
-    const unsigned       n = F.fe.n_dofs_per_cell();
-    FullMatrix<double>   local(n, n);
-    Vector<double>       local_rhs(n);
+    SparsityTools::distribute_sparsity_pattern(dsp, owned, comm, relevant);
+    TrilinosWrappers::SparseMatrix matrix;
+    matrix.reinit(owned, owned, dsp, comm);
+    TrilinosWrappers::MPI::Vector rhs(owned, comm), solution(owned, comm);
+    const QGauss<3>               quadrature(p.degree + 1);
+    FEValues<3>                   fe_values(F.mapping, F.fe, quadrature, update_gradients | update_JxW_values);
+    const unsigned                n = F.fe.n_dofs_per_cell();
+    FullMatrix<double>            local(n, n);
+    Vector<double>                local_rhs(n);
     std::vector<types::global_dof_index> indices(n);
     for (const auto &cell : F.dofs.active_cell_iterators())
-      {
-        fe_values.reinit(cell);
-        local = 0;
-        local_rhs = 0;
-        for (unsigned q = 0; q < quadrature.size(); ++q)
-          for (unsigned i = 0; i < n; ++i)
-            for (unsigned j = 0; j < n; ++j)
-              local(i, j) += fe_values.shape_grad(i, q) * fe_values.shape_grad(j, q) * fe_values.JxW(q);
-        cell->get_dof_indices(indices);
-        constraints.distribute_local_to_global(local, local_rhs, indices, matrix, rhs);
-      }
-    F.phi.reinit(F.dofs.n_dofs());
-    SolverControl              control(10000, 1e-13 * std::max(1.0, rhs.l2_norm()));
-    SolverCG<Vector<double>>   cg(control);
-    PreconditionSSOR<SparseMatrix<double>> ssor;
-    ssor.initialize(matrix, 1.2);
-    cg.solve(matrix, F.phi, rhs, ssor);
-    constraints.distribute(F.phi);
-    F.cache = std::make_unique<GridTools::Cache<3>>(F.mesh, F.mapping);
+      if (cell->is_locally_owned())
+        {
+          fe_values.reinit(cell);
+          local     = 0;
+          local_rhs = 0;
+          for (unsigned q = 0; q < quadrature.size(); ++q)
+            for (unsigned i = 0; i < n; ++i)
+              for (unsigned j = 0; j < n; ++j)
+                local(i, j) += fe_values.shape_grad(i, q) * fe_values.shape_grad(j, q) * fe_values.JxW(q);
+          cell->get_dof_indices(indices);
+          constraints.distribute_local_to_global(local, local_rhs, indices, matrix, rhs);
+        }
+    matrix.compress(VectorOperation::add);
+    rhs.compress(VectorOperation::add);
+    TrilinosWrappers::PreconditionAMG                 amg;
+    TrilinosWrappers::PreconditionAMG::AdditionalData amg_data;
+    amg_data.elliptic              = true;
+    amg_data.higher_order_elements = p.degree > 1;
+    amg.initialize(matrix, amg_data);
+    // As tight as double precision allows: the fibers follow φ over
+    // hundreds of steps, and must not depend on how the ranks split it.
+    SolverControl                           control(10000, 1e-14 * std::max(1.0, rhs.l2_norm()));
+    SolverCG<TrilinosWrappers::MPI::Vector> cg(control);
+    cg.solve(matrix, solution, rhs, amg);
+    constraints.distribute(solution);
+    F.phi.reinit(owned, relevant, comm);
+    F.phi = solution;
   }
 
   LaplaceFibers::~LaplaceFibers() = default;
 
+  MPI_Comm LaplaceFibers::communicator() const { return field->comm; }
+
+  std::vector<LaplaceFibers::Value> LaplaceFibers::values(const std::vector<dealii::Point<3>> &points) const
+  {
+    const Field       &F = *field;
+    std::vector<Value> out(points.size());
+    std::vector<char>  decided(points.size(), 0);
+    // What this rank cannot answer goes to the ranks whose cells come near.
+    std::map<unsigned, std::vector<double>>      asked;
+    std::map<unsigned, std::vector<std::size_t>> which;
+    for (std::size_t i = 0; i < points.size(); ++i)
+      {
+        if (F.local(points[i], out[i]))
+          {
+            decided[i] = 1;
+            continue;
+          }
+        for (auto it = F.ranks.qbegin(boost::geometry::index::intersects(box_of(points[i]))); it != F.ranks.qend();
+             ++it)
+          if (it->second != F.rank)
+            {
+              asked[it->second].insert(asked[it->second].end(), {points[i][0], points[i][1], points[i][2]});
+              which[it->second].push_back(i);
+            }
+      }
+    // A rank answers where one of its owned cells holds the point: then
+    // all such ranks give the same values (those of the lowest CellId).
+    std::map<unsigned, std::vector<double>> answers;
+    for (const auto &[from, xs] : Utilities::MPI::some_to_some(F.comm, asked))
+      {
+        auto &a = answers[from];
+        for (std::size_t k = 0; k + 3 <= xs.size(); k += 3)
+          {
+            Value      v;
+            const bool known = F.local(dealii::Point<3>(xs[k], xs[k + 1], xs[k + 2]), v) && v.where != Value::outside;
+            a.insert(a.end(), {known ? double(v.where) : 0.0, v.phi, v.gradient[0], v.gradient[1], v.gradient[2]});
+          }
+      }
+    for (const auto &[from, a] : Utilities::MPI::some_to_some(F.comm, answers))
+      {
+        const auto &list = which.at(from);
+        for (std::size_t k = 0; k < list.size(); ++k)
+          if (!decided[list[k]] && a[5 * k] > 0)
+            {
+              Value &v   = out[list[k]];
+              v.where    = static_cast<unsigned char>(a[5 * k]);
+              v.phi      = a[5 * k + 1];
+              v.gradient = Tensor<1, 3>({a[5 * k + 2], a[5 * k + 3], a[5 * k + 4]});
+              decided[list[k]] = 1;
+            }
+      }
+    return out; // the rest: outside, as Value's default says
+  }
+
+  std::vector<Tensor<1, 3>> LaplaceFibers::directions(const std::vector<dealii::Point<3>> &points) const
+  {
+    const auto                values_at = values(points);
+    std::vector<Tensor<1, 3>> a0(points.size());
+    std::string               error;
+    for (std::size_t i = 0; i < points.size() && error.empty(); ++i)
+      if (values_at[i].where == Value::outside || !(values_at[i].gradient.norm() > 0))
+        {
+          std::ostringstream s;
+          s << "the point (" << points[i] << ") cm lies outside the muscle mesh (fiber direction)";
+          error = s.str();
+        }
+      else
+        a0[i] = values_at[i].gradient / values_at[i].gradient.norm();
+    if (Utilities::MPI::logical_or(!error.empty(), field->comm))
+      throw RunError(error.empty() ? "a point of another rank lies outside the muscle mesh (fiber direction)" : error);
+    return a0;
+  }
+
   namespace
   {
-    /// φ and ∇φ at @p X, or RunError naming @p what outside the mesh.
+    /// The values at @p X from this rank's cells, or RunError naming @p what.
     template <typename Field>
-    std::pair<double, Tensor<1, 3>> field_at(const Field &F, const dealii::Point<3> &X, const char *what)
+    LaplaceFibers::Value local_value(const Field &F, const dealii::Point<3> &X, const char *what)
     {
-      Triangulation<3>::active_cell_iterator cell;
-      dealii::Point<3>                       unit;
-      if (!F.locate(X, cell, unit))
+      LaplaceFibers::Value v;
+      if (!F.local(X, v))
+        {
+          std::ostringstream s;
+          s << "the point (" << X << ") cm lies in another rank's cells (" << what << ")";
+          throw RunError(s.str());
+        }
+      if (v.where == LaplaceFibers::Value::outside)
         {
           std::ostringstream s;
           s << "the point (" << X << ") cm lies outside the muscle mesh (" << what << ")";
           throw RunError(s.str());
         }
-      return F.evaluate(cell, unit);
+      return v;
     }
   } // namespace
 
-  double LaplaceFibers::potential(const dealii::Point<3> &X) const
-  {
-    return field_at(*field, X, "potential").first;
-  }
+  double LaplaceFibers::potential(const dealii::Point<3> &X) const { return local_value(*field, X, "potential").phi; }
 
   Tensor<1, 3> LaplaceFibers::direction(const dealii::Point<3> &X) const
   {
-    const Tensor<1, 3> g = field_at(*field, X, "fiber direction").second;
+    const Tensor<1, 3> g = local_value(*field, X, "fiber direction").gradient;
     return g / g.norm();
   }
 
   bool LaplaceFibers::in_muscle(const dealii::Point<3> &X) const
   {
-    Triangulation<3>::active_cell_iterator cell;
-    dealii::Point<3>                               unit;
-    return field->locate(X, cell, unit) && is_muscle(cell->material_id());
+    Value v;
+    if (!field->local(X, v))
+      throw RunError("LaplaceFibers::in_muscle: the point lies in another rank's cells");
+    return v.where == Value::muscle;
   }
 
-  const std::vector<dealii::Point<3>> &LaplaceFibers::place_seeds()
+  void LaplaceFibers::find_section_plane()
   {
     Field &F = *field;
-    // The plane: given, or the mean position and mean gradient of the band around φ = 1/2.
     if (parameters.section_normal.norm() > 0)
       {
-        if (!in_muscle(parameters.section_point))
+        if (values({parameters.section_point})[0].where != Value::muscle)
           {
             std::ostringstream s;
             s << "the seed section's point (" << parameters.section_point << ") cm lies outside the muscle volumes";
@@ -250,103 +411,108 @@ namespace myocem::fibers
           }
         cover.plane_point  = parameters.section_point;
         cover.plane_normal = parameters.section_normal / parameters.section_normal.norm();
+        return;
       }
-    else
-    {
-      const QGauss<3> quadrature(2);
-      FEValues<3>     fe_values(F.mapping, F.fe, quadrature,
-                                update_values | update_gradients | update_quadrature_points | update_JxW_values);
-      std::vector<double>       values(quadrature.size());
-      std::vector<Tensor<1, 3>> grads(quadrature.size());
-      double                    weight = 0;
-      dealii::Point<3>                  mean;
-      Tensor<1, 3>              normal;
-      for (double band = 0.05; weight == 0 && band <= 0.5; band *= 2)
+    // The mean position and mean gradient of the band around φ = 1/2.
+    const QGauss<3>           quadrature(2);
+    FEValues<3>               fe_values(F.mapping, F.fe, quadrature,
+                                        update_values | update_gradients | update_quadrature_points | update_JxW_values);
+    std::vector<double>       values_q(quadrature.size());
+    std::vector<Tensor<1, 3>> grads(quadrature.size());
+    std::vector<double>       sums(7, 0.0); // weight, mean position (3), mean gradient (3)
+    for (double band = 0.05; sums[0] == 0 && band <= 0.5; band *= 2)
+      {
+        std::fill(sums.begin(), sums.end(), 0.0);
         for (const auto &cell : F.dofs.active_cell_iterators())
-          if (is_muscle(cell->material_id()))
+          if (cell->is_locally_owned() && is_muscle(cell->material_id()))
             {
               fe_values.reinit(cell);
-              fe_values.get_function_values(F.phi, values);
+              fe_values.get_function_values(F.phi, values_q);
               fe_values.get_function_gradients(F.phi, grads);
               for (unsigned q = 0; q < quadrature.size(); ++q)
-                if (std::fabs(values[q] - 0.5) < band)
+                if (std::fabs(values_q[q] - 0.5) < band)
                   {
-                    weight += fe_values.JxW(q);
-                    mean += fe_values.JxW(q) * fe_values.quadrature_point(q);
-                    normal += fe_values.JxW(q) * grads[q];
+                    sums[0] += fe_values.JxW(q);
+                    for (unsigned d = 0; d < 3; ++d)
+                      {
+                        sums[1 + d] += fe_values.JxW(q) * fe_values.quadrature_point(q)[d];
+                        sums[4 + d] += fe_values.JxW(q) * grads[q][d];
+                      }
                   }
             }
-      if (!(weight > 0) || !(normal.norm() > 0))
-        throw RunError("Laplace fibers: the potential has no level set 1/2 in the muscle volumes");
-      cover.plane_point  = mean / weight;
-      cover.plane_normal = normal / normal.norm();
-    }
-    const dealii::Point<3>     &p0 = cover.plane_point;
-    const Tensor<1, 3> &n  = cover.plane_normal;
-    // An orthonormal basis of the plane.
+        MPI_Allreduce(MPI_IN_PLACE, sums.data(), int(sums.size()), MPI_DOUBLE, MPI_SUM, F.comm);
+      }
+    const Tensor<1, 3> normal({sums[4], sums[5], sums[6]});
+    if (!(sums[0] > 0) || !(normal.norm() > 0))
+      throw RunError("Laplace fibers: the potential has no level set 1/2 in the muscle volumes");
+    cover.plane_point  = dealii::Point<3>(sums[1], sums[2], sums[3]) / sums[0];
+    cover.plane_normal = normal / normal.norm();
+  }
+
+  std::vector<std::array<double, 2>> LaplaceFibers::sample_section(const double h) const
+  {
+    // In every owned muscle cell that the plane cuts, the lattice points of
+    // its projected bounding box inside it; a point on a face between muscle
+    // cells that the plane cuts belongs to the one of lowest CellId, so
+    // that it is taken once.
+    const Field            &F  = *field;
+    const dealii::Point<3> &p0 = cover.plane_point;
+    const Tensor<1, 3>     &n  = cover.plane_normal;
     Tensor<1, 3> e1 = std::fabs(n[0]) < 0.9 ? Tensor<1, 3>({1, 0, 0}) : Tensor<1, 3>({0, 1, 0});
     e1 -= (e1 * n) * n;
     e1 /= e1.norm();
-    const Tensor<1, 3> e2 = cross_product_3d(n, e1);
-
-    // Lattice samples of the section: in every muscle cell that the plane
-    // cuts, the lattice points of its projected bounding box inside it.
-    const auto sample = [&](const double h, std::vector<std::array<double, 2>> &out) {
-      out.clear();
-      std::unordered_map<long long, char> taken;
-      for (const auto &cell : F.mesh.active_cell_iterators())
-        {
-          if (!is_muscle(cell->material_id()))
-            continue;
-          double lo = 1e300, hi = -1e300, a0 = 1e300, a1 = -1e300, b0 = 1e300, b1 = -1e300;
-          for (unsigned v = 0; v < 8; ++v)
-            {
-              const Tensor<1, 3> r = cell->vertex(v) - p0;
-              lo = std::min(lo, r * n), hi = std::max(hi, r * n);
-              a0 = std::min(a0, r * e1), a1 = std::max(a1, r * e1);
-              b0 = std::min(b0, r * e2), b1 = std::max(b1, r * e2);
-            }
-          if (lo > 0 || hi < 0)
-            continue;
-          for (long i = long(std::floor(a0 / h)); i <= long(std::ceil(a1 / h)); ++i)
-            for (long j = long(std::floor(b0 / h)); j <= long(std::ceil(b1 / h)); ++j)
-              {
-                const long long key = (i + 2000000LL) * 4000000LL + (j + 2000000LL);
-                if (taken.count(key))
-                  continue;
-                const dealii::Point<3> X = p0 + (i * h) * e1 + (j * h) * e2;
-                try
-                  {
-                    const dealii::Point<3> u = F.mapping.transform_real_to_unit_cell(cell, X);
-                    if (GeometryInfo<3>::is_inside_unit_cell(u, 1e-12))
-                      {
-                        taken[key] = 1;
-                        out.push_back({{i * h, j * h}});
-                      }
-                  }
-                catch (const Mapping<3>::ExcTransformationFailed &)
-                  {}
-              }
-        }
+    const Tensor<1, 3>                 e2 = cross_product_3d(n, e1);
+    std::vector<std::array<double, 2>> out;
+    const auto cut = [&](const Triangulation<3>::active_cell_iterator &cell) {
+      double lo = 1e300, hi = -1e300;
+      for (unsigned v = 0; v < 8; ++v)
+        lo = std::min(lo, (cell->vertex(v) - p0) * n), hi = std::max(hi, (cell->vertex(v) - p0) * n);
+      return is_muscle(cell->material_id()) && !(lo > 0 || hi < 0);
     };
-    // Extent of the section, a first coarse sampling for its area, then
-    // about 30 samples per fiber (at least 40 000, at most 3 million).
-    double extent = 0;
-    for (const auto &v : F.mesh.get_vertices())
-      extent = std::max(extent, (v - p0).norm());
-    std::vector<std::array<double, 2>> samples;
-    double                             h = extent / 150;
-    sample(h, samples);
-    if (samples.empty())
-      throw RunError("Laplace fibers: the section plane misses the muscle volumes");
-    double       area   = samples.size() * h * h;
-    const double wanted = std::clamp(50.0 * parameters.n_fibers, 4e4, 5e6);
-    h                   = std::sqrt(area / wanted);
-    sample(h, samples);
-    area          = samples.size() * h * h;
-    cover.area    = area;
-    cover.samples = samples.size();
-    const std::size_t N = parameters.n_fibers;
+    for (const auto &cell : F.mesh.active_cell_iterators())
+      {
+        if (!cell->is_locally_owned() || !cut(cell))
+          continue;
+        double a0 = 1e300, a1 = -1e300, b0 = 1e300, b1 = -1e300;
+        for (unsigned v = 0; v < 8; ++v)
+          {
+            const Tensor<1, 3> r = cell->vertex(v) - p0;
+            a0 = std::min(a0, r * e1), a1 = std::max(a1, r * e1);
+            b0 = std::min(b0, r * e2), b1 = std::max(b1, r * e2);
+          }
+        for (long i = long(std::floor(a0 / h)); i <= long(std::ceil(a1 / h)); ++i)
+          for (long j = long(std::floor(b0 / h)); j <= long(std::ceil(b1 / h)); ++j)
+            {
+              const dealii::Point<3> X = p0 + (i * h) * e1 + (j * h) * e2;
+              try
+                {
+                  const dealii::Point<3> u = F.mapping.transform_real_to_unit_cell(cell, X);
+                  if (!GeometryInfo<3>::is_inside_unit_cell(u, 1e-12))
+                    continue;
+                }
+              catch (const Mapping<3>::ExcTransformationFailed &)
+                {
+                  continue;
+                }
+              bool first = true;
+              F.for_cells_around(X, 1e-12, [&](const Triangulation<3>::active_cell_iterator &c, const dealii::Point<3> &) {
+                if (c != cell && c->id() < cell->id() && cut(c))
+                  first = false;
+              });
+              if (first)
+                out.push_back({{i * h, j * h}});
+            }
+      }
+    return out;
+  }
+
+  std::vector<std::array<double, 2>> LaplaceFibers::lloyd_seeds(std::vector<std::array<double, 2>> samples,
+                                                                const double h)
+  {
+    const double      area = samples.size() * h * h;
+    const std::size_t N    = parameters.n_fibers;
+    cover.area             = area;
+    cover.samples          = samples.size();
     if (samples.size() < 4 * N)
       throw RunError("Laplace fibers: too few samples of the section for the fiber count");
 
@@ -355,8 +521,8 @@ namespace myocem::fibers
     for (std::size_t k = 0; k < order.size(); ++k)
       order[k] = k;
     const auto morton = [&](const std::array<double, 2> &s) {
-      const auto     i = static_cast<unsigned long long>(std::lround(s[0] / h + 1048576));
-      const auto     j = static_cast<unsigned long long>(std::lround(s[1] / h + 1048576));
+      const auto     i = static_cast<unsigned long long>(std::lround(s[0] + 1048576));
+      const auto     j = static_cast<unsigned long long>(std::lround(s[1] + 1048576));
       unsigned long long key = 0;
       for (unsigned b = 0; b < 21; ++b)
         key |= ((i >> b) & 1ULL) << (2 * b) | ((j >> b) & 1ULL) << (2 * b + 1);
@@ -371,7 +537,7 @@ namespace myocem::fibers
       seeds[s] = samples[order[std::min(order.size() - 1, std::size_t((s + 0.5) * order.size() / N))]];
 
     // Lloyd iterations on the samples, nearest seeds from a bucket grid.
-    const double spacing = std::sqrt(area / N);
+    const double spacing = std::sqrt(double(samples.size()) / N); // in lattice spacings
     std::vector<unsigned> owner(samples.size());
     const auto assign = [&]() {
       double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
@@ -441,7 +607,7 @@ namespace myocem::fibers
           nearest[s] = d, snapped[s] = samples[k];
       }
     seeds                 = snapped;
-    cover.covering_radius = assign();
+    cover.covering_radius = h * assign();
     std::fill(count.begin(), count.end(), 0.0);
     for (std::size_t k = 0; k < samples.size(); ++k)
       count[owner[k]] += 1;
@@ -451,25 +617,109 @@ namespace myocem::fibers
     for (const double c : count)
       var += (c - mean) * (c - mean) / N;
     cover.area_variation = std::sqrt(var) / mean;
-    cover.mean_spacing   = spacing;
+    cover.mean_spacing   = h * spacing;
+    return seeds;
+  }
+
+  const std::vector<dealii::Point<3>> &LaplaceFibers::place_seeds()
+  {
+    Field &F = *field;
+    find_section_plane();
+    const dealii::Point<3> &p0 = cover.plane_point;
+    const Tensor<1, 3>     &n  = cover.plane_normal;
+    Tensor<1, 3> e1 = std::fabs(n[0]) < 0.9 ? Tensor<1, 3>({1, 0, 0}) : Tensor<1, 3>({0, 1, 0});
+    e1 -= (e1 * n) * n;
+    e1 /= e1.norm();
+    const Tensor<1, 3> e2 = cross_product_3d(n, e1);
+    // Extent of the section, a first coarse sampling for its area, then
+    // about 50 samples per fiber (at least 40 000, at most 5 million),
+    // gathered on rank 0 in the order of their lattice points.
+    double extent = 0;
+    for (const auto &cell : F.mesh.active_cell_iterators())
+      if (cell->is_locally_owned())
+        for (unsigned v = 0; v < 8; ++v)
+          extent = std::max(extent, (cell->vertex(v) - p0).norm());
+    extent   = Utilities::MPI::max(extent, F.comm);
+    double h = extent / 150;
+    const double n_coarse = Utilities::MPI::sum(double(sample_section(h).size()), F.comm);
+    if (n_coarse == 0)
+      throw RunError("Laplace fibers: the section plane misses the muscle volumes");
+    const double area   = n_coarse * h * h;
+    const double wanted = std::clamp(50.0 * parameters.n_fibers, 4e4, 5e6);
+    h                   = std::sqrt(area / wanted);
+    std::vector<long long> lattice;
+    for (const auto &s : sample_section(h))
+      lattice.insert(lattice.end(), {std::llround(s[0] / h), std::llround(s[1] / h)});
+    const auto        gathered = Utilities::MPI::gather(F.comm, lattice, 0);
+    const std::size_t N        = parameters.n_fibers;
+    std::vector<double> all_seeds; // on rank 0: 2 per seed
+    std::string         error;
+    if (F.rank == 0)
+      {
+        std::vector<std::pair<long long, long long>> points;
+        for (const auto &part : gathered)
+          for (std::size_t k = 0; k + 1 < part.size(); k += 2)
+            points.emplace_back(part[k], part[k + 1]);
+        std::sort(points.begin(), points.end());
+        std::vector<std::array<double, 2>> samples;
+        samples.reserve(points.size());
+        for (const auto &[i, j] : points)
+          samples.push_back({{double(i), double(j)}});
+        try
+          {
+            for (const auto &s : lloyd_seeds(std::move(samples), h))
+              all_seeds.insert(all_seeds.end(), s.begin(), s.end());
+          }
+        catch (const std::exception &e)
+          {
+            error = e.what();
+          }
+      }
+    error = Utilities::MPI::broadcast(F.comm, error, 0);
+    if (!error.empty())
+      throw RunError(error);
+    std::vector<double> c{cover.area, cover.mean_spacing, cover.covering_radius, cover.area_variation,
+                          double(cover.samples)};
+    c                     = Utilities::MPI::broadcast(F.comm, c, 0);
+    cover.area            = c[0];
+    cover.mean_spacing    = c[1];
+    cover.covering_radius = c[2];
+    cover.area_variation  = c[3];
+    cover.samples         = std::size_t(c[4]);
+    // Each rank its block of the seeds.
+    std::vector<int> counts(F.n_ranks), displacements(F.n_ranks);
+    for (unsigned r = 0; r < F.n_ranks; ++r)
+      {
+        displacements[r] = int(2 * (N * r / F.n_ranks));
+        counts[r]        = int(2 * (N * (r + 1) / F.n_ranks)) - displacements[r];
+      }
+    std::vector<double> mine(counts[F.rank]);
+    MPI_Scatterv(all_seeds.data(), counts.data(), displacements.data(), MPI_DOUBLE, mine.data(), counts[F.rank],
+                 MPI_DOUBLE, 0, F.comm);
+    seed_offset = N * F.rank / F.n_ranks;
     seed_points.clear();
-    for (const auto &s : seeds)
-      seed_points.push_back(p0 + s[0] * e1 + s[1] * e2);
+    for (std::size_t k = 0; k + 1 < mine.size(); k += 2)
+      seed_points.push_back(p0 + (mine[k] * h) * e1 + (mine[k + 1] * h) * e2);
     return seed_points;
   }
 
-  std::vector<dealii::Point<3>> LaplaceFibers::streamline(const dealii::Point<3> &seed, const double sign) const
+  void LaplaceFibers::advance(Tracer &t) const
   {
-    const double ds = parameters.ds;
-    const auto   d  = [&](const dealii::Point<3> &X, Tensor<1, 3> &out) {
-      Triangulation<3>::active_cell_iterator cell;
-      dealii::Point<3>                               unit;
-      if (!field->locate(X, cell, unit) || !is_muscle(cell->material_id()))
+    const double ds        = parameters.ds;
+    const auto   value_at  = [&](const dealii::Point<3> &X) {
+      for (const auto &[Y, v] : t.answers)
+        if (Y == X)
+          return v;
+      Value v;
+      if (!field->local(X, v))
+        throw Pending{X};
+      return v;
+    };
+    const auto d = [&](const dealii::Point<3> &X, Tensor<1, 3> &out) {
+      const Value v = value_at(X);
+      if (v.where != Value::muscle || !(v.gradient.norm() > 0))
         return false;
-      const Tensor<1, 3> g = field->evaluate(cell, unit).second;
-      if (!(g.norm() > 0))
-        return false;
-      out = sign * g / g.norm();
+      out = t.sign * v.gradient / v.gradient.norm();
       return true;
     };
     // One classical Runge–Kutta step of arc length h; false if a stage
@@ -482,123 +732,232 @@ namespace myocem::fibers
       Tensor<1, 3> dummy;
       return d(next, dummy);
     };
-    std::vector<dealii::Point<3>> nodes{seed};
-    double extent = 0;
-    for (const auto &v : field->mesh.get_vertices())
-      extent = std::max(extent, (v - seed).norm());
-    const std::size_t max_nodes = std::size_t(20 * extent / ds) + 10;
-    dealii::Point<3>          next;
-    while (nodes.size() < max_nodes && rk4(nodes.back(), ds, next))
-      nodes.push_back(next);
+    auto            &nodes = t.nodes;
+    dealii::Point<3> next;
+    while (nodes.size() < t.max_nodes && rk4(nodes.back(), ds, next))
+      {
+        nodes.push_back(next);
+        t.answers.clear();
+      }
     // The exit: bisection on the length of a last step along the streamline.
-    {
-      double   lo = 0, hi = 1;
-      dealii::Point<3> end = nodes.back(), trial;
-      while (hi - lo > 1e-4)
+    double           lo = 0, hi = 1;
+    dealii::Point<3> end = nodes.back(), trial;
+    while (hi - lo > 1e-4)
+      {
+        const double mid = 0.5 * (lo + hi);
+        if (rk4(nodes.back(), mid * ds, trial))
+          lo = mid, end = trial;
+        else
+          hi = mid;
+      }
+    if (lo > 0)
+      {
+        // A last segment shorter than ds / 2: the node before it moves
+        // back along the streamline, halfway.
+        dealii::Point<3> moved;
+        const bool       move = lo < 0.5 && nodes.size() >= 2 && rk4(nodes[nodes.size() - 2], 0.5 * (1 + lo) * ds, moved);
+        if (move)
+          nodes.back() = moved;
+        nodes.push_back(end);
+      }
+    t.answers.clear();
+    t.done = true;
+  }
+
+  std::vector<LaplaceFibers::Traced> LaplaceFibers::trace_block()
+  {
+    place_seeds();
+    const Field &F = *field;
+    // Both directions of every seed of the block at once; each round, every
+    // rank follows its streamlines as far as its cells reach, then asks the
+    // other ranks for the points it lacks.
+    std::vector<Tracer> tracers;
+    for (std::size_t s = 0; s < seed_points.size(); ++s)
+      for (const double sign : {-1.0, 1.0})
         {
-          const double mid = 0.5 * (lo + hi);
-          if (rk4(nodes.back(), mid * ds, trial))
-            lo = mid, end = trial;
-          else
-            hi = mid;
+          double extent = 0;
+          for (unsigned v = 0; v < 8; ++v)
+            extent = std::max(extent, (F.body_box.vertex(v) - seed_points[s]).norm());
+          tracers.push_back({s, sign, std::size_t(20 * extent / parameters.ds) + 10, {seed_points[s]}, {}, false});
         }
-      if (lo > 0)
+    for (;;)
+      {
+        std::vector<dealii::Point<3>> needed;
+        std::vector<std::size_t>      needing;
+        for (std::size_t k = 0; k < tracers.size(); ++k)
+          if (!tracers[k].done)
+            try
+              {
+                advance(tracers[k]);
+              }
+            catch (const Pending &p)
+              {
+                needed.push_back(p.X);
+                needing.push_back(k);
+              }
+        if (!Utilities::MPI::logical_or(!needed.empty(), F.comm))
+          break;
+        const auto got = values(needed);
+        for (std::size_t i = 0; i < needed.size(); ++i)
+          tracers[needing[i]].answers.emplace_back(needed[i], got[i]);
+      }
+    // The fibers, and φ along them (one round for all) for the junctions.
+    std::vector<Traced>           out;
+    std::vector<dealii::Point<3>> all_nodes;
+    for (std::size_t s = 0; s < seed_points.size(); ++s)
+      {
+        const auto &backward = tracers[2 * s].nodes;
+        const auto &forward  = tracers[2 * s + 1].nodes;
+        Fiber       f;
+        for (auto it = backward.rbegin(); it != backward.rend(); ++it)
+          f.nodes.push_back({{(*it)[0], (*it)[1], (*it)[2]}});
+        for (std::size_t i = 1; i < forward.size(); ++i)
+          f.nodes.push_back({{forward[i][0], forward[i][1], forward[i][2]}});
+        if (f.nodes.size() < 3)
+          continue; // a seed at the very surface; its fiber has no length
+        for (const auto &x : f.nodes)
+          all_nodes.emplace_back(x[0], x[1], x[2]);
+        out.push_back({seed_offset + s, std::move(f)});
+      }
+    const auto along = values(all_nodes);
+    std::size_t k    = 0;
+    for (auto &[s, f] : out)
+      {
+        // The junction where φ reaches 0.5 + band (U - 1/2).
+        std::mt19937_64 g(std::uint64_t(parameters.seed) * 1000003ULL + s);
+        const double    U      = ((g() >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+        const double    target = 0.5 + parameters.junction_band * (U - 0.5);
+        const auto      arc    = f.arc_lengths();
+        double          prev   = along[k].phi;
+        f.nmj                  = prev >= target ? 0 : arc.back();
+        for (std::size_t i = 1; i < f.nodes.size(); ++i)
+          {
+            const double now = along[k + i].phi;
+            if (prev < target && now >= target)
+              {
+                f.nmj = arc[i - 1] + (target - prev) / (now - prev) * (arc[i] - arc[i - 1]);
+                break;
+              }
+            prev = now;
+          }
+        k += f.nodes.size();
+      }
+    return out;
+  }
+
+  namespace
+  {
+    void pack_fiber(std::vector<double> &packed, const std::size_t number, const Fiber &f)
+    {
+      packed.insert(packed.end(), {double(number), f.nmj, double(f.nodes.size())});
+      for (const auto &x : f.nodes)
+        packed.insert(packed.end(), x.begin(), x.end());
+    }
+
+    /// The fibers of pack_fiber()s back to back, by number.
+    template <typename Take>
+    void unpack_fibers(const std::vector<double> &packed, const unsigned type, const Take &take)
+    {
+      for (std::size_t k = 0; k < packed.size();)
         {
-          // A last segment shorter than ds / 2: the node before it moves
-          // back along the streamline, halfway.
-          if (lo < 0.5 && nodes.size() >= 2)
-            {
-              const dealii::Point<3> before = nodes[nodes.size() - 2];
-              dealii::Point<3>       moved;
-              if (rk4(before, 0.5 * (1 + lo) * ds, moved))
-                nodes.back() = moved;
-            }
-          nodes.push_back(end);
+          Fiber             f;
+          const std::size_t number = std::size_t(packed[k]);
+          f.nmj                    = packed[k + 1];
+          f.type                   = type;
+          const std::size_t n      = std::size_t(packed[k + 2]);
+          k += 3;
+          for (std::size_t i = 0; i < n; ++i, k += 3)
+            f.nodes.push_back({{packed[k], packed[k + 1], packed[k + 2]}});
+          take(number, std::move(f));
         }
     }
-    return nodes;
-  }
+  } // namespace
 
   std::vector<Fiber> LaplaceFibers::trace()
   {
-    place_seeds();
-    std::vector<Fiber> fibers;
-    fibers.reserve(seed_points.size());
-    for (std::size_t s = 0; s < seed_points.size(); ++s)
-      if (auto f = trace_seed(s))
-        fibers.push_back(std::move(*f));
-    return fibers;
+    std::vector<double> packed;
+    for (const auto &t : trace_block())
+      pack_fiber(packed, t.seed, t.fiber);
+    std::vector<Fiber> all;
+    for (const auto &part : Utilities::MPI::all_gather(field->comm, packed))
+      unpack_fibers(part, Fiber().type, [&](std::size_t, Fiber &&f) { all.push_back(std::move(f)); });
+    return all;
   }
 
-  std::optional<Fiber> LaplaceFibers::trace_seed(const std::size_t s) const
-  {
-    // The cell search starts afresh: where a point lies on a face between
-    // cells (∇φ differs on the two sides), the cell of the last point
-    // located would otherwise decide, and a fiber traced again on another
-    // rank, after other fibers, could differ from its first tracing.
-    field->hint = Triangulation<3>::active_cell_iterator();
-    auto  backward = streamline(seed_points[s], -1);
-    auto  forward  = streamline(seed_points[s], +1);
-    Fiber f;
-    for (auto it = backward.rbegin(); it != backward.rend(); ++it)
-      f.nodes.push_back({{(*it)[0], (*it)[1], (*it)[2]}});
-    for (std::size_t i = 1; i < forward.size(); ++i)
-      f.nodes.push_back({{forward[i][0], forward[i][1], forward[i][2]}});
-    if (f.nodes.size() < 3)
-      return std::nullopt; // a seed at the very surface; its fiber has no length
-    // The junction where φ reaches 0.5 + band (U - 1/2).
-    std::mt19937_64 g(std::uint64_t(parameters.seed) * 1000003ULL + s);
-    const double    U      = ((g() >> 11) + 0.5) * (1.0 / 9007199254740992.0);
-    const double    target = 0.5 + parameters.junction_band * (U - 0.5);
-    const auto      arc    = f.arc_lengths();
-    double          prev   = potential(dealii::Point<3>(f.nodes[0][0], f.nodes[0][1], f.nodes[0][2]));
-    f.nmj                  = prev >= target ? 0 : arc.back();
-    for (std::size_t i = 1; i < f.nodes.size(); ++i)
-      {
-        const double now = potential(dealii::Point<3>(f.nodes[i][0], f.nodes[i][1], f.nodes[i][2]));
-        if (prev < target && now >= target)
-          {
-            f.nmj = arc[i - 1] + (target - prev) / (now - prev) * (arc[i] - arc[i - 1]);
-            break;
-          }
-        prev = now;
-      }
-    return f;
-  }
-
-  LaplaceFiberCatalog::LaplaceFiberCatalog(std::shared_ptr<const LaplaceFibers> fibers, const unsigned fiber_type,
+  LaplaceFiberCatalog::LaplaceFiberCatalog(const std::shared_ptr<LaplaceFibers> &laplace, const unsigned fiber_type,
                                            const MPI_Comm comm)
-    : laplace(std::move(fibers))
-    , type(fiber_type)
+    : type(fiber_type)
   {
-    // Each rank traces an equal block of the seeds; a seed whose fiber has
-    // no length gives none, as in LaplaceFibers::trace().
-    const std::size_t n     = laplace->seeds().size();
-    const unsigned    rank  = dealii::Utilities::MPI::this_mpi_process(comm);
-    const unsigned    ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
-    Share             mine;
-    std::string       error; // on this rank only: the others must hear of it
-    try
+    // Each rank traces its block of the seeds; a seed whose fiber has no
+    // length gives none, as in LaplaceFibers::trace().
+    auto  traced = laplace->trace_block();
+    Share mine;
+    for (auto &t : traced)
       {
-        for (std::size_t s = n * rank / ranks; s < n * (rank + 1) / ranks; ++s)
-          if (const auto f = laplace->trace_seed(s))
-            mine.add(*f, static_cast<long long>(s));
+        t.fiber.type = type;
+        mine.add(t.fiber, static_cast<long long>(t.seed));
       }
-    catch (const std::exception &e)
-      {
-        error = std::string("tracing the Laplace fibers: ") + e.what();
-      }
-    throw_first_error(error, comm);
     combine(mine, comm);
+    // The fibers go to the ranks of their blocks of the numbering.
+    unsigned long long count = traced.size(), before = 0;
+    MPI_Exscan(&count, &before, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm);
+    if (Utilities::MPI::this_mpi_process(comm) == 0)
+      before = 0;
+    const unsigned                          ranks = Utilities::MPI::n_mpi_processes(comm);
+    std::map<unsigned, std::vector<double>> send;
+    for (std::size_t k = 0; k < traced.size(); ++k)
+      {
+        const std::size_t f = std::size_t(before) + k;
+        pack_fiber(send[block_rank_of(f, n_fibers(), ranks)], f, traced[k].fiber);
+      }
+    traced.clear();
+    for (const auto &[from, packed] : Utilities::MPI::some_to_some(comm, send))
+      unpack_fibers(packed, type, [&](const std::size_t f, Fiber &&x) { kept.emplace(f, std::move(x)); });
+  }
+
+  void LaplaceFiberCatalog::localize(const std::vector<dealii::BoundingBox<3>> &regions,
+                                     const std::vector<std::size_t> &fibers, const MPI_Comm comm) const
+  {
+    RemadeFiberCatalog::localize(regions, fibers, comm);
+    fetch_known(comm);
+  }
+
+  void LaplaceFiberCatalog::fetch_known(const MPI_Comm comm) const
+  {
+    const auto known = known_fibers();
+    for (auto it = kept.begin(); it != kept.end();)
+      if (std::binary_search(known.begin(), known.end(), it->first))
+        ++it;
+      else
+        it = kept.erase(it);
+    const unsigned                               ranks = Utilities::MPI::n_mpi_processes(comm);
+    std::map<unsigned, std::vector<std::size_t>> asked;
+    for (const auto f : known)
+      if (!kept.count(f))
+        asked[block_rank_of(f, n_fibers(), ranks)].push_back(f);
+    std::map<unsigned, std::vector<double>> answers;
+    for (const auto &[from, list] : Utilities::MPI::some_to_some(comm, asked))
+      for (const auto f : list)
+        pack_fiber(answers[from], f, kept.at(f));
+    for (const auto &[from, packed] : Utilities::MPI::some_to_some(comm, answers))
+      unpack_fibers(packed, type, [&](const std::size_t f, Fiber &&x) { kept.emplace(f, std::move(x)); });
   }
 
   Fiber LaplaceFiberCatalog::remake(const std::size_t f) const
   {
-    Fiber traced = *laplace->trace_seed(static_cast<std::size_t>(key(f)));
-    traced.type  = type;
-    return traced;
+    const auto it = kept.find(f);
+    if (it == kept.end())
+      throw std::logic_error("Laplace fiber catalog: fiber " + std::to_string(f) +
+                             " is not kept on this rank (localize() first)");
+    return it->second;
   }
 
-  std::size_t LaplaceFiberCatalog::own_bytes() const { return 0; } // the potential is the LaplaceFibers' own
+  std::size_t LaplaceFiberCatalog::own_bytes() const
+  {
+    std::size_t bytes = 0;
+    for (const auto &[f, x] : kept)
+      bytes += sizeof(f) + sizeof(x) + 64 + x.nodes.capacity() * sizeof(fibers::Point); // a map node's overhead
+    return bytes;
+  }
 
 } // namespace myocem::fibers

@@ -608,7 +608,19 @@ namespace myocem::mechanics
     // points first, and again with a wider margin while a search went
     // beyond the fibers it knew.
     std::vector<Tensor<1, 3>> localized_a0;
-    if (parameters.fiber_direction && !parameters.element_fiber_directions && parameters.localize_fibers)
+    if (parameters.fiber_directions && !parameters.element_fiber_directions)
+      {
+        std::vector<Point<3>> points;
+        for (const auto &cell : dof_handler.active_cell_iterators())
+          if (cell->is_locally_owned())
+            {
+              fe_values.reinit(cell);
+              const auto &x = fe_values.get_quadrature_points();
+              points.insert(points.end(), x.begin(), x.end());
+            }
+        localized_a0 = parameters.fiber_directions(points);
+      }
+    else if (parameters.fiber_direction && !parameters.element_fiber_directions && parameters.localize_fibers)
       for (unsigned attempt = 0;; ++attempt)
         {
           parameters.localize_fibers(triangulation, attempt);
@@ -672,8 +684,9 @@ namespace myocem::mechanics
     // a0 is kept per quadrature point from here on; a0(X) taken from the
     // fibers holds a copy of every fiber and its search tree, the largest
     // thing a rank of a big muscle would otherwise keep for the whole run.
-    parameters.fiber_direction = nullptr;
-    parameters.localize_fibers = nullptr;
+    parameters.fiber_direction  = nullptr;
+    parameters.fiber_directions = nullptr;
+    parameters.localize_fibers  = nullptr;
     parameters.fibers_beyond   = nullptr;
 
     // The stress-free reference state has p = p0, not 0 (for P1: the

@@ -343,6 +343,7 @@ namespace myocem::studies
     const unsigned    ranks   = dealii::Utilities::MPI::n_mpi_processes(context.comm);
     io::PolylineData    data;
     std::vector<double> phi, unit, fiber; // named in every piece, empty ones too
+    std::vector<dealii::Point<3>> nodes;
     for (std::size_t f = n * rank / ranks; f < n * (rank + 1) / ranks; ++f)
       {
         const auto traced = catalog->fiber(f);
@@ -350,11 +351,13 @@ namespace myocem::studies
         for (const auto &x : traced.nodes)
           {
             data.points.push_back(x);
-            phi.push_back(laplace_fibers->potential(dealii::Point<3>(x[0], x[1], x[2])));
+            nodes.emplace_back(x[0], x[1], x[2]);
             unit.push_back(traced.motor_unit);
             fiber.push_back(double(f));
           }
       }
+    for (const auto &v : laplace_fibers->values(nodes)) // collective: φ is spread over the ranks
+      phi.push_back(v.phi);
     // Rank 0 writes the blocks in turn, each received when it comes to it:
     // it holds one block at a time, as every rank holds its own.
     const auto pack_block = [&](const unsigned r) {
@@ -422,12 +425,13 @@ namespace myocem::studies
 
   void MuscleStudy::trace_laplace_fibers(const ParameterFile &file)
   {
-    dealii::Triangulation<3> mesh;
-    mechanics::QuasiStaticSolver::make_reference_mesh(geometry, mesh);
+    // φ on a p4est mesh of the body over the ranks, as the 3D mesh is.
     std::shared_ptr<fibers::LaplaceFibers> laplace;
     try
       {
-        laplace = std::make_shared<fibers::LaplaceFibers>(mesh, fiber_parameters.laplace);
+        laplace = std::make_shared<fibers::LaplaceFibers>(
+          [this](dealii::Triangulation<3> &mesh) { mechanics::QuasiStaticSolver::make_reference_mesh(geometry, mesh); },
+          fiber_parameters.laplace, MPI_COMM_WORLD);
       }
     catch (const InputError &e)
       {
@@ -442,15 +446,15 @@ namespace myocem::studies
         throw InputError(file.where("Fibers/Laplace/Section point") + "entry 'Fibers/Laplace/Section point': " +
                          e.what());
       }
-    // Traced by the ranks in blocks of the seeds, and again where needed:
-    // no rank keeps the fibers of the whole muscle.
+    // Traced by the ranks in blocks of the seeds and kept by blocks of
+    // their numbers: no rank keeps the fibers of the whole muscle.
     const auto traced = std::make_shared<const fibers::LaplaceFiberCatalog>(laplace, fiber_parameters.box.type,
                                                                             MPI_COMM_WORLD);
     file.check(traced->n_fibers() > 0, "Fibers/Laplace/Number of fibers", "gave no fiber of positive length");
     fiber_parameters.remade_catalog = traced;
     laplace_coverage             = laplace->coverage();
     laplace_fibers               = laplace;
-    geometry.fiber_direction     = [laplace](const dealii::Point<3> &X) { return laplace->direction(X); };
+    geometry.fiber_directions    = [laplace](const std::vector<dealii::Point<3>> &X) { return laplace->directions(X); };
   }
 
   MuscleStudy::Prepared MuscleStudy::prepare(const double stretch, const RunContext &context,

@@ -58,13 +58,14 @@ namespace
 
 TEST(LaplaceFibers, BoxGivesStraightFibersOverTheWholeLength)
 {
-  dealii::Triangulation<3> mesh;
-  dealii::GridGenerator::subdivided_hyper_rectangle(mesh, {8, 2, 2}, dealii::Point<3>(0, 0, 0),
-                                                    dealii::Point<3>(4, 1, 1), true);
+  const auto box = [](dealii::Triangulation<3> &mesh) {
+    dealii::GridGenerator::subdivided_hyper_rectangle(mesh, {8, 2, 2}, dealii::Point<3>(0, 0, 0),
+                                                      dealii::Point<3>(4, 1, 1), true);
+  };
   LaplaceFibers::Parameters p;
   p.n_fibers = 16;
   p.ds       = 0.05;
-  LaplaceFibers laplace(mesh, p);
+  LaplaceFibers laplace(box, p);
   const auto    fibers = laplace.trace();
   ASSERT_EQ(fibers.size(), 16u);
   for (std::size_t f = 0; f < fibers.size(); ++f)
@@ -105,9 +106,7 @@ TEST(LaplaceFibers, QuarterAnnulusFibersConvergeToCircularArcs)
   std::vector<double> errors;
   for (const unsigned n : {2u, 4u, 8u})
     {
-      dealii::Triangulation<3> mesh;
-      quarter_annulus(mesh, n);
-      LaplaceFibers laplace(mesh, p);
+      LaplaceFibers laplace([n](dealii::Triangulation<3> &mesh) { quarter_annulus(mesh, n); }, p);
       const auto    fibers = laplace.trace();
       ASSERT_EQ(fibers.size(), 6u);
       errors.push_back(arc_error(laplace, fibers));
@@ -130,22 +129,24 @@ TEST(LaplaceFibers, QuarterAnnulusFibersConvergeToCircularArcs)
 
 TEST(LaplaceFibers, MissingSurfaceIsRefused)
 {
-  dealii::Triangulation<3> mesh;
-  dealii::GridGenerator::hyper_cube(mesh, 0, 1, true);
   LaplaceFibers::Parameters p;
   p.insertion = 7;
-  EXPECT_THROW(LaplaceFibers(mesh, p), InputError);
+  EXPECT_THROW(LaplaceFibers([](dealii::Triangulation<3> &mesh) { dealii::GridGenerator::hyper_cube(mesh, 0, 1, true); },
+                             p),
+               InputError);
 }
 
 TEST(LaplaceFibers, FiberFileRoundTrip)
 {
-  dealii::Triangulation<3> mesh;
-  dealii::GridGenerator::subdivided_hyper_rectangle(mesh, {4, 1, 1}, dealii::Point<3>(0, 0, 0),
-                                                    dealii::Point<3>(2, 1, 1), true);
   LaplaceFibers::Parameters p;
   p.n_fibers = 3;
   p.ds       = 0.1;
-  LaplaceFibers laplace(mesh, p);
+  LaplaceFibers laplace(
+    [](dealii::Triangulation<3> &mesh) {
+      dealii::GridGenerator::subdivided_hyper_rectangle(mesh, {4, 1, 1}, dealii::Point<3>(0, 0, 0),
+                                                        dealii::Point<3>(2, 1, 1), true);
+    },
+    p);
   auto          fibers = laplace.trace();
   fibers[1].motor_unit = 4;
   fibers[2].type       = 1;
@@ -168,13 +169,12 @@ TEST(LaplaceFibers, CurvedFusiformFibersFollowTheBendAndEndAtTheTendons)
   myocem::mechanics::FusiformMuscle shape;
   shape.refinements = 1;
   shape.bend_radius = 6;
-  dealii::Triangulation<3> mesh;
-  myocem::mechanics::make_fusiform_muscle(shape, mesh);
   LaplaceFibers::Parameters p;
   p.muscle_volumes = {myocem::mechanics::FusiformMuscle::muscle_volume};
   p.n_fibers       = 20;
   p.ds             = 0.05;
-  LaplaceFibers laplace(mesh, p);
+  LaplaceFibers laplace([&](dealii::Triangulation<3> &mesh) { myocem::mechanics::make_fusiform_muscle(shape, mesh); },
+                        p);
   const auto    fibers = laplace.trace();
   ASSERT_EQ(fibers.size(), 20u);
   // The belly spans the angles ±(L/2)/R about the middle x = T + L/2.
@@ -202,8 +202,7 @@ TEST(LaplaceFibers, AnyFiberCountCoversTheSectionEvenly)
   // spacings from a seed (a hexagonal packing: 0.62).
   myocem::mechanics::FusiformMuscle shape;
   shape.refinements = 2;
-  dealii::Triangulation<3> mesh;
-  myocem::mechanics::make_fusiform_muscle(shape, mesh);
+  const auto fusiform = [&](dealii::Triangulation<3> &mesh) { myocem::mechanics::make_fusiform_muscle(shape, mesh); };
   LaplaceFibers::Parameters p;
   p.muscle_volumes = {myocem::mechanics::FusiformMuscle::muscle_volume};
   // MYOCEM_LAPLACE_SEEDS=100000 adds that count (minutes; doc/real_muscle.md).
@@ -213,7 +212,7 @@ TEST(LaplaceFibers, AnyFiberCountCoversTheSectionEvenly)
   for (const unsigned n : counts)
     {
       p.n_fibers = n;
-      LaplaceFibers laplace(mesh, p);
+      LaplaceFibers laplace(fusiform, p);
       const auto   &seeds = laplace.place_seeds();
       const auto   &c     = laplace.coverage();
       ASSERT_EQ(seeds.size(), n);
@@ -233,22 +232,40 @@ TEST(LaplaceFibers, AnyFiberCountCoversTheSectionEvenly)
 
 TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
 {
-  // The ranks trace blocks of the seeds and keep an index, not the fibers:
-  // the same fibers, numbers, box and pieces as the list of trace(), on
-  // any rank count (the unit filter runs this on 3 and 4 ranks).
-  dealii::Triangulation<3> mesh;
-  quarter_annulus(mesh, 3);
+  // φ on a mesh over the ranks, each rank tracing a block of the seeds
+  // through the others' cells: the fibers of one rank alone (to the
+  // round-off of the two solves), and a catalog that keeps a block of
+  // them with the same fibers, numbers, box and pieces as the list of all
+  // (the unit filter runs this on 3 and 4 ranks).
+  const auto annulus = [](dealii::Triangulation<3> &mesh) { quarter_annulus(mesh, 3); };
   LaplaceFibers::Parameters p;
   p.n_fibers = 21;
   p.ds       = 0.02;
-  const auto laplace = std::make_shared<LaplaceFibers>(mesh, p);
+  p.refinements = 1;
+  const auto laplace = std::make_shared<LaplaceFibers>(annulus, p, MPI_COMM_WORLD);
   auto       all     = laplace->trace();
+  LaplaceFibers alone(annulus, p, MPI_COMM_SELF);
+  const auto    serial = alone.trace();
+  ASSERT_EQ(all.size(), serial.size());
+  double worst = 0;
+  for (std::size_t f = 0; f < all.size(); ++f)
+    {
+      ASSERT_EQ(all[f].nodes.size(), serial[f].nodes.size()) << f;
+      for (std::size_t i = 0; i < all[f].nodes.size(); ++i)
+        for (unsigned d = 0; d < 3; ++d)
+          worst = std::max(worst, std::fabs(all[f].nodes[i][d] - serial[f].nodes[i][d]));
+      worst = std::max(worst, std::fabs(all[f].nmj - serial[f].nmj));
+    }
+  EXPECT_LT(worst, 1e-10);
   for (auto &f : all)
     f.type = 1;
   const ListFiberCatalog    list(all);
   const LaplaceFiberCatalog catalog(laplace, 1, MPI_COMM_WORLD);
-  EXPECT_LT(5 * catalog.memory_consumption(), list.memory_consumption()); // nothing traced kept yet
+  const unsigned            rank  = dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD);
+  const unsigned            ranks = dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD);
+  EXPECT_EQ(catalog.n_known_fibers(), all.size() * (rank + 1) / ranks - all.size() * rank / ranks); // its block
   catalog.localize({list.bounding_box()}, {}, MPI_COMM_WORLD);          // every rank asks about every fiber
+  EXPECT_EQ(catalog.n_known_fibers(), all.size());
   ASSERT_EQ(catalog.n_fibers(), all.size());
   EXPECT_EQ(catalog.n_nodes(), list.n_nodes());
   EXPECT_EQ(catalog.spacing(), list.spacing());
@@ -261,6 +278,22 @@ TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
       EXPECT_EQ(x.type, 1u);
       EXPECT_EQ(catalog.first_node(f), list.first_node(f));
     }
+  // Values at points of any rank: those of the rank alone.
+  std::vector<dealii::Point<3>> points;
+  for (unsigned k = 0; k < 7; ++k)
+    {
+      const double angle = 0.2 * k + 0.05 * rank, r = 1.1 + 0.13 * k;
+      points.emplace_back(r * std::cos(angle), r * std::sin(angle), 0.07 * k);
+    }
+  points.emplace_back(5, 5, 5); // outside
+  const auto got = laplace->values(points);
+  for (std::size_t k = 0; k + 1 < points.size(); ++k)
+    {
+      EXPECT_EQ(got[k].where, LaplaceFibers::Value::muscle);
+      EXPECT_NEAR(got[k].phi, alone.potential(points[k]), 1e-11);
+      EXPECT_LT((laplace->directions({points[k]})[0] - alone.direction(points[k])).norm(), 1e-10);
+    }
+  EXPECT_EQ(got.back().where, LaplaceFibers::Value::outside);
   for (const double half : {0.1, 0.3, 0.8})
     for (const double angle : {0.2, 0.9, 1.4})
       {

@@ -196,6 +196,10 @@ namespace myocem::fibers
     static void throw_first_error(const std::string &message, MPI_Comm comm);
     /// The key of fiber @p f (one this rank knows).
     long long key(std::size_t f) const;
+    /// The numbers of the fibers this rank knows now, ascending.
+    std::vector<std::size_t> known_fibers() const;
+    /// This rank's block of the numbering: [first, second).
+    std::pair<std::size_t, std::size_t> block() const;
     /// Fiber @p f made again (from key(f)).
     virtual Fiber remake(std::size_t f) const = 0;
     /// Bytes the derived class holds beyond this one's.

@@ -8,6 +8,11 @@
 #include <deal.II/base/tensor.h>
 #include <deal.II/base/types.h>
 
+#include <mpi.h>
+
+#include <array>
+#include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <set>
@@ -28,28 +33,37 @@ namespace myocem::fibers
    *   Δφ = 0 in the body,  φ = 0 on the origin,  φ = 1 on the insertion,
    *   ∂φ/∂n = 0 elsewhere,
    *
-   * solved with continuous Q_k elements (default k = 2) on a copy of the
-   * body's mesh (muscle and tendon volumes, so that the field is smooth
-   * across their interfaces), MappingQ1. Then:
+   * solved with continuous Q_k elements (default k = 2) on a p4est
+   * triangulation of the body over the ranks (muscle and tendon volumes, so
+   * that the field is smooth across their interfaces), MappingQ1, by CG
+   * with an AMG preconditioner. No rank holds the mesh or φ of the whole
+   * body beyond the coarse cells that p4est keeps everywhere. Then:
    *  - seeds: the cross-section of the muscle volumes by the plane through
    *    the mean position of the band 0.45 < φ < 0.55, normal to the mean
-   *    ∇φ there, is sampled on a fine lattice; `n_fibers` seeds start
-   *    spread along a space-filling curve through the samples and move by
-   *    Lloyd iterations to the centroids of their Voronoi regions (in the
-   *    samples), so that any count covers the section evenly; each ends on
-   *    its nearest sample (inside the muscle);
+   *    ∇φ there, is sampled on a fine lattice (each rank in its cells);
+   *    rank 0 gathers the samples, and `n_fibers` seeds start spread along
+   *    a space-filling curve through them and move by Lloyd iterations to
+   *    the centroids of their Voronoi regions (in the samples), so that any
+   *    count covers the section evenly; each ends on its nearest sample
+   *    (inside the muscle). Rank r keeps the seeds of its block of their
+   *    numbers, [n r / P, n (r + 1) / P);
    *  - tracing: from each seed along ±∇φ/|∇φ| by classical Runge–Kutta
    *    steps of arc length ds, until the next point leaves the muscle
    *    volumes (the tendon or the surface); the last node is the point
    *    where it leaves, found by bisection to 1e-4 ds on the inside, and
    *    the node before it is moved so that the last segment is not shorter
-   *    than ds / 2. Nodes run from the origin side to the insertion side;
+   *    than ds / 2. Nodes run from the origin side to the insertion side.
+   *    The rank of a seed's block follows its streamline through the other
+   *    ranks' cells by asking them for ∇φ where it has no cell (rounds of
+   *    point-to-point messages in which all ranks take part);
    *  - the neuromuscular junction of each fiber where φ along it reaches
    *    0.5 + band (U − 1/2), U uniform from the seed;
    *  - direction(X) = ∇φ/|∇φ| at any point of the body: the material's a0,
    *    from the same field as the fibers.
-   * Everything is a function of the mesh and the parameters: every rank
-   * computes the same fibers.
+   * A point on a face between cells takes the values of the cell with the
+   * lowest CellId that holds it, so that the values, the seeds and the
+   * fibers do not depend on the number of ranks (beyond the round-off of
+   * the solve).
    */
   class LaplaceFibers
   {
@@ -61,7 +75,7 @@ namespace myocem::fibers
       unsigned                            n_fibers = 100;
       double                              ds       = 0.01; ///< cm
       unsigned                            degree   = 2;
-      unsigned                            refinements = 0; ///< of the copy of the mesh
+      unsigned                            refinements = 0; ///< of the body's mesh, for φ
       double                              junction_band = 0.1; ///< width in φ
       unsigned                            seed          = 1;
       unsigned                            lloyd_iterations = 50;
@@ -83,62 +97,122 @@ namespace myocem::fibers
       dealii::Tensor<1, 3> plane_normal;
     };
 
-    /// Solves for φ on a copy of @p mesh; throws InputError if the mesh
-    /// lacks the origin or insertion surface or a muscle volume.
-    LaplaceFibers(const dealii::Triangulation<3, 3> &mesh, const Parameters &p);
+    /// What lies at a point, and φ and ∇φ there (in the body).
+    struct Value
+    {
+      enum Where : unsigned char
+      {
+        outside = 1, ///< of the body
+        body    = 2, ///< in the body, not in a muscle volume
+        muscle  = 3
+      };
+      unsigned char        where = outside;
+      double               phi   = 0;
+      dealii::Tensor<1, 3> gradient;
+    };
+
+    /// A fiber traced from seed @p seed.
+    struct Traced
+    {
+      std::size_t seed;
+      Fiber       fiber;
+    };
+
+    /// Builds the body's mesh on a triangulation (its coarse cells, which
+    /// p4est needs on every rank, and their refinements).
+    using MeshMaker = std::function<void(dealii::Triangulation<3, 3> &)>;
+
+    /// Collective over @p comm: the mesh of @p make_mesh on a p4est
+    /// triangulation over @p comm, refined `refinements` times, and φ on it;
+    /// throws InputError if the mesh lacks the origin or insertion surface or
+    /// a muscle volume.
+    LaplaceFibers(const MeshMaker &make_mesh, const Parameters &p, MPI_Comm comm = MPI_COMM_SELF);
     ~LaplaceFibers();
 
-    /// φ and ∇φ/|∇φ| at @p X (reference coordinates); throws RunError
-    /// outside the body.
+    /// Collective: the values at @p points (any points, each rank its own).
+    std::vector<Value> values(const std::vector<dealii::Point<3>> &points) const;
+    /// Collective: ∇φ/|∇φ| at @p points; RunError on every rank if one of
+    /// them lies outside the body.
+    std::vector<dealii::Tensor<1, 3>> directions(const std::vector<dealii::Point<3>> &points) const;
+    /// φ and ∇φ/|∇φ| at @p X (reference coordinates) and whether it lies in
+    /// a muscle volume, from this rank's cells alone: RunError outside the
+    /// body or where another rank's cells would have to answer (on one
+    /// rank: never).
     double               potential(const dealii::Point<3> &X) const;
     dealii::Tensor<1, 3> direction(const dealii::Point<3> &X) const;
-    /// Whether @p X lies in a muscle volume.
-    bool in_muscle(const dealii::Point<3> &X) const;
+    bool                 in_muscle(const dealii::Point<3> &X) const;
 
-    /// Seeds (on the section plane), traced fibers and their junctions.
-    std::vector<Fiber> trace();
-    /// The fiber of seed @p s (of place_seeds()) with its junction; none
-    /// for a seed at the very surface, whose fiber has no length.
-    std::optional<Fiber> trace_seed(std::size_t s) const;
-    /// The seeds alone (trace() places them too), with their coverage().
+    /// Collective: places the seeds; returns this rank's block of them.
     const std::vector<dealii::Point<3>> &place_seeds();
-    const Coverage    &coverage() const { return cover; }
-    /// The seeds of the last trace().
+    /// Collective: places the seeds and traces the fibers of this rank's
+    /// block of them, in seed order; a seed at the very surface, whose
+    /// fiber has no length, gives none.
+    std::vector<Traced> trace_block();
+    /// Collective: the fibers of all seeds, on every rank (for small
+    /// meshes and tests; a study keeps them in a LaplaceFiberCatalog).
+    std::vector<Fiber> trace();
+    const Coverage &coverage() const { return cover; }
+    /// This rank's block of the seeds of the last place_seeds(): seeds
+    /// first_seed() to first_seed() + seeds().size() − 1 of n_seeds().
     const std::vector<dealii::Point<3>> &seeds() const { return seed_points; }
+    std::size_t                          first_seed() const { return seed_offset; }
+    std::size_t                          n_seeds() const { return parameters.n_fibers; }
+    MPI_Comm                             communicator() const;
 
   private:
     struct Field;
+    struct Tracer;
     std::unique_ptr<Field>        field;
     Parameters                    parameters;
     Coverage                      cover;
     std::vector<dealii::Point<3>> seed_points;
+    std::size_t                   seed_offset = 0;
 
     bool is_muscle(dealii::types::material_id id) const
     {
       return parameters.muscle_volumes.empty() || parameters.muscle_volumes.count(id) > 0;
     }
-    std::vector<dealii::Point<3>> streamline(const dealii::Point<3> &seed, double sign) const;
+    /// The plane of the seeds (given or from the band around φ = 1/2).
+    void find_section_plane();
+    /// Lattice samples (i h, j h) of the section in this rank's muscle cells.
+    std::vector<std::array<double, 2>> sample_section(double h) const;
+    /// On rank 0: the seeds from all samples, in lattice units (i, j) of
+    /// the spacing @p h: sums of integers, which no order of the samples or
+    /// round-off of h changes, so that ties between samples are decided
+    /// alike on any rank count.
+    std::vector<std::array<double, 2>> lloyd_seeds(std::vector<std::array<double, 2>> samples, double h);
+    /// Follows @p t's streamline as far as this rank's cells and the
+    /// answers it holds allow; throws Field's Pending where it needs
+    /// another rank.
+    void advance(Tracer &t) const;
   };
 
   /**
-   * The fibers of a Laplace potential traced again where they are needed
-   * instead of kept (RemadeFiberCatalog): the ranks trace the seeds in
-   * equal blocks once, the key of a fiber is its seed. The same fibers,
-   * numbers and pieces as a ListFiberCatalog of LaplaceFibers::trace(),
-   * with @p type for every fiber.
+   * The fibers of a Laplace potential (RemadeFiberCatalog): the ranks trace
+   * the blocks of the seeds once, the key of a fiber is its seed. Each rank
+   * keeps the nodes of its block of the fibers' numbering and, after
+   * localize(), of the fibers it knows (those near its cells and those it
+   * owns), sent by their block ranks: the fibers of the whole muscle are on
+   * no rank. The same fibers, numbers and pieces as a ListFiberCatalog of
+   * LaplaceFibers::trace(), with @p type for every fiber.
    */
   class LaplaceFiberCatalog : public RemadeFiberCatalog
   {
   public:
-    /// Collective over @p comm; the seeds must be placed.
-    LaplaceFiberCatalog(std::shared_ptr<const LaplaceFibers> laplace, unsigned type, MPI_Comm comm);
+    /// Collective over @p comm, the communicator of @p laplace.
+    LaplaceFiberCatalog(const std::shared_ptr<LaplaceFibers> &laplace, unsigned type, MPI_Comm comm);
+    void localize(const std::vector<dealii::BoundingBox<3>> &regions, const std::vector<std::size_t> &fibers,
+                  MPI_Comm comm) const override;
 
   private:
     Fiber       remake(std::size_t f) const override;
     std::size_t own_bytes() const override;
+    /// Brings the nodes of the fibers this rank knows and does not keep
+    /// from their block ranks, and drops those it no longer knows.
+    void fetch_known(MPI_Comm comm) const;
 
-    std::shared_ptr<const LaplaceFibers> laplace;
     unsigned                             type;
+    mutable std::map<std::size_t, Fiber> kept; ///< by fiber number
   };
 } // namespace myocem::fibers
 

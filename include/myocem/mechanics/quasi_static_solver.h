@@ -116,6 +116,10 @@ namespace myocem::mechanics
       std::function<double(const dealii::Triangulation<3>::cell_iterator &)> extra_cell_work;
       /// a0(X), normalized by the solver; constant (1, 0, 0) if empty.
       std::function<dealii::Tensor<1, 3>(const dealii::Point<3> &)> fiber_direction;
+      /// a0 at all quadrature points of a rank at once, collective (a field
+      /// spread over the ranks, such as a Laplace potential's); if set, it
+      /// replaces fiber_direction.
+      std::function<std::vector<dealii::Tensor<1, 3>>(const std::vector<dealii::Point<3>> &)> fiber_directions;
       /// Where extra_cell_work and fiber_direction come from fibers that a
       /// rank knows only near its own cells (fibers::FiberCatalog::
       /// localize()): called, collectively, with the mesh before they are
