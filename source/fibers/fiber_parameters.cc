@@ -68,7 +68,7 @@ namespace myocem::fibers
                       "(at a tendon or the surface). Empty: every volume.");
     prm.declare_entry("Element degree", "2", dealii::Patterns::Integer(1, 4), "Of the continuous elements for phi.");
     prm.declare_entry("Refinements", "0", dealii::Patterns::Integer(0, 3),
-                      "Global refinements of the copy of the mesh on which phi is solved.");
+                      "Global refinements of the body's mesh for phi (a mesh of its own, spread over the ranks like the 3D mesh).");
     prm.declare_entry("Junction band", "0.1", dealii::Patterns::Double(0, 1),
                       "Width in phi of the band around phi = 1/2 in which the junctions lie (uniformly, from the seed).");
     prm.declare_entry("Seed", "1", dealii::Patterns::Integer(0), "Of the junction positions.");

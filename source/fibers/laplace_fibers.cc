@@ -842,6 +842,20 @@ namespace myocem::fibers
           }
         k += f.nodes.size();
       }
+    // The nodes and junctions to 1e-8 cm (0.1 nm): φ, and so the traced
+    // nodes, differ by round-off (about 1e-14 cm) with the number of ranks
+    // that solved for it, and the coupled model is that sensitive (a node on
+    // a face between cells takes its kinematics from one of them). Rounded,
+    // the fibers are the same bits on any rank count, but for a coordinate
+    // within round-off of a rounding boundary (odds of about 2e-6 each).
+    const auto round = [](const double x) { return std::round(x * 1e8) / 1e8; };
+    for (auto &[s, f] : out)
+      {
+        for (auto &x : f.nodes)
+          for (auto &c : x)
+            c = round(c);
+        f.nmj = round(f.nmj);
+      }
     return out;
   }
 

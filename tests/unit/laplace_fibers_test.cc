@@ -75,12 +75,15 @@ TEST(LaplaceFibers, BoxGivesStraightFibersOverTheWholeLength)
       EXPECT_NEAR(n.back()[0], 4.0, 1e-4 * p.ds);
       for (std::size_t i = 0; i < n.size(); ++i)
         {
-          EXPECT_NEAR(n[i][1], laplace.seeds()[f][1], 1e-10);
-          EXPECT_NEAR(n[i][2], laplace.seeds()[f][2], 1e-10);
+          // Straight along x through the seed (the nodes are rounded to 1e-8 cm).
+          EXPECT_NEAR(n[i][1], laplace.seeds()[f][1], 0.5e-8 + 1e-15);
+          EXPECT_NEAR(n[i][2], laplace.seeds()[f][2], 0.5e-8 + 1e-15);
+          EXPECT_EQ(n[i][1], n[0][1]);
+          EXPECT_EQ(n[i][2], n[0][2]);
           if (i > 0)
             {
-              EXPECT_LE(n[i][0] - n[i - 1][0], p.ds * (1 + 1e-9));
-              EXPECT_GE(n[i][0] - n[i - 1][0], 0.5 * p.ds * (1 - 1e-9));
+              EXPECT_LE(n[i][0] - n[i - 1][0], p.ds * (1 + 1e-9) + 1e-8);
+              EXPECT_GE(n[i][0] - n[i - 1][0], 0.5 * p.ds * (1 - 1e-9) - 1e-8);
             }
         }
       // The junction in the band 0.45 < phi < 0.55: x within 0.2 cm of the middle.
@@ -233,8 +236,7 @@ TEST(LaplaceFibers, AnyFiberCountCoversTheSectionEvenly)
 TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
 {
   // φ on a mesh over the ranks, each rank tracing a block of the seeds
-  // through the others' cells: the fibers of one rank alone (to the
-  // round-off of the two solves), and a catalog that keeps a block of
+  // through the others' cells: the fibers of one rank alone, and a catalog that keeps a block of
   // them with the same fibers, numbers, box and pieces as the list of all
   // (the unit filter runs this on 3 and 4 ranks).
   const auto annulus = [](dealii::Triangulation<3> &mesh) { quarter_annulus(mesh, 3); };
@@ -256,7 +258,9 @@ TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
           worst = std::max(worst, std::fabs(all[f].nodes[i][d] - serial[f].nodes[i][d]));
       worst = std::max(worst, std::fabs(all[f].nmj - serial[f].nmj));
     }
-  EXPECT_LT(worst, 1e-10);
+  // The nodes are rounded to 1e-8 cm: the same bits, or (odds of about
+  // 2e-6 per coordinate) one rounding step apart.
+  EXPECT_LE(worst, 1.000001e-8);
   for (auto &f : all)
     f.type = 1;
   const ListFiberCatalog    list(all);

@@ -32,7 +32,8 @@ namespace myocem::fibers
    * subdomain without the geometry of all fibers: box fibers are computed
    * from their number (BoxFiberCatalog, nothing stored), fibers from a file
    * are read again from it where needed (FileFiberCatalog), fibers from a
-   * Laplace potential are traced again where needed (LaplaceFiberCatalog),
+   * Laplace potential are kept by the blocks of their numbers and sent where
+   * needed (LaplaceFiberCatalog),
    * a list is kept in full (ListFiberCatalog). A motor-neuron pool's units
    * and types come on top of any of them (MotorUnitFiberCatalog, a unit
    * per fiber).
@@ -138,9 +139,9 @@ namespace myocem::fibers
   };
 
   /**
-   * Fibers made again where they are needed instead of kept (read from a
-   * file, traced through a potential): the base of FileFiberCatalog and
-   * LaplaceFiberCatalog. The ranks make the fibers between them once, each
+   * Fibers made again where they are needed instead of kept whole (read
+   * from a file, or sent by the rank that keeps them): the base of
+   * FileFiberCatalog and LaplaceFiberCatalog. The ranks make the fibers between them once, each
    * a share of them, and combine() what they found into a directory spread
    * over the ranks: rank r keeps the record of every fiber of its block of
    * the numbering, [n r / P, n (r + 1) / P): a key (what remake() needs to

@@ -49,8 +49,8 @@ namespace myocem::fibers
     std::size_t n_fibers() const;
     /// The fibers by number and region, in the global numbering: box fibers
     /// computed one by one, those of a fiber file read from it where they
-    /// are needed, fibers of a Laplace potential traced again where they
-    /// are needed (nothing over all nodes); with a motor neuron pool, their motor units and types
+    /// are needed, fibers of a Laplace potential kept by the blocks of their
+    /// numbers and sent where they are needed (nothing over all nodes); with a motor neuron pool, their motor units and types
     /// from its territories (MotorUnitFiberCatalog, a unit per fiber).
     /// Collective over @p comm.
     std::shared_ptr<const FiberCatalog> make_catalog(MPI_Comm comm) const;

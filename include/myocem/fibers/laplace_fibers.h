@@ -61,9 +61,9 @@ namespace myocem::fibers
    *  - direction(X) = ∇φ/|∇φ| at any point of the body: the material's a0,
    *    from the same field as the fibers.
    * A point on a face between cells takes the values of the cell with the
-   * lowest CellId that holds it, so that the values, the seeds and the
-   * fibers do not depend on the number of ranks (beyond the round-off of
-   * the solve).
+   * lowest CellId that holds it, and the fibers' nodes and junctions are
+   * rounded to 1e-8 cm, so that the seeds and the fibers do not depend on
+   * the number of ranks (φ does, by the round-off of the solve).
    */
   class LaplaceFibers
   {

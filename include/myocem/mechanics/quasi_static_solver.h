@@ -211,7 +211,7 @@ namespace myocem::mechanics
 
     /// The reference mesh of @p p (box, fusiform or mesh file, with its
     /// refinements) in @p mesh (empty): what the solver's triangulation is
-    /// made of, e.g. for a serial copy on which to trace fibers.
+    /// made of, e.g. for the mesh of a Laplace potential.
     static void make_reference_mesh(const Parameters &p, dealii::Triangulation<3, 3> &mesh);
 
     QuasiStaticSolver(const Material &material, const Parameters &p, MPI_Comm comm = MPI_COMM_WORLD);
