@@ -32,7 +32,8 @@ namespace myocem::fibers
    * subdomain without the geometry of all fibers: box fibers are computed
    * from their number (BoxFiberCatalog, nothing stored), fibers from a file
    * are read again from it where needed (FileFiberCatalog), fibers from a
-   * Laplace potential are traced again where needed (LaplaceFiberCatalog),
+   * Laplace potential are kept by the blocks of their numbers and sent where
+   * needed (LaplaceFiberCatalog),
    * a list is kept in full (ListFiberCatalog). A motor-neuron pool's units
    * and types come on top of any of them (MotorUnitFiberCatalog, a unit
    * per fiber).
@@ -138,9 +139,9 @@ namespace myocem::fibers
   };
 
   /**
-   * Fibers made again where they are needed instead of kept (read from a
-   * file, traced through a potential): the base of FileFiberCatalog and
-   * LaplaceFiberCatalog. The ranks make the fibers between them once, each
+   * Fibers made again where they are needed instead of kept whole (read
+   * from a file, or sent by the rank that keeps them): the base of
+   * FileFiberCatalog and LaplaceFiberCatalog. The ranks make the fibers between them once, each
    * a share of them, and combine() what they found into a directory spread
    * over the ranks: rank r keeps the record of every fiber of its block of
    * the numbering, [n r / P, n (r + 1) / P): a key (what remake() needs to
@@ -196,6 +197,10 @@ namespace myocem::fibers
     static void throw_first_error(const std::string &message, MPI_Comm comm);
     /// The key of fiber @p f (one this rank knows).
     long long key(std::size_t f) const;
+    /// The numbers of the fibers this rank knows now, ascending.
+    std::vector<std::size_t> known_fibers() const;
+    /// This rank's block of the numbering: [first, second).
+    std::pair<std::size_t, std::size_t> block() const;
     /// Fiber @p f made again (from key(f)).
     virtual Fiber remake(std::size_t f) const = 0;
     /// Bytes the derived class holds beyond this one's.
