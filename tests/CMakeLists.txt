@@ -224,6 +224,12 @@ add_test(NAME scaling/weak_per_rank_costs
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scaling/weak_scaling_test.sh $<TARGET_FILE:myocem-bin>
     ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scaling ${MPIEXEC_EXECUTABLE})
 set_tests_properties(scaling/weak_per_rank_costs PROPERTIES LABELS scaling PROCESSORS 2 TIMEOUT 600)
+# Rank-count independence to 1e-10 of the Laplace-fiber muscle (the
+# potential solved and its fibers traced over the ranks) on 1, 3 and 4 ranks.
+add_test(NAME scaling/rank_independence
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scaling/rank_independence_test.sh $<TARGET_FILE:myocem-bin>
+    ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/rank_independence ${MPIEXEC_EXECUTABLE})
+set_tests_properties(scaling/rank_independence PROPERTIES LABELS scaling PROCESSORS 2 TIMEOUT 600)
 # The same for the sequences (force-length, force-velocity), on one rank:
 # the per-rank files and the manifest are those tested above.
 add_test(NAME checkpoint/sequence_restart
