@@ -380,6 +380,16 @@ namespace myocem::fibers
         }
       return v;
     }
+
+    /// Two unit vectors that span the plane of normal @p n (unit), the
+    /// axes of the section's lattice: the same on every rank.
+    std::array<Tensor<1, 3>, 2> in_plane_axes(const Tensor<1, 3> &n)
+    {
+      Tensor<1, 3> e1 = std::fabs(n[0]) < 0.9 ? Tensor<1, 3>({1, 0, 0}) : Tensor<1, 3>({0, 1, 0});
+      e1 -= (e1 * n) * n;
+      e1 /= e1.norm();
+      return {{e1, cross_product_3d(n, e1)}};
+    }
   } // namespace
 
   double LaplaceFibers::potential(const dealii::Point<3> &X) const { return local_value(*field, X, "potential").phi; }
@@ -458,10 +468,7 @@ namespace myocem::fibers
     const Field            &F  = *field;
     const dealii::Point<3> &p0 = cover.plane_point;
     const Tensor<1, 3>     &n  = cover.plane_normal;
-    Tensor<1, 3> e1 = std::fabs(n[0]) < 0.9 ? Tensor<1, 3>({1, 0, 0}) : Tensor<1, 3>({0, 1, 0});
-    e1 -= (e1 * n) * n;
-    e1 /= e1.norm();
-    const Tensor<1, 3>                 e2 = cross_product_3d(n, e1);
+    const auto [e1, e2] = in_plane_axes(n);
     std::vector<std::array<double, 2>> out;
     const auto cut = [&](const Triangulation<3>::active_cell_iterator &cell) {
       double lo = 1e300, hi = -1e300;
@@ -627,10 +634,7 @@ namespace myocem::fibers
     find_section_plane();
     const dealii::Point<3> &p0 = cover.plane_point;
     const Tensor<1, 3>     &n  = cover.plane_normal;
-    Tensor<1, 3> e1 = std::fabs(n[0]) < 0.9 ? Tensor<1, 3>({1, 0, 0}) : Tensor<1, 3>({0, 1, 0});
-    e1 -= (e1 * n) * n;
-    e1 /= e1.norm();
-    const Tensor<1, 3> e2 = cross_product_3d(n, e1);
+    const auto [e1, e2] = in_plane_axes(n);
     // Extent of the section, a first coarse sampling for its area, then
     // about 50 samples per fiber (at least 40 000, at most 5 million),
     // gathered on rank 0 in the order of their lattice points.
