@@ -668,11 +668,6 @@ namespace myocem::fibers
     return fibers;
   }
 
-  std::pair<std::size_t, std::size_t> RemadeFiberCatalog::block() const
-  {
-    return {block_first, block_first + home_start.size() - 1};
-  }
-
   std::size_t RemadeFiberCatalog::n_fibers() const { return all_fibers; }
   std::size_t RemadeFiberCatalog::n_nodes() const { return all_nodes; }
   std::size_t RemadeFiberCatalog::n_nodes(const std::size_t f) const { return index->at(f).n; }
@@ -691,6 +686,8 @@ namespace myocem::fibers
 
   const Fiber &RemadeFiberCatalog::cached(const std::size_t f) const
   {
+    if (const Fiber *kept = kept_fiber(f))
+      return *kept;
     Index &x = *index;
     if (const auto it = x.cache.find(f); it != x.cache.end())
       return it->second;

@@ -604,18 +604,16 @@ namespace myocem::fibers
     assign();
     std::vector<double> nearest(N, 1e300);
     std::vector<std::array<double, 2>> snapped(seeds);
-    std::vector<double> count(N, 0);
     for (std::size_t k = 0; k < samples.size(); ++k)
       {
         const unsigned s = owner[k];
-        count[s] += 1;
         const double d = std::hypot(samples[k][0] - seeds[s][0], samples[k][1] - seeds[s][1]);
         if (d < nearest[s])
           nearest[s] = d, snapped[s] = samples[k];
       }
     seeds                 = snapped;
     cover.covering_radius = h * assign();
-    std::fill(count.begin(), count.end(), 0.0);
+    std::vector<double> count(N, 0.0);
     for (std::size_t k = 0; k < samples.size(); ++k)
       count[owner[k]] += 1;
     double mean = 0, var = 0;
@@ -961,13 +959,18 @@ namespace myocem::fibers
       unpack_fibers(packed, type, [&](const std::size_t f, Fiber &&x) { kept.emplace(f, std::move(x)); });
   }
 
-  Fiber LaplaceFiberCatalog::remake(const std::size_t f) const
+  const Fiber *LaplaceFiberCatalog::kept_fiber(const std::size_t f) const
   {
     const auto it = kept.find(f);
-    if (it == kept.end())
-      throw std::logic_error("Laplace fiber catalog: fiber " + std::to_string(f) +
-                             " is not kept on this rank (localize() first)");
-    return it->second;
+    return it == kept.end() ? nullptr : &it->second;
+  }
+
+  Fiber LaplaceFiberCatalog::remake(const std::size_t f) const
+  {
+    // Every fiber this rank knows is kept (fetch_known()); no potential is
+    // left to trace one again from.
+    throw std::logic_error("Laplace fiber catalog: fiber " + std::to_string(f) +
+                           " is not kept on this rank (localize() first)");
   }
 
   std::size_t LaplaceFiberCatalog::own_bytes() const

@@ -199,16 +199,17 @@ namespace myocem::fibers
     long long key(std::size_t f) const;
     /// The numbers of the fibers this rank knows now, ascending.
     std::vector<std::size_t> known_fibers() const;
-    /// This rank's block of the numbering: [first, second).
-    std::pair<std::size_t, std::size_t> block() const;
     /// Fiber @p f made again (from key(f)).
     virtual Fiber remake(std::size_t f) const = 0;
+    /// Fiber @p f where the derived class keeps it whole (then it is
+    /// neither remade nor cached); nullptr: remake() it.
+    virtual const Fiber *kept_fiber(std::size_t) const { return nullptr; }
     /// Bytes the derived class holds beyond this one's.
     virtual std::size_t own_bytes() const = 0;
 
   private:
     struct Index;
-    /// Fiber @p f from the cache or remade.
+    /// Fiber @p f as the derived class keeps it, or from the cache, or remade.
     const Fiber &cached(std::size_t f) const;
     /// The block rank of fiber @p f.
     unsigned block_of(std::size_t f) const;

@@ -205,8 +205,9 @@ namespace myocem::fibers
                   MPI_Comm comm) const override;
 
   private:
-    Fiber       remake(std::size_t f) const override;
-    std::size_t own_bytes() const override;
+    Fiber        remake(std::size_t f) const override;
+    const Fiber *kept_fiber(std::size_t f) const override;
+    std::size_t  own_bytes() const override;
     /// Brings the nodes of the fibers this rank knows and does not keep
     /// from their block ranks, and drops those it no longer knows.
     void fetch_known(MPI_Comm comm) const;
