@@ -26,7 +26,7 @@ gtest_discover_tests(myocem-unit-tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS un
 foreach(ranks 3 4)
   add_test(NAME unit/fiber_ownership.mpi-${ranks}
     COMMAND ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe -np ${ranks}
-      $<TARGET_FILE:myocem-unit-tests> --gtest_filter=FiberCatalog.*:TerritorySplit.*:LaplaceFibers.CatalogTracedInBlocks*:GaussPointMean.*:FiberOwnership.DirectoryGivesTheOwnersOfTheWholeList:FiberOwnership.NodeWorkFromTheCatalogIsThatOfAllFibers)
+      $<TARGET_FILE:myocem-unit-tests> --gtest_filter=FiberCatalog.*:TerritorySplit.*:LaplaceFibers.CatalogTracedInBlocks*:SectionSeeds.*:GaussPointMean.*:FiberOwnership.DirectoryGivesTheOwnersOfTheWholeList:FiberOwnership.NodeWorkFromTheCatalogIsThatOfAllFibers)
   set_tests_properties(unit/fiber_ownership.mpi-${ranks} PROPERTIES LABELS unit PROCESSORS 2 TIMEOUT 300)
 endforeach()
 

@@ -1,5 +1,6 @@
 #include <myocem/base/input_error.h>
 #include <myocem/fibers/laplace_fibers.h>
+#include <myocem/fibers/section_seeds.h>
 
 #include <deal.II/base/mpi.h>
 #include <deal.II/base/quadrature_lib.h>
@@ -513,119 +514,6 @@ namespace myocem::fibers
     return out;
   }
 
-  std::vector<std::array<double, 2>> LaplaceFibers::lloyd_seeds(std::vector<std::array<double, 2>> samples,
-                                                                const double h)
-  {
-    const double      area = samples.size() * h * h;
-    const std::size_t N    = parameters.n_fibers;
-    cover.area             = area;
-    cover.samples          = samples.size();
-    if (samples.size() < 4 * N)
-      throw RunError("Laplace fibers: too few samples of the section for the fiber count");
-
-    // Initial seeds: evenly along a Z-order curve through the samples.
-    std::vector<std::size_t> order(samples.size());
-    for (std::size_t k = 0; k < order.size(); ++k)
-      order[k] = k;
-    const auto morton = [&](const std::array<double, 2> &s) {
-      const auto     i = static_cast<unsigned long long>(std::lround(s[0] + 1048576));
-      const auto     j = static_cast<unsigned long long>(std::lround(s[1] + 1048576));
-      unsigned long long key = 0;
-      for (unsigned b = 0; b < 21; ++b)
-        key |= ((i >> b) & 1ULL) << (2 * b) | ((j >> b) & 1ULL) << (2 * b + 1);
-      return key;
-    };
-    std::vector<unsigned long long> keys(samples.size());
-    for (std::size_t k = 0; k < samples.size(); ++k)
-      keys[k] = morton(samples[k]);
-    std::sort(order.begin(), order.end(), [&](auto a, auto b) { return keys[a] < keys[b] || (keys[a] == keys[b] && a < b); });
-    std::vector<std::array<double, 2>> seeds(N);
-    for (std::size_t s = 0; s < N; ++s)
-      seeds[s] = samples[order[std::min(order.size() - 1, std::size_t((s + 0.5) * order.size() / N))]];
-
-    // Lloyd iterations on the samples, nearest seeds from a bucket grid.
-    const double spacing = std::sqrt(double(samples.size()) / N); // in lattice spacings
-    std::vector<unsigned> owner(samples.size());
-    const auto assign = [&]() {
-      double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-      for (const auto &s : samples)
-        x0 = std::min(x0, s[0]), y0 = std::min(y0, s[1]), x1 = std::max(x1, s[0]), y1 = std::max(y1, s[1]);
-      const double b  = spacing;
-      const long   nx = long((x1 - x0) / b) + 1, ny = long((y1 - y0) / b) + 1;
-      std::vector<std::vector<unsigned>> bucket(nx * ny);
-      const auto bx = [&](double x) { return std::clamp(long((x - x0) / b), 0L, nx - 1); };
-      const auto by = [&](double y) { return std::clamp(long((y - y0) / b), 0L, ny - 1); };
-      for (unsigned s = 0; s < N; ++s)
-        bucket[bx(seeds[s][0]) * ny + by(seeds[s][1])].push_back(s);
-      double radius = 0;
-      for (std::size_t k = 0; k < samples.size(); ++k)
-        {
-          const long cx = bx(samples[k][0]), cy = by(samples[k][1]);
-          double     best = 1e300;
-          unsigned   who  = 0;
-          // Rings of buckets until the nearest seed found is closer than the next ring.
-          for (long r = 0; r <= std::max(nx, ny); ++r)
-            {
-              for (long i = cx - r; i <= cx + r; ++i)
-                for (long j = cy - r; j <= cy + r; ++j)
-                  {
-                    if (std::max(std::labs(i - cx), std::labs(j - cy)) != r || i < 0 || j < 0 || i >= nx || j >= ny)
-                      continue;
-                    for (const unsigned s : bucket[i * ny + j])
-                      {
-                        const double d = std::hypot(samples[k][0] - seeds[s][0], samples[k][1] - seeds[s][1]);
-                        if (d < best || (d == best && s < who))
-                          best = d, who = s;
-                      }
-                  }
-              if (best < r * b)
-                break;
-            }
-          owner[k] = who;
-          radius   = std::max(radius, best);
-        }
-      return radius;
-    };
-    for (unsigned it = 0; it < parameters.lloyd_iterations; ++it)
-      {
-        assign();
-        std::vector<std::array<double, 3>> sum(N, {{0, 0, 0}});
-        for (std::size_t k = 0; k < samples.size(); ++k)
-          {
-            sum[owner[k]][0] += samples[k][0];
-            sum[owner[k]][1] += samples[k][1];
-            sum[owner[k]][2] += 1;
-          }
-        for (unsigned s = 0; s < N; ++s)
-          if (sum[s][2] > 0)
-            seeds[s] = {{sum[s][0] / sum[s][2], sum[s][1] / sum[s][2]}};
-      }
-    // Each seed onto its nearest sample (inside the muscle), then the coverage.
-    assign();
-    std::vector<double> nearest(N, 1e300);
-    std::vector<std::array<double, 2>> snapped(seeds);
-    for (std::size_t k = 0; k < samples.size(); ++k)
-      {
-        const unsigned s = owner[k];
-        const double d = std::hypot(samples[k][0] - seeds[s][0], samples[k][1] - seeds[s][1]);
-        if (d < nearest[s])
-          nearest[s] = d, snapped[s] = samples[k];
-      }
-    seeds                 = snapped;
-    cover.covering_radius = h * assign();
-    std::vector<double> count(N, 0.0);
-    for (std::size_t k = 0; k < samples.size(); ++k)
-      count[owner[k]] += 1;
-    double mean = 0, var = 0;
-    for (const double c : count)
-      mean += c / N;
-    for (const double c : count)
-      var += (c - mean) * (c - mean) / N;
-    cover.area_variation = std::sqrt(var) / mean;
-    cover.mean_spacing   = h * spacing;
-    return seeds;
-  }
-
   const std::vector<dealii::Point<3>> &LaplaceFibers::place_seeds()
   {
     Field &F = *field;
@@ -634,8 +522,8 @@ namespace myocem::fibers
     const Tensor<1, 3>     &n  = cover.plane_normal;
     const auto [e1, e2] = in_plane_axes(n);
     // Extent of the section, a first coarse sampling for its area, then
-    // about 50 samples per fiber (at least 40 000, at most 5 million),
-    // gathered on rank 0 in the order of their lattice points.
+    // about 50 samples per fiber (at least 40 000, at most 5 million), each
+    // rank those in its cells; the ranks place the seeds together.
     double extent = 0;
     for (const auto &cell : F.mesh.active_cell_iterators())
       if (cell->is_locally_owned())
@@ -649,59 +537,19 @@ namespace myocem::fibers
     const double area   = n_coarse * h * h;
     const double wanted = std::clamp(50.0 * parameters.n_fibers, 4e4, 5e6);
     h                   = std::sqrt(area / wanted);
-    std::vector<long long> lattice;
+    std::vector<std::array<long long, 2>> lattice;
     for (const auto &s : sample_section(h))
-      lattice.insert(lattice.end(), {std::llround(s[0] / h), std::llround(s[1] / h)});
-    const auto        gathered = Utilities::MPI::gather(F.comm, lattice, 0);
-    const std::size_t N        = parameters.n_fibers;
-    std::vector<double> all_seeds; // on rank 0: 2 per seed
-    std::string         error;
-    if (F.rank == 0)
-      {
-        std::vector<std::pair<long long, long long>> points;
-        for (const auto &part : gathered)
-          for (std::size_t k = 0; k + 1 < part.size(); k += 2)
-            points.emplace_back(part[k], part[k + 1]);
-        std::sort(points.begin(), points.end());
-        std::vector<std::array<double, 2>> samples;
-        samples.reserve(points.size());
-        for (const auto &[i, j] : points)
-          samples.push_back({{double(i), double(j)}});
-        try
-          {
-            for (const auto &s : lloyd_seeds(std::move(samples), h))
-              all_seeds.insert(all_seeds.end(), s.begin(), s.end());
-          }
-        catch (const std::exception &e)
-          {
-            error = e.what();
-          }
-      }
-    error = Utilities::MPI::broadcast(F.comm, error, 0);
-    if (!error.empty())
-      throw RunError(error);
-    std::vector<double> c{cover.area, cover.mean_spacing, cover.covering_radius, cover.area_variation,
-                          double(cover.samples)};
-    c                     = Utilities::MPI::broadcast(F.comm, c, 0);
-    cover.area            = c[0];
-    cover.mean_spacing    = c[1];
-    cover.covering_radius = c[2];
-    cover.area_variation  = c[3];
-    cover.samples         = std::size_t(c[4]);
-    // Each rank its block of the seeds.
-    std::vector<int> counts(F.n_ranks), displacements(F.n_ranks);
-    for (unsigned r = 0; r < F.n_ranks; ++r)
-      {
-        displacements[r] = int(2 * (N * r / F.n_ranks));
-        counts[r]        = int(2 * (N * (r + 1) / F.n_ranks)) - displacements[r];
-      }
-    std::vector<double> mine(counts[F.rank]);
-    MPI_Scatterv(all_seeds.data(), counts.data(), displacements.data(), MPI_DOUBLE, mine.data(), counts[F.rank],
-                 MPI_DOUBLE, 0, F.comm);
-    seed_offset = N * F.rank / F.n_ranks;
+      lattice.push_back({{std::llround(s[0] / h), std::llround(s[1] / h)}});
+    const SectionSeeds placed = place_section_seeds(lattice, parameters.n_fibers, parameters.lloyd_iterations, F.comm);
+    cover.samples         = placed.samples;
+    cover.area            = placed.samples * h * h;
+    cover.mean_spacing    = h * placed.mean_spacing;
+    cover.covering_radius = h * placed.covering_radius;
+    cover.area_variation  = placed.area_variation;
+    seed_offset           = placed.first_seed;
     seed_points.clear();
-    for (std::size_t k = 0; k + 1 < mine.size(); k += 2)
-      seed_points.push_back(p0 + (mine[k] * h) * e1 + (mine[k + 1] * h) * e2);
+    for (const auto &s : placed.seeds)
+      seed_points.push_back(p0 + (s[0] * h) * e1 + (s[1] * h) * e2);
     return seed_points;
   }
 

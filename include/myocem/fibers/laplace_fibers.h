@@ -40,13 +40,14 @@ namespace myocem::fibers
    * body beyond the coarse cells that p4est keeps everywhere. Then:
    *  - seeds: the cross-section of the muscle volumes by the plane through
    *    the mean position of the band 0.45 < φ < 0.55, normal to the mean
-   *    ∇φ there, is sampled on a fine lattice (each rank in its cells);
-   *    rank 0 gathers the samples, and `n_fibers` seeds start spread along
-   *    a space-filling curve through them and move by Lloyd iterations to
-   *    the centroids of their Voronoi regions (in the samples), so that any
-   *    count covers the section evenly; each ends on its nearest sample
-   *    (inside the muscle). Rank r keeps the seeds of its block of their
-   *    numbers, [n r / P, n (r + 1) / P);
+   *    ∇φ there, is sampled on a fine lattice (each rank in its cells),
+   *    and `n_fibers` seeds start spread along a space-filling curve
+   *    through the samples and move by Lloyd iterations to the centroids of
+   *    their Voronoi regions (in the samples), so that any count covers the
+   *    section evenly; each ends on its nearest sample (inside the muscle).
+   *    The ranks place them together, no rank holding the samples or seeds
+   *    of the whole section (place_section_seeds()). Rank r keeps the seeds
+   *    of its block of their numbers, [n r / P, n (r + 1) / P);
    *  - tracing: from each seed along ±∇φ/|∇φ| by classical Runge–Kutta
    *    steps of arc length ds, until the next point leaves the muscle
    *    volumes (the tendon or the surface); the last node is the point
@@ -176,11 +177,6 @@ namespace myocem::fibers
     void find_section_plane();
     /// Lattice samples (i h, j h) of the section in this rank's muscle cells.
     std::vector<std::array<double, 2>> sample_section(double h) const;
-    /// On rank 0: the seeds from all samples, in lattice units (i, j) of
-    /// the spacing @p h: sums of integers, which no order of the samples or
-    /// round-off of h changes, so that ties between samples are decided
-    /// alike on any rank count.
-    std::vector<std::array<double, 2>> lloyd_seeds(std::vector<std::array<double, 2>> samples, double h);
     /// Follows @p t's streamline as far as this rank's cells and the
     /// answers it holds allow; throws Field's Pending where it needs
     /// another rank.
