@@ -616,7 +616,8 @@ namespace myocem::fibers
 
   std::vector<LaplaceFibers::Traced> LaplaceFibers::trace_block()
   {
-    place_seeds();
+    if (cover.samples == 0) // not placed yet (the count is that of all ranks)
+      place_seeds();
     const Field &F = *field;
     // Both directions of every seed of the block at once; each round, every
     // rank follows its streamlines as far as its cells reach, then asks the
