@@ -162,14 +162,20 @@ namespace myocem::fibers
     }
   };
 
-  /// One direction of a seed's streamline, as far as it has come.
+  /// One direction of a seed's streamline, as far as it has come on this
+  /// rank: nodes first, first + 1, ... of the direction. A tracer moves to
+  /// the rank whose cells its streamline enters, with its last two nodes
+  /// and the values of the step under way; each rank keeps the piece it
+  /// traced (LaplaceFibers::trace_block()).
   struct LaplaceFibers::Tracer
   {
-    std::size_t                                     seed;
+    std::size_t                                     seed; ///< of all seeds
     double                                          sign;
     std::size_t                                     max_nodes;
+    std::size_t                                     first = 0; ///< number of nodes[0] along the direction
+    unsigned                                        hop   = 0; ///< moves so far
     std::vector<dealii::Point<3>>                   nodes;
-    std::vector<std::pair<dealii::Point<3>, Value>> answers; ///< of other ranks, for the step under way
+    std::vector<std::pair<dealii::Point<3>, Value>> answers; ///< at the points of the step under way (any rank's)
     bool                                            done = false;
   };
 
@@ -291,9 +297,17 @@ namespace myocem::fibers
 
   std::vector<LaplaceFibers::Value> LaplaceFibers::values(const std::vector<dealii::Point<3>> &points) const
   {
+    std::vector<unsigned> answered_by;
+    return values(points, answered_by);
+  }
+
+  std::vector<LaplaceFibers::Value> LaplaceFibers::values(const std::vector<dealii::Point<3>> &points,
+                                                          std::vector<unsigned>               &answered_by) const
+  {
     const Field       &F = *field;
     std::vector<Value> out(points.size());
     std::vector<char>  decided(points.size(), 0);
+    answered_by.assign(points.size(), F.n_ranks);
     // What this rank cannot answer goes to the ranks whose cells come near.
     std::map<unsigned, std::vector<double>>      asked;
     std::map<unsigned, std::vector<std::size_t>> which;
@@ -302,6 +316,8 @@ namespace myocem::fibers
         if (F.local(points[i], out[i]))
           {
             decided[i] = 1;
+            if (out[i].where != Value::outside)
+              answered_by[i] = F.rank;
             continue;
           }
         for (auto it = F.ranks.qbegin(boost::geometry::index::intersects(box_of(points[i]))); it != F.ranks.qend();
@@ -336,6 +352,7 @@ namespace myocem::fibers
               v.phi      = a[5 * k + 1];
               v.gradient = Tensor<1, 3>({a[5 * k + 2], a[5 * k + 3], a[5 * k + 4]});
               decided[list[k]] = 1;
+              answered_by[list[k]] = from;
             }
       }
     return out; // the rest: outside, as Value's default says
@@ -563,6 +580,9 @@ namespace myocem::fibers
       Value v;
       if (!field->local(X, v))
         throw Pending{X};
+      // Kept for the step under way: if the streamline moves to another
+      // rank before the step ends, that rank need not ask for it.
+      t.answers.emplace_back(X, v);
       return v;
     };
     const auto d = [&](const dealii::Point<3> &X, Tensor<1, 3> &out) {
@@ -584,7 +604,7 @@ namespace myocem::fibers
     };
     auto            &nodes = t.nodes;
     dealii::Point<3> next;
-    while (nodes.size() < t.max_nodes && rk4(nodes.back(), ds, next))
+    while (t.first + nodes.size() < t.max_nodes && rk4(nodes.back(), ds, next))
       {
         nodes.push_back(next);
         t.answers.clear();
@@ -619,46 +639,145 @@ namespace myocem::fibers
     if (cover.samples == 0) // not placed yet (the count is that of all ranks)
       place_seeds();
     const Field &F = *field;
-    // Both directions of every seed of the block at once; each round, every
-    // rank follows its streamlines as far as its cells reach, then asks the
-    // other ranks for the points it lacks.
-    std::vector<Tracer> tracers;
+    // Both directions of every seed of the block at once. Each round, every
+    // rank follows the streamlines it holds as far as its cells reach; a
+    // streamline that needs a point of another rank's cells asks for it,
+    // and moves to the rank that answered, with its last two nodes and the
+    // values of the step under way, while this rank keeps the piece it has
+    // traced. The pieces go to the seed's block rank at the end.
+    std::vector<Tracer> active, pieces;
     for (std::size_t s = 0; s < seed_points.size(); ++s)
       for (const double sign : {-1.0, 1.0})
         {
           double extent = 0;
           for (unsigned v = 0; v < 8; ++v)
             extent = std::max(extent, (F.body_box.vertex(v) - seed_points[s]).norm());
-          tracers.push_back({s, sign, std::size_t(20 * extent / parameters.ds) + 10, {seed_points[s]}, {}, false});
+          Tracer t;
+          t.seed      = seed_offset + s;
+          t.sign      = sign;
+          t.max_nodes = std::size_t(20 * extent / parameters.ds) + 10;
+          t.nodes     = {seed_points[s]};
+          active.push_back(std::move(t));
         }
-    for (;;)
+    cover.tracing_rounds = 0;
+    for (;; ++cover.tracing_rounds)
       {
         std::vector<dealii::Point<3>> needed;
-        std::vector<std::size_t>      needing;
-        for (std::size_t k = 0; k < tracers.size(); ++k)
-          if (!tracers[k].done)
-            try
-              {
-                advance(tracers[k]);
-              }
-            catch (const Pending &p)
-              {
-                needed.push_back(p.X);
-                needing.push_back(k);
-              }
+        std::vector<Tracer>           waiting;
+        for (auto &t : active)
+          try
+            {
+              advance(t);
+              pieces.push_back(std::move(t));
+            }
+          catch (const Pending &p)
+            {
+              needed.push_back(p.X);
+              waiting.push_back(std::move(t));
+            }
+        active.clear();
         if (!Utilities::MPI::logical_or(!needed.empty(), F.comm))
           break;
-        const auto got = values(needed);
+        std::vector<unsigned>                   answered_by;
+        const auto                              got = values(needed, answered_by);
+        std::map<unsigned, std::vector<double>> moving;
         for (std::size_t i = 0; i < needed.size(); ++i)
-          tracers[needing[i]].answers.emplace_back(needed[i], got[i]);
+          {
+            Tracer &t = waiting[i];
+            t.answers.emplace_back(needed[i], got[i]);
+            if (answered_by[i] >= F.n_ranks || answered_by[i] == F.rank)
+              {
+                active.push_back(std::move(t));
+                continue;
+              }
+            // This rank keeps its piece; the tracer goes on from the last
+            // two nodes (the last step starts at one, and the node before
+            // it may move at the exit).
+            const std::size_t keep = std::min<std::size_t>(2, t.nodes.size());
+            auto             &out  = moving[answered_by[i]];
+            out.insert(out.end(), {double(t.seed), t.sign, double(t.max_nodes),
+                                   double(t.first + t.nodes.size() - keep), double(t.hop + 1), double(keep),
+                                   double(t.answers.size())});
+            for (std::size_t k = t.nodes.size() - keep; k < t.nodes.size(); ++k)
+              out.insert(out.end(), {t.nodes[k][0], t.nodes[k][1], t.nodes[k][2]});
+            for (const auto &[X, v] : t.answers)
+              out.insert(out.end(), {X[0], X[1], X[2], double(v.where), v.phi, v.gradient[0], v.gradient[1],
+                                     v.gradient[2]});
+            t.answers.clear();
+            pieces.push_back(std::move(t));
+          }
+        for (const auto &[from, in] : Utilities::MPI::some_to_some(F.comm, moving))
+          for (std::size_t k = 0; k < in.size();)
+            {
+              Tracer t;
+              t.seed                = std::size_t(in[k]);
+              t.sign                = in[k + 1];
+              t.max_nodes           = std::size_t(in[k + 2]);
+              t.first               = std::size_t(in[k + 3]);
+              t.hop                 = unsigned(in[k + 4]);
+              const std::size_t n   = std::size_t(in[k + 5]);
+              const std::size_t n_a = std::size_t(in[k + 6]);
+              k += 7;
+              for (std::size_t i = 0; i < n; ++i, k += 3)
+                t.nodes.emplace_back(in[k], in[k + 1], in[k + 2]);
+              for (std::size_t i = 0; i < n_a; ++i, k += 8)
+                {
+                  Value v;
+                  v.where    = static_cast<unsigned char>(in[k + 3]);
+                  v.phi      = in[k + 4];
+                  v.gradient = Tensor<1, 3>({in[k + 5], in[k + 6], in[k + 7]});
+                  t.answers.emplace_back(dealii::Point<3>(in[k], in[k + 1], in[k + 2]), v);
+                }
+              active.push_back(std::move(t));
+            }
       }
+    // The pieces to the seeds' block ranks, which put them together in the
+    // order of their moves (a later piece overwrites the two nodes it began
+    // with: the last may have moved at the exit).
+    std::map<unsigned, std::vector<double>> to_block;
+    const std::size_t                       N = parameters.n_fibers;
+    for (const auto &t : pieces)
+      {
+        unsigned lo = 0, hi = F.n_ranks - 1; // the last rank whose block starts at or before the seed
+        while (lo < hi)
+          {
+            const unsigned mid = (lo + hi + 1) / 2;
+            if (N * mid / F.n_ranks <= t.seed)
+              lo = mid;
+            else
+              hi = mid - 1;
+          }
+        auto &out = to_block[lo];
+        out.insert(out.end(), {double(t.seed), t.sign, double(t.hop), double(t.first), double(t.nodes.size())});
+        for (const auto &x : t.nodes)
+          out.insert(out.end(), {x[0], x[1], x[2]});
+      }
+    std::vector<std::map<unsigned, std::pair<std::size_t, std::vector<dealii::Point<3>>>>> parts(2 * seed_points.size());
+    for (const auto &[from, in] : Utilities::MPI::some_to_some(F.comm, to_block))
+      for (std::size_t k = 0; k < in.size();)
+        {
+          const std::size_t s = std::size_t(in[k]) - seed_offset, n = std::size_t(in[k + 4]);
+          auto &part = parts[2 * s + (in[k + 1] > 0 ? 1 : 0)][unsigned(in[k + 2])];
+          part.first = std::size_t(in[k + 3]);
+          k += 5;
+          for (std::size_t i = 0; i < n; ++i, k += 3)
+            part.second.emplace_back(in[k], in[k + 1], in[k + 2]);
+        }
+    std::vector<std::vector<dealii::Point<3>>> directions(2 * seed_points.size());
+    for (std::size_t d = 0; d < parts.size(); ++d)
+      for (const auto &[hop, part] : parts[d])
+        {
+          auto &nodes = directions[d];
+          nodes.resize(part.first + part.second.size());
+          std::copy(part.second.begin(), part.second.end(), nodes.begin() + part.first);
+        }
     // The fibers, and φ along them (one round for all) for the junctions.
     std::vector<Traced>           out;
     std::vector<dealii::Point<3>> all_nodes;
     for (std::size_t s = 0; s < seed_points.size(); ++s)
       {
-        const auto &backward = tracers[2 * s].nodes;
-        const auto &forward  = tracers[2 * s + 1].nodes;
+        const auto &backward = directions[2 * s];
+        const auto &forward  = directions[2 * s + 1];
         Fiber       f;
         for (auto it = backward.rbegin(); it != backward.rend(); ++it)
           f.nodes.push_back({{(*it)[0], (*it)[1], (*it)[2]}});

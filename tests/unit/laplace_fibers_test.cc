@@ -238,7 +238,7 @@ TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
   // φ on a mesh over the ranks, each rank tracing a block of the seeds
   // through the others' cells: the fibers of one rank alone, and a catalog that keeps a block of
   // them with the same fibers, numbers, box and pieces as the list of all
-  // (the unit filter runs this on 3 and 4 ranks).
+  // (the unit filter runs this on 3 and 4 ranks), in few rounds of messages.
   const auto annulus = [](dealii::Triangulation<3> &mesh) { quarter_annulus(mesh, 3); };
   LaplaceFibers::Parameters p;
   p.n_fibers = 21;
@@ -261,6 +261,17 @@ TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
   // The nodes are rounded to 1e-8 cm: the same bits, or (odds of about
   // 2e-6 per coordinate) one rounding step apart.
   EXPECT_LE(worst, 1.000001e-8);
+  // A streamline moves to the rank whose cells it enters, so that the
+  // tracing takes a round of messages per crossing, not one per point of a
+  // Runge–Kutta step in another rank's cells.
+  std::size_t longest = 0;
+  for (const auto &f : all)
+    longest = std::max(longest, f.nodes.size());
+  const std::size_t rounds = laplace->coverage().tracing_rounds;
+  if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
+    std::printf("traced in %zu rounds of messages; the longest fiber has %zu nodes\n", rounds, longest);
+  // (Without the moves: 263 to 265 rounds on 2 to 8 ranks; with them 2 to 14.)
+  EXPECT_LT(rounds, longest / 2);
   for (auto &f : all)
     f.type = 1;
   const ListFiberCatalog    list(all);

@@ -54,9 +54,12 @@ namespace myocem::fibers
    *    where it leaves, found by bisection to 1e-4 ds on the inside, and
    *    the node before it is moved so that the last segment is not shorter
    *    than ds / 2. Nodes run from the origin side to the insertion side.
-   *    The rank of a seed's block follows its streamline through the other
-   *    ranks' cells by asking them for ∇φ where it has no cell (rounds of
-   *    point-to-point messages in which all ranks take part);
+   *    The rank of a seed's block starts its streamline; where the
+   *    streamline needs a point of another rank's cells, it asks for ∇φ
+   *    there and the streamline moves to the rank that answered (rounds of
+   *    point-to-point messages in which all ranks take part: one per
+   *    crossing), each rank keeping the piece it traced, and the pieces go
+   *    to the block rank at the end;
    *  - the neuromuscular junction of each fiber where φ along it reaches
    *    0.5 + band (U − 1/2), U uniform from the seed;
    *  - direction(X) = ∇φ/|∇φ| at any point of the body: the material's a0,
@@ -94,6 +97,7 @@ namespace myocem::fibers
       double covering_radius = 0; ///< largest distance of a point of the section to its nearest seed, cm
       double area_variation  = 0; ///< coefficient of variation of the seeds' Voronoi areas
       std::size_t samples    = 0; ///< lattice points of the section
+      std::size_t tracing_rounds = 0; ///< of messages while the fibers were traced
       dealii::Point<3>     plane_point;
       dealii::Tensor<1, 3> plane_normal;
     };
@@ -173,6 +177,9 @@ namespace myocem::fibers
     {
       return parameters.muscle_volumes.empty() || parameters.muscle_volumes.count(id) > 0;
     }
+    /// values(), and the rank that gave each value (n_ranks: none, the
+    /// point lies outside the body).
+    std::vector<Value> values(const std::vector<dealii::Point<3>> &points, std::vector<unsigned> &answered_by) const;
     /// The plane of the seeds (given or from the band around φ = 1/2).
     void find_section_plane();
     /// Lattice samples (i h, j h) of the section in this rank's muscle cells.
