@@ -65,8 +65,9 @@ namespace myocem::fibers
 
     /// The starting seeds of this rank's block: the samples at positions
     /// ⌊(s + 1/2) M / N⌋ of the Z-order curve through the samples of all
-    /// ranks, found without gathering them (see SectionSeeds).
-    std::vector<std::array<double, 2>> starting_seeds(std::vector<Key> keys, const std::size_t M, const Blocks &blocks,
+    /// ranks, found without gathering them (see SectionSeeds). On return
+    /// @p keys are those of this rank's range of the curve, in its order.
+    std::vector<std::array<double, 2>> starting_seeds(std::vector<Key> &keys, const std::size_t M, const Blocks &blocks,
                                                       const MPI_Comm comm)
     {
       const unsigned P = blocks.P, rank = dealii::Utilities::MPI::this_mpi_process(comm);
@@ -97,9 +98,13 @@ namespace myocem::fibers
       std::map<unsigned, std::vector<Key>> to_range;
       for (const Key k : keys)
         to_range[unsigned(std::upper_bound(cut.begin() + 1, cut.begin() + P, k) - (cut.begin() + 1))].push_back(k);
-      keys.clear();
-      for (const auto &[from, part] : dealii::Utilities::MPI::some_to_some(comm, to_range))
-        keys.insert(keys.end(), part.begin(), part.end());
+      keys = {};
+      {
+        const auto received = dealii::Utilities::MPI::some_to_some(comm, to_range);
+        to_range.clear();
+        for (const auto &[from, part] : received)
+          keys.insert(keys.end(), part.begin(), part.end());
+      }
       std::sort(keys.begin(), keys.end());
 
       // This rank holds the curve's positions [M r / P, M (r + 1) / P).
@@ -133,22 +138,41 @@ namespace myocem::fibers
     class Assignment
     {
     public:
-      Assignment(const std::vector<std::array<double, 2>> &samples, const Blocks &blocks, const MPI_Comm comm)
+      /// @p keys: the Z-order keys of @p samples, in the curve's order.
+      Assignment(const std::vector<std::array<double, 2>> &samples, const std::vector<Key> &keys, const Blocks &blocks,
+                 const MPI_Comm comm)
         : samples(samples)
         , blocks(blocks)
         , comm(comm)
         , rank(dealii::Utilities::MPI::this_mpi_process(comm))
       {
-        std::array<double, 4> box{{1e300, 1e300, -1e300, -1e300}};
-        for (const auto &x : samples)
-          box = {{std::min(box[0], x[0]), std::min(box[1], x[1]), std::max(box[2], x[0]), std::max(box[3], x[1])}};
-        const unsigned      P = dealii::Utilities::MPI::n_mpi_processes(comm);
-        std::vector<double> all(4 * P);
-        MPI_Allgather(box.data(), 4, MPI_DOUBLE, all.data(), 4, MPI_DOUBLE, comm);
+        // A range of the curve can jump across the section (where it
+        // crosses the edge of a large quadrant), so its samples are covered
+        // by at most 16 boxes: the bounding boxes of its samples in each of
+        // the aligned squares of the smallest side 2^level that the range
+        // spans at most 16 of (at half the side it spans more than 16, so
+        // the squares are about the range's size).
+        std::vector<double> mine;
+        if (!keys.empty())
+          {
+            unsigned level = 0;
+            while (level < 21 && (keys.back() >> (2 * level)) - (keys.front() >> (2 * level)) >= 16)
+              ++level;
+            for (std::size_t k = 0; k < keys.size();)
+              {
+                std::array<double, 4> box{{1e300, 1e300, -1e300, -1e300}};
+                const Key             square = keys[k] >> (2 * level);
+                for (; k < keys.size() && (keys[k] >> (2 * level)) == square; ++k)
+                  box = {{std::min(box[0], samples[k][0]), std::min(box[1], samples[k][1]),
+                          std::max(box[2], samples[k][0]), std::max(box[3], samples[k][1])}};
+                mine.insert(mine.end(), box.begin(), box.end());
+              }
+          }
+        const auto                             all = dealii::Utilities::MPI::all_gather(comm, mine);
         std::vector<std::pair<Box2, unsigned>> boxes;
-        for (unsigned r = 0; r < P; ++r)
-          if (all[4 * r] <= all[4 * r + 2])
-            boxes.emplace_back(Box2(Point2(all[4 * r], all[4 * r + 1]), Point2(all[4 * r + 2], all[4 * r + 3])), r);
+        for (unsigned r = 0; r < all.size(); ++r)
+          for (std::size_t b = 0; b + 3 < all[r].size(); b += 4)
+            boxes.emplace_back(Box2(Point2(all[r][b], all[r][b + 1]), Point2(all[r][b + 2], all[r][b + 3])), r);
         ranks = Tree(boxes.begin(), boxes.end());
       }
 
@@ -185,9 +209,13 @@ namespace myocem::fibers
           {
             const Box2 around(Point2(block[s][0] - margin, block[s][1] - margin),
                               Point2(block[s][0] + margin, block[s][1] + margin));
+            to.clear();
             for (auto it = ranks.qbegin(bg::index::intersects(around)); it != ranks.qend(); ++it)
-              send[it->second].insert(send[it->second].end(),
-                                      {double(blocks.first(rank) + s), block[s][0], block[s][1]});
+              to.push_back(it->second);
+            std::sort(to.begin(), to.end());
+            to.erase(std::unique(to.begin(), to.end()), to.end()); // a rank of several boxes once
+            for (const unsigned r : to)
+              send[r].insert(send[r].end(), {double(blocks.first(rank) + s), block[s][0], block[s][1]});
           }
         near_number.clear();
         near_place.clear();
@@ -273,11 +301,12 @@ namespace myocem::fibers
       MPI_Comm                                    comm;
       unsigned                                    rank;
       using Tree = bg::index::rtree<std::pair<Box2, unsigned>, bg::index::quadratic<16>>;
-      Tree                                        ranks; ///< the samples' bounding boxes of the ranks with samples
+      Tree                                        ranks; ///< the boxes of the ranks' samples, with their rank
       double                                      x0 = 0, y0 = 0, width = 1;
       long                                        nx = 1, ny = 1;
       std::vector<unsigned>                       bucket_start, bucket_seed;
       std::vector<std::pair<double, unsigned>>    candidates; ///< of the sample under way
+      std::vector<unsigned>                       to;         ///< the ranks near the seed under way
     };
 
     /// Sends a record per seed to the seed's rank, which sums those of
@@ -328,22 +357,32 @@ namespace myocem::fibers
     if (N == 0 || M < 4 * N)
       throw RunError("Laplace fibers: too few samples of the section for the fiber count");
 
-    std::vector<Key>                   keys;
-    std::vector<std::array<double, 2>> samples;
-    int                                beyond = 0;
+    std::vector<Key> keys;
+    int              beyond = 0;
     for (const auto &[i, j] : lattice)
       {
         beyond = beyond || i < -offset || i >= offset || j < -offset || j >= offset;
         keys.push_back(morton(i, j));
-        samples.push_back({{double(i), double(j)}});
       }
     if (dealii::Utilities::MPI::max(beyond, comm) > 0)
       throw RunError("Laplace fibers: a lattice point of the section lies 2^20 spacings or more from its centre");
-    std::vector<std::array<double, 2>> seeds = starting_seeds(std::move(keys), M, blocks, comm);
+    std::vector<std::array<double, 2>> seeds = starting_seeds(keys, M, blocks, comm);
+
+    // From here on each rank works on the samples of its range of the
+    // curve, M / P of them in a compact region, wherever the cells put them.
+    std::vector<std::array<double, 2>> samples; // lattice points (i, j), integers
+    samples.reserve(keys.size());
+    for (const Key k : keys)
+      samples.push_back(lattice_point(k));
+    const auto index = [&](const std::size_t k) {
+      return std::array<long long, 2>{{(long long)samples[k][0], (long long)samples[k][1]}};
+    };
+    out.samples_here   = samples.size();
 
     const double spacing = std::sqrt(double(M) / N);
     double       margin  = 2 * spacing + 2;
-    Assignment   near(samples, blocks, comm);
+    Assignment   near(samples, keys, blocks, comm);
+    keys = {};
     const auto   margin_after = [&](const double radius) { return std::max(2 * spacing + 2, 1.5 * radius + 2); };
     for (unsigned it = 0; it < lloyd_iterations; ++it)
       {
@@ -353,7 +392,7 @@ namespace myocem::fibers
         for (std::size_t k = 0; k < samples.size(); ++k)
           {
             auto &x = sums[near.seed_of[k]];
-            x[0] += lattice[k][0], x[1] += lattice[k][1], x[2] += 1;
+            x[0] += index(k)[0], x[1] += index(k)[1], x[2] += 1;
           }
         const auto total = sum_on_blocks(near.near_number, sums, blocks, comm);
         for (std::size_t s = 0; s < seeds.size(); ++s)
@@ -370,7 +409,7 @@ namespace myocem::fibers
         {
           const unsigned q = near.seed_of[k];
           const double   d = std::hypot(samples[k][0] - near.near_place[q][0], samples[k][1] - near.near_place[q][1]);
-          best[q]          = std::min(best[q], Candidate(d, lattice[k]));
+          best[q]          = std::min(best[q], Candidate(d, index(k)));
         }
       std::map<unsigned, std::vector<double>> send;
       for (std::size_t q = 0; q < best.size(); ++q)

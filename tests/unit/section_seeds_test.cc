@@ -133,6 +133,7 @@ namespace
         EXPECT_EQ(placed.seeds[s][0], reference.seeds[placed.first_seed + s][0]) << placed.first_seed + s;
         EXPECT_EQ(placed.seeds[s][1], reference.seeds[placed.first_seed + s][1]) << placed.first_seed + s;
       }
+    EXPECT_EQ(placed.samples_here, all.size() * (rank + 1) / P - all.size() * rank / P); // its range of the curve
     EXPECT_EQ(placed.covering_radius, reference.covering_radius);
     EXPECT_NEAR(placed.area_variation, reference.area_variation, 1e-12);
     EXPECT_DOUBLE_EQ(placed.mean_spacing, std::sqrt(double(all.size()) / N));
@@ -144,9 +145,9 @@ TEST(SectionSeeds, SeedsOverTheRanksAreThoseOfTheirDefinition)
 {
   // 6 000 samples of a notched ellipse, 400 seeds, 20 Lloyd iterations,
   // the samples dealt out over the ranks in stripes across the section (as
-  // cells would), cyclically (every rank's box the whole section) and all
-  // on the last rank: the same seeds, bit for bit, as the definition
-  // computed on one process, and the same covering radius.
+  // cells would), cyclically (every rank's samples spread over the whole
+  // section) and all on the last rank: the same seeds, bit for bit, as the
+  // definition computed on one process, and the same covering radius.
   const Lattice     all = notched_ellipse();
   const std::size_t N   = 400;
   const unsigned    P   = dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD);
@@ -155,41 +156,44 @@ TEST(SectionSeeds, SeedsOverTheRanksAreThoseOfTheirDefinition)
               reference.covering_radius, reference.area_variation);
 
   const auto stripes = [&](std::size_t, const std::array<long long, 2> &x) { return unsigned((x[0] + 60) * P / 121); };
-  const SectionSeeds striped = check_against_reference(all, stripes, N, 20, reference);
-  check_against_reference(
-    all, [&](std::size_t k, const std::array<long long, 2> &) { return unsigned(k % P); }, N, 20, reference);
-  check_against_reference(
-    all, [&](std::size_t, const std::array<long long, 2> &) { return P - 1; }, N, 20, reference);
+  const std::vector<SectionSeeds> placed{
+    check_against_reference(all, stripes, N, 20, reference),
+    check_against_reference(
+      all, [&](std::size_t k, const std::array<long long, 2> &) { return unsigned(k % P); }, N, 20, reference),
+    check_against_reference(
+      all, [&](std::size_t, const std::array<long long, 2> &) { return P - 1; }, N, 20, reference)};
 
-  // In stripes, a rank receives the seeds near its stripe, not those of
-  // the whole section (on 3 ranks the middle stripe and its margins span
-  // half the section's width).
-  const std::size_t received = dealii::Utilities::MPI::max(striped.max_seeds_received, MPI_COMM_WORLD);
-  if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
-    std::printf("%u ranks: at most %zu of %zu seeds received by a rank at once\n", P, received, N);
-  if (P >= 3)
+  // However the samples came, each rank works on its range of the Z-order
+  // curve (M / P samples, checked above) and receives the seeds near it,
+  // not those of the whole section.
+  for (const auto &p : placed)
     {
-      EXPECT_LT(received, 0.7 * N);
+      const std::size_t received = dealii::Utilities::MPI::max(p.max_seeds_received, MPI_COMM_WORLD);
+      if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
+        std::printf("%u ranks: at most %zu of %zu seeds received by a rank at once\n", P, received, N);
+      if (P >= 3)
+        {
+          EXPECT_LT(received, 0.8 * N);
+        }
     }
 }
 
 TEST(SectionSeeds, ALongThinSectionWidensTheMargin)
 {
-  // 800 × 5 samples and 3 seeds, the samples of i < 10 on rank 0, of
-  // 10 ≤ i < 20 on rank 1 and so on, the rest on the last rank: the seeds
-  // lie about 133, 400 and 667 spacings along, so that the first ranks'
-  // samples are farther from any seed than the first margin (2 mean
-  // spacings + 2 = 75) and the ranks must widen it before they agree with
-  // the definition.
+  // A row of 800 samples and 2 seeds, at 200 and 600 spacings along: the
+  // first margin is 2 mean spacings + 2 = 42, and on 3 ranks the middle
+  // range of the curve, [267, 533), lies farther than that from both seeds,
+  // so that the ranks must widen it before they agree with the definition
+  // (with the margin's check taken out, that rank has no seed at all).
   Lattice all;
   for (long long i = 0; i < 800; ++i)
-    for (long long j = 0; j < 5; ++j)
-      all.push_back({{i, j}});
+    all.push_back({{i, 0}});
   const unsigned  P         = dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD);
-  const Reference reference = reference_seeds(all, 3, 10);
-  EXPECT_GT(reference.covering_radius, 2 * std::sqrt(all.size() / 3.0) + 2);
+  const Reference reference = reference_seeds(all, 2, 10);
+  EXPECT_EQ(reference.seeds[0][0], 200);
+  EXPECT_EQ(reference.seeds[1][0], 600);
   check_against_reference(
-    all, [&](std::size_t, const std::array<long long, 2> &x) { return std::min(P - 1, unsigned(x[0] / 10)); }, 3, 10,
+    all, [&](std::size_t k, const std::array<long long, 2> &) { return unsigned(k * P / all.size()); }, 2, 10,
     reference);
 }
 

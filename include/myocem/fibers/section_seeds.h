@@ -19,11 +19,13 @@ namespace myocem::fibers
    *     the lattice; seed s starts at the sample of position
    *     ⌊(s + 1/2) M / N⌋ of M. The order is found over the ranks: each
    *     rank's range of the curve is cut by a bisection of the keys, so that
-   *     rank r receives the samples of positions [M r / P, M (r + 1) / P).
+   *     rank r receives the samples of positions [M r / P, M (r + 1) / P),
+   *     and works on those from then on: M / P samples in a compact region
+   *     (at most 16 boxes), however the ranks' cells held them.
    *  2. Lloyd iterations: every sample goes to its nearest seed (the lowest
    *     seed number of equally near ones), every seed to the centroid of its
-   *     samples. A rank receives the seeds within a margin of its samples'
-   *     bounding box, and the margin grows until every sample's nearest seed
+   *     samples. A rank receives the seeds within a margin of its range's
+   *     boxes, and the margin grows until every sample's nearest seed
    *     is nearer than the margin, so that no seed farther off could be
    *     nearer. The centroid sums are integers, summed on the seed's rank:
    *     no order of the ranks or the samples changes them.
@@ -40,6 +42,7 @@ namespace myocem::fibers
     std::size_t                         first_seed = 0; ///< of this rank's block
     std::vector<std::array<double, 2>>  seeds;          ///< this rank's block, in lattice units (i, j)
     std::size_t                         samples         = 0; ///< of all ranks
+    std::size_t                         samples_here    = 0; ///< this rank's range of the curve, M / P of them
     double                              mean_spacing    = 0; ///< sqrt(samples / n_seeds), lattice units
     double                              covering_radius = 0; ///< largest distance of a sample to its seed, lattice units
     double                              area_variation  = 0; ///< coefficient of variation of the seeds' sample counts
