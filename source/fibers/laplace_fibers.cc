@@ -176,7 +176,6 @@ namespace myocem::fibers
     unsigned                                        hop   = 0; ///< moves so far
     std::vector<dealii::Point<3>>                   nodes;
     std::vector<std::pair<dealii::Point<3>, Value>> answers; ///< at the points of the step under way (any rank's)
-    bool                                            done = false;
   };
 
   LaplaceFibers::LaplaceFibers(const MeshMaker &make_mesh, const Parameters &p, const MPI_Comm comm)
@@ -631,7 +630,6 @@ namespace myocem::fibers
         nodes.push_back(end);
       }
     t.answers.clear();
-    t.done = true;
   }
 
   std::vector<LaplaceFibers::Traced> LaplaceFibers::trace_block()
