@@ -736,16 +736,7 @@ namespace myocem::fibers
     const std::size_t                       N = parameters.n_fibers;
     for (const auto &t : pieces)
       {
-        unsigned lo = 0, hi = F.n_ranks - 1; // the last rank whose block starts at or before the seed
-        while (lo < hi)
-          {
-            const unsigned mid = (lo + hi + 1) / 2;
-            if (N * mid / F.n_ranks <= t.seed)
-              lo = mid;
-            else
-              hi = mid - 1;
-          }
-        auto &out = to_block[lo];
+        auto &out = to_block[block_rank_of(t.seed, N, F.n_ranks)];
         out.insert(out.end(), {double(t.seed), t.sign, double(t.hop), double(t.first), double(t.nodes.size())});
         for (const auto &x : t.nodes)
           out.insert(out.end(), {x[0], x[1], x[2]});

@@ -1,4 +1,5 @@
 #include <myocem/base/input_error.h>
+#include <myocem/fibers/fiber_catalog.h>
 #include <myocem/fibers/section_seeds.h>
 
 #include <deal.II/base/mpi.h>
@@ -48,19 +49,7 @@ namespace myocem::fibers
       std::size_t N;
       unsigned    P;
       std::size_t first(const unsigned r) const { return std::size_t(N * std::size_t(r) / P); }
-      unsigned    rank_of(const std::size_t s) const
-      {
-        unsigned lo = 0, hi = P - 1; // the last r with first(r) <= s
-        while (lo < hi)
-          {
-            const unsigned mid = (lo + hi + 1) / 2;
-            if (first(mid) <= s)
-              lo = mid;
-            else
-              hi = mid - 1;
-          }
-        return lo;
-      }
+      unsigned    rank_of(const std::size_t s) const { return block_rank_of(s, N, P); }
     };
 
     /// The starting seeds of this rank's block: the samples at positions
@@ -152,6 +141,8 @@ namespace myocem::fibers
         // the aligned squares of the smallest side 2^level that the range
         // spans at most 16 of (at half the side it spans more than 16, so
         // the squares are about the range's size).
+        for (const auto &x : samples)
+          x0 = std::min(x0, x[0]), y0 = std::min(y0, x[1]), x1 = std::max(x1, x[0]), y1 = std::max(y1, x[1]);
         std::vector<double> mine;
         if (!keys.empty())
           {
@@ -233,10 +224,6 @@ namespace myocem::fibers
       /// one array in the order of the buckets.
       void build_buckets(const double margin)
       {
-        x0 = y0 = 1e300;
-        double x1 = -1e300, y1 = -1e300;
-        for (const auto &x : samples)
-          x0 = std::min(x0, x[0]), y0 = std::min(y0, x[1]), x1 = std::max(x1, x[0]), y1 = std::max(y1, x[1]);
         width = std::max(1.0, margin / 2);
         nx    = samples.empty() ? 1 : long((x1 - x0) / width) + 1;
         ny    = samples.empty() ? 1 : long((y1 - y0) / width) + 1;
@@ -302,7 +289,8 @@ namespace myocem::fibers
       unsigned                                    rank;
       using Tree = bg::index::rtree<std::pair<Box2, unsigned>, bg::index::quadratic<16>>;
       Tree                                        ranks; ///< the boxes of the ranks' samples, with their rank
-      double                                      x0 = 0, y0 = 0, width = 1;
+      double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300; ///< the samples' bounding box
+      double width = 1;                                         ///< of a bucket
       long                                        nx = 1, ny = 1;
       std::vector<unsigned>                       bucket_start, bucket_seed;
       std::vector<std::pair<double, unsigned>>    candidates; ///< of the sample under way

@@ -150,8 +150,8 @@ namespace myocem::fibers
     /// Collective: places the seeds; returns this rank's block of them.
     const std::vector<dealii::Point<3>> &place_seeds();
     /// Collective: places the seeds (unless place_seeds() did) and traces
-    /// the fibers of this rank's block of them, in seed order; a seed at the very surface, whose
-    /// fiber has no length, gives none.
+    /// the fibers of this rank's block of them, in seed order; a seed at
+    /// the very surface, whose fiber has no length, gives none.
     std::vector<Traced> trace_block();
     /// Collective: the fibers of all seeds, on every rank (for small
     /// meshes and tests; a study keeps them in a LaplaceFiberCatalog).
