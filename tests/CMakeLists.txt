@@ -26,9 +26,16 @@ gtest_discover_tests(myocem-unit-tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS un
 foreach(ranks 3 4)
   add_test(NAME unit/fiber_ownership.mpi-${ranks}
     COMMAND ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe -np ${ranks}
-      $<TARGET_FILE:myocem-unit-tests> --gtest_filter=FiberCatalog.*:TerritorySplit.*:LaplaceFibers.CatalogTracedInBlocks*:SectionSeeds.*:GaussPointMean.*:FiberOwnership.DirectoryGivesTheOwnersOfTheWholeList:FiberOwnership.NodeWorkFromTheCatalogIsThatOfAllFibers)
+      $<TARGET_FILE:myocem-unit-tests> --gtest_filter=FiberCatalog.*:TerritorySplit.*:LaplaceFibers.CatalogTracedInBlocks*:LaplaceFibers.GhostCells*:SectionSeeds.*:GaussPointMean.*:FiberOwnership.DirectoryGivesTheOwnersOfTheWholeList:FiberOwnership.NodeWorkFromTheCatalogIsThatOfAllFibers)
   set_tests_properties(unit/fiber_ownership.mpi-${ranks} PROPERTIES LABELS unit PROCESSORS 2 TIMEOUT 300)
 endforeach()
+
+# The Laplace fibers traced through the ghost cells on 8 ranks, whose
+# subdomains the fusiform muscle's fibers run along as well as across.
+add_test(NAME unit/laplace_tracing.mpi-8
+  COMMAND ${MPIEXEC_EXECUTABLE} --allow-run-as-root --oversubscribe -np 8
+    $<TARGET_FILE:myocem-unit-tests> --gtest_filter=LaplaceFibers.GhostCells*)
+set_tests_properties(unit/laplace_tracing.mpi-8 PROPERTIES LABELS unit PROCESSORS 2 TIMEOUT 300)
 
 # Geometric multigrid's levels, prolongations and coarse operators on
 # several ranks: the direct solver's states, the weighted pressure rows and

@@ -67,6 +67,7 @@ namespace myocem::fibers
     BoundingBox<3>                               body_box;
     std::function<bool(types::material_id)>      is_muscle;
     mutable std::vector<types::global_dof_index> indices; ///< scratch of evaluate(), sized once
+    bool                                         ghosts = true; ///< answer from ghost cells (Parameters)
 
     Field(const MPI_Comm c, const unsigned degree)
       : comm(c)
@@ -96,31 +97,67 @@ namespace myocem::fibers
         }
     }
 
+    /// How far inside its unit cell a point of a ghost cell must lie for
+    /// this rank to answer it: then no other cell holds it within the
+    /// 1e-10 of local(), and its owner would answer from the same cell.
+    static constexpr double ghost_interior = 1e-6;
+
     /// The values at @p X if this rank can give them: X lies in one of its
     /// owned cells (then all cells that hold it are owned or ghosts here,
-    /// and the one of lowest CellId answers), or in no rank's cells.
-    bool local(const dealii::Point<3> &X, Value &v) const
+    /// and the one of lowest CellId answers), or well inside one of its
+    /// ghost cells alone (unless @p owned_only), or in no rank's cells. A
+    /// ghost cell's answer is the owner's to the bit: the same vertices, the
+    /// same unit point and the ghost values of φ, which are copies of the
+    /// owner's. Another rank's question is answered by the owners alone, so
+    /// that a streamline moves to the rank whose cells it has entered.
+    bool local(const dealii::Point<3> &X, Value &v, const bool owned_only = false) const
     {
       bool                                   owned = false, found = false;
+      unsigned                               n_found = 0;
       Triangulation<3>::active_cell_iterator best;
       dealii::Point<3>                       best_unit;
       for_cells_around(X, 1e-10, [&](const Triangulation<3>::active_cell_iterator &c, const dealii::Point<3> &u) {
         owned = owned || c->is_locally_owned();
+        ++n_found;
         if (!found || c->id() < best->id())
           best = c, best_unit = u, found = true;
       });
       if (!owned)
         {
-          if (found)
+          if (found &&
+              (owned_only || !ghosts || n_found > 1 ||
+               !GeometryInfo<3>::is_inside_unit_cell(best_unit, -ghost_interior)))
             return false;
+          if (found)
+            return answer(best, best_unit, v);
           for (auto it = ranks.qbegin(boost::geometry::index::intersects(box_of(X))); it != ranks.qend(); ++it)
             if (it->second != rank)
               return false;
           v.where = Value::outside;
           return true;
         }
-      const auto [value, gradient] = evaluate(best, GeometryInfo<3>::project_to_unit_cell(best_unit));
-      v.where    = is_muscle(best->material_id()) ? Value::muscle : Value::body;
+      return answer(best, best_unit, v);
+    }
+
+    /// The owner of the ghost cell of lowest CellId that holds @p X, if no
+    /// owned cell of this rank holds it; else n_ranks.
+    unsigned ghost_owner(const dealii::Point<3> &X) const
+    {
+      bool                                   owned = false, found = false;
+      Triangulation<3>::active_cell_iterator best;
+      for_cells_around(X, 1e-10, [&](const Triangulation<3>::active_cell_iterator &c, const dealii::Point<3> &) {
+        owned = owned || c->is_locally_owned();
+        if (!found || c->id() < best->id())
+          best = c, found = true;
+      });
+      return found && !owned ? best->subdomain_id() : n_ranks;
+    }
+
+    /// The values from @p cell at its unit point @p unit.
+    bool answer(const Triangulation<3>::active_cell_iterator &cell, const dealii::Point<3> &unit, Value &v) const
+    {
+      const auto [value, gradient] = evaluate(cell, GeometryInfo<3>::project_to_unit_cell(unit));
+      v.where    = is_muscle(cell->material_id()) ? Value::muscle : Value::body;
       v.phi      = value;
       v.gradient = gradient;
       return true;
@@ -188,6 +225,7 @@ namespace myocem::fibers
     make_mesh(F.mesh);
     F.mesh.refine_global(p.refinements);
     F.is_muscle = [this](const types::material_id id) { return is_muscle(id); };
+    F.ghosts    = p.trace_in_ghost_cells;
     const auto boundary = F.mesh.get_boundary_ids();
     for (const auto id : {p.origin, p.insertion})
       if (std::find(boundary.begin(), boundary.end(), id) == boundary.end())
@@ -336,7 +374,8 @@ namespace myocem::fibers
         for (std::size_t k = 0; k + 3 <= xs.size(); k += 3)
           {
             Value      v;
-            const bool known = F.local(dealii::Point<3>(xs[k], xs[k + 1], xs[k + 2]), v) && v.where != Value::outside;
+            const bool known =
+              F.local(dealii::Point<3>(xs[k], xs[k + 1], xs[k + 2]), v, true) && v.where != Value::outside;
             a.insert(a.end(), {known ? double(v.where) : 0.0, v.phi, v.gradient[0], v.gradient[1], v.gradient[2]});
           }
       }
@@ -638,11 +677,13 @@ namespace myocem::fibers
       place_seeds();
     const Field &F = *field;
     // Both directions of every seed of the block at once. Each round, every
-    // rank follows the streamlines it holds as far as its cells reach; a
-    // streamline that needs a point of another rank's cells asks for it,
-    // and moves to the rank that answered, with its last two nodes and the
-    // values of the step under way, while this rank keeps the piece it has
-    // traced. The pieces go to the seed's block rank at the end.
+    // rank follows the streamlines it holds as far as its owned and ghost
+    // cells reach; a streamline that needs a point beyond them moves, with
+    // its last two nodes and the values of the step under way, to the owner
+    // of the ghost cell its step starts in, or, if that cell is owned here,
+    // asks for the point and moves to the rank that answered. This rank
+    // keeps the piece it has traced; the pieces go to the seed's block rank
+    // at the end.
     std::vector<Tracer> active, pieces;
     for (std::size_t s = 0; s < seed_points.size(); ++s)
       for (const double sign : {-1.0, 1.0})
@@ -660,6 +701,23 @@ namespace myocem::fibers
     cover.tracing_rounds = 0;
     for (;; ++cover.tracing_rounds)
       {
+        std::map<unsigned, std::vector<double>> moving;
+        // This rank keeps its piece; the tracer goes on from the last two
+        // nodes (the last step starts at one, and the node before it may
+        // move at the exit).
+        const auto move = [&](Tracer &t, const unsigned to) {
+          const std::size_t keep = std::min<std::size_t>(2, t.nodes.size());
+          auto             &out  = moving[to];
+          out.insert(out.end(), {double(t.seed), t.sign, double(t.max_nodes), double(t.first + t.nodes.size() - keep),
+                                 double(t.hop + 1), double(keep), double(t.answers.size())});
+          for (std::size_t k = t.nodes.size() - keep; k < t.nodes.size(); ++k)
+            out.insert(out.end(), {t.nodes[k][0], t.nodes[k][1], t.nodes[k][2]});
+          for (const auto &[X, v] : t.answers)
+            out.insert(out.end(),
+                       {X[0], X[1], X[2], double(v.where), v.phi, v.gradient[0], v.gradient[1], v.gradient[2]});
+          t.answers.clear();
+          pieces.push_back(std::move(t));
+        };
         std::vector<dealii::Point<3>> needed;
         std::vector<Tracer>           waiting;
         for (auto &t : active)
@@ -670,39 +728,34 @@ namespace myocem::fibers
             }
           catch (const Pending &p)
             {
-              needed.push_back(p.X);
-              waiting.push_back(std::move(t));
+              // A step that starts in a ghost cell goes on at the cell's
+              // owner, which holds the cells around it, without asking:
+              // so a streamline along a boundary between the ranks stays
+              // on one of them, and the exit at the surface is found by
+              // the owner of the cells there (a point outside the body
+              // near another rank's cells takes a round to decide).
+              const unsigned owner = F.ghosts ? F.ghost_owner(t.nodes.back()) : F.n_ranks;
+              if (owner < F.n_ranks)
+                move(t, owner);
+              else
+                {
+                  needed.push_back(p.X);
+                  waiting.push_back(std::move(t));
+                }
             }
         active.clear();
-        if (!Utilities::MPI::logical_or(!needed.empty(), F.comm))
+        if (!Utilities::MPI::logical_or(!needed.empty() || !moving.empty(), F.comm))
           break;
-        std::vector<unsigned>                   answered_by;
-        const auto                              got = values(needed, answered_by);
-        std::map<unsigned, std::vector<double>> moving;
+        std::vector<unsigned> answered_by;
+        const auto            got = values(needed, answered_by);
         for (std::size_t i = 0; i < needed.size(); ++i)
           {
             Tracer &t = waiting[i];
             t.answers.emplace_back(needed[i], got[i]);
             if (answered_by[i] >= F.n_ranks || answered_by[i] == F.rank)
-              {
-                active.push_back(std::move(t));
-                continue;
-              }
-            // This rank keeps its piece; the tracer goes on from the last
-            // two nodes (the last step starts at one, and the node before
-            // it may move at the exit).
-            const std::size_t keep = std::min<std::size_t>(2, t.nodes.size());
-            auto             &out  = moving[answered_by[i]];
-            out.insert(out.end(), {double(t.seed), t.sign, double(t.max_nodes),
-                                   double(t.first + t.nodes.size() - keep), double(t.hop + 1), double(keep),
-                                   double(t.answers.size())});
-            for (std::size_t k = t.nodes.size() - keep; k < t.nodes.size(); ++k)
-              out.insert(out.end(), {t.nodes[k][0], t.nodes[k][1], t.nodes[k][2]});
-            for (const auto &[X, v] : t.answers)
-              out.insert(out.end(), {X[0], X[1], X[2], double(v.where), v.phi, v.gradient[0], v.gradient[1],
-                                     v.gradient[2]});
-            t.answers.clear();
-            pieces.push_back(std::move(t));
+              active.push_back(std::move(t));
+            else
+              move(t, answered_by[i]);
           }
         for (const auto &[from, in] : Utilities::MPI::some_to_some(F.comm, moving))
           for (std::size_t k = 0; k < in.size();)
@@ -729,6 +782,10 @@ namespace myocem::fibers
               active.push_back(std::move(t));
             }
       }
+    // Every move begins a piece on the rank it goes to.
+    const std::size_t moves =
+      std::count_if(pieces.begin(), pieces.end(), [](const Tracer &t) { return t.hop > 0; });
+    cover.tracing_moves = Utilities::MPI::sum(moves, F.comm);
     // The pieces to the seeds' block ranks, which put them together in the
     // order of their moves (a later piece overwrites the two nodes it began
     // with: the last may have moved at the exit).

@@ -334,7 +334,8 @@ namespace myocem::studies
                    << 100 * laplace_coverage.area_variation << " %, no point farther than "
                    << laplace_coverage.covering_radius / laplace_coverage.mean_spacing
                    << " mean spacings from a fiber; traced in " << laplace_coverage.tracing_rounds
-                   << " rounds of messages" << std::endl;
+                   << " rounds of messages, " << laplace_coverage.tracing_moves << " moves of a streamline between ranks"
+                   << std::endl;
     // Each rank writes its block of the fibers into its piece of the
     // series, and rank 0 the fiber file one fiber at a time: no rank holds
     // the fibers of the whole muscle (the pool's units come with them).

@@ -14,6 +14,8 @@
 #include "same_pieces.h"
 
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <memory>
 #include <cstdlib>
 #include <string>
@@ -270,7 +272,9 @@ TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
   const std::size_t rounds = laplace->coverage().tracing_rounds;
   if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
     std::printf("traced in %zu rounds of messages; the longest fiber has %zu nodes\n", rounds, longest);
-  // (Without the moves: 263 to 265 rounds on 2 to 8 ranks; with them 2 to 14.)
+  // (Without the moves: 263 to 265 rounds on 2 to 8 ranks; with them 2 to 14,
+  // most of them, on 4 and 8 ranks, the bisection steps of exits through the
+  // free surface.)
   EXPECT_LT(rounds, longest / 2);
   for (auto &f : all)
     f.type = 1;
@@ -316,4 +320,143 @@ TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
         const dealii::Tensor<1, 3>   d({half, half, half});
         expect_same_pieces(catalog, list, dealii::BoundingBox<3>(std::make_pair(c - d, c + d)));
       }
+}
+
+TEST(LaplaceFibers, GhostCellsAnswerWithTheOwnersBits)
+{
+  // A rank answers a point well inside one of its ghost cells from its own
+  // cells, with the bits that the cell's owner gives: the same vertices,
+  // the same unit point and φ's ghost values (the unit filter runs this on
+  // 3 and 4 ranks).
+  const MPI_Comm comm  = MPI_COMM_WORLD;
+  const unsigned ranks = dealii::Utilities::MPI::n_mpi_processes(comm);
+  if (ranks < 2)
+    GTEST_SKIP() << "needs several ranks";
+  LaplaceFibers::Parameters p;
+  p.refinements = 1;
+  const LaplaceFibers laplace([](dealii::Triangulation<3> &mesh) { quarter_annulus(mesh, 3); }, p, comm);
+  // A lattice over the annulus' box, its offsets keeping the points off the
+  // cells' faces.
+  std::vector<dealii::Point<3>> points;
+  for (unsigned i = 0; i < 40; ++i)
+    for (unsigned j = 0; j < 40; ++j)
+      for (unsigned k = 0; k < 5; ++k)
+        points.emplace_back(0.05 * (i + 0.3137), 0.05 * (j + 0.4159), 0.1 * (k + 0.2653));
+  const auto inside = laplace.values(points); // collective, with the other ranks' answers
+  // What this rank answers alone: φ and the direction, or NaN.
+  std::vector<double> mine(4 * points.size(), std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t i = 0; i < points.size(); ++i)
+    try
+      {
+        mine[4 * i] = laplace.potential(points[i]);
+        const auto a = laplace.direction(points[i]);
+        for (unsigned d = 0; d < 3; ++d)
+          mine[4 * i + 1 + d] = a[d];
+      }
+    catch (const RunError &)
+      {}
+  const auto  all         = dealii::Utilities::MPI::all_gather(comm, mine);
+  std::size_t by_several  = 0, in_body = 0;
+  for (std::size_t i = 0; i < points.size(); ++i)
+    {
+      unsigned answers = 0;
+      for (unsigned r = 0; r < ranks; ++r)
+        if (!std::isnan(all[r][4 * i]))
+          {
+            ++answers;
+            for (unsigned q = 0; q < r; ++q)
+              if (!std::isnan(all[q][4 * i]))
+                {
+                  for (unsigned c = 0; c < 4; ++c)
+                    ASSERT_EQ(all[r][4 * i + c], all[q][4 * i + c])
+                      << "point " << points[i] << ", ranks " << q << ", " << r;
+                }
+          }
+      if (inside[i].where != LaplaceFibers::Value::outside)
+        {
+          ++in_body;
+          EXPECT_GE(answers, 1u) << points[i]; // its owner at least
+          if (!std::isnan(mine[4 * i]))
+            {
+              EXPECT_EQ(mine[4 * i], inside[i].phi) << points[i];
+            }
+        }
+      else
+        EXPECT_EQ(answers, 0u) << points[i];
+      by_several += answers > 1;
+    }
+  // Off the faces only the owner's cells hold a point: so the points that
+  // several ranks answer are those in ghost cells.
+  EXPECT_GT(in_body, points.size() / 4);
+  EXPECT_GT(by_several, in_body / 20);
+  if (dealii::Utilities::MPI::this_mpi_process(comm) == 0)
+    std::printf("%zu of %zu points in the body answered by several ranks\n", by_several, in_body);
+}
+
+namespace
+{
+  /// Traces the fibers of @p make with and without the ghost cells: the
+  /// same fibers to the bit, in no more rounds of messages nor moves between
+  /// the ranks; returns both coverages.
+  std::pair<LaplaceFibers::Coverage, LaplaceFibers::Coverage>
+  trace_with_and_without_ghost_cells(const LaplaceFibers::MeshMaker &make, LaplaceFibers::Parameters p,
+                                     const char *what)
+  {
+    p.trace_in_ghost_cells = true;
+    LaplaceFibers with(make, p, MPI_COMM_WORLD);
+    p.trace_in_ghost_cells = false;
+    LaplaceFibers without(make, p, MPI_COMM_WORLD);
+    const auto    a = with.trace(), b = without.trace();
+    EXPECT_EQ(a.size(), b.size()) << what;
+    for (std::size_t f = 0; f < std::min(a.size(), b.size()); ++f)
+      {
+        EXPECT_EQ(a[f].nodes, b[f].nodes) << what << ", fiber " << f;
+        EXPECT_EQ(a[f].nmj, b[f].nmj) << what << ", fiber " << f;
+      }
+    const auto &c_with = with.coverage(), &c_without = without.coverage();
+    if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
+      std::printf("%s: with the ghost cells %zu rounds and %zu moves, without %zu and %zu\n", what,
+                  c_with.tracing_rounds, c_with.tracing_moves, c_without.tracing_rounds, c_without.tracing_moves);
+    EXPECT_LE(c_with.tracing_rounds, c_without.tracing_rounds) << what;
+    EXPECT_LE(c_with.tracing_moves, c_without.tracing_moves) << what;
+    return {c_with, c_without};
+  }
+} // namespace
+
+TEST(LaplaceFibers, GhostCellsKeepTheFibersInFewerRounds)
+{
+  // The same fibers, bit for bit, whether the ranks answer from their ghost
+  // cells or from their owned cells alone, in no more rounds of messages
+  // and moves between the ranks; on 8 ranks, whose subdomains the fusiform
+  // muscle's fibers run along as well as across, in far fewer: a streamline
+  // goes on through the cells around a rank's own and moves only where it
+  // leaves them (unit/laplace_tracing.mpi-8; the unit filter also runs this
+  // on 3 and 4 ranks, where p4est cuts the spindle across the fibers and
+  // every crossing needs a move). In the quarter annulus streamlines leave
+  // through the free surface: the exit is found by bisection, a round per
+  // step where a point outside the body lies near another rank's cells, and
+  // a step that starts in a ghost cell goes on at the cell's owner, which
+  // asks for fewer of them (on 3 ranks 2 rounds; 9 when the ghost cell's
+  // rank asks).
+  myocem::mechanics::FusiformMuscle shape;
+  shape.cells_along = 10;
+  shape.refinements = 1;
+  LaplaceFibers::Parameters p;
+  p.muscle_volumes = {myocem::mechanics::FusiformMuscle::muscle_volume};
+  p.n_fibers       = 60;
+  p.ds             = 0.05;
+  const auto [with, without] = trace_with_and_without_ghost_cells(
+    [&](dealii::Triangulation<3> &mesh) { myocem::mechanics::make_fusiform_muscle(shape, mesh); }, p, "fusiform");
+  if (dealii::Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD) >= 8)
+    {
+      // (Measured: 5 rounds and 365 moves against 27 and 1 401.)
+      EXPECT_LT(2 * with.tracing_rounds, without.tracing_rounds);
+      EXPECT_LT(2 * with.tracing_moves, without.tracing_moves);
+    }
+  LaplaceFibers::Parameters q;
+  q.n_fibers    = 21;
+  q.ds          = 0.02;
+  q.refinements = 1;
+  trace_with_and_without_ghost_cells([](dealii::Triangulation<3> &mesh) { quarter_annulus(mesh, 3); }, q,
+                                     "quarter annulus");
 }

@@ -54,12 +54,17 @@ namespace myocem::fibers
    *    where it leaves, found by bisection to 1e-4 ds on the inside, and
    *    the node before it is moved so that the last segment is not shorter
    *    than ds / 2. Nodes run from the origin side to the insertion side.
-   *    The rank of a seed's block starts its streamline; where the
-   *    streamline needs a point of another rank's cells, it asks for ∇φ
-   *    there and the streamline moves to the rank that answered (rounds of
-   *    point-to-point messages in which all ranks take part: one per
-   *    crossing), each rank keeping the piece it traced, and the pieces go
-   *    to the block rank at the end;
+   *    The rank of a seed's block starts its streamline. A rank evaluates
+   *    ∇φ in its owned cells and well inside its ghost cells (the owner's
+   *    values to the bit). Where a step that starts in a ghost cell needs
+   *    a point beyond, the streamline moves to the cell's owner; where one
+   *    that starts in an owned cell does, the rank asks for ∇φ there and
+   *    the streamline moves to the rank that answered (rounds of
+   *    point-to-point messages in which all ranks take part: about one per
+   *    passage through another rank's cells that goes farther than a cell
+   *    from this rank's, and one per bisection step of an exit through the
+   *    surface near another rank's cells), each rank keeping the piece it
+   *    traced, and the pieces go to the block rank at the end;
    *  - the neuromuscular junction of each fiber where φ along it reaches
    *    0.5 + band (U − 1/2), U uniform from the seed;
    *  - direction(X) = ∇φ/|∇φ| at any point of the body: the material's a0,
@@ -87,6 +92,12 @@ namespace myocem::fibers
       /// a zero normal: automatic (the band around φ = 1/2, see above).
       dealii::Point<3>                    section_point;
       dealii::Tensor<1, 3>                section_normal;
+      /// Whether a rank evaluates φ in its ghost cells and a streamline
+      /// that leaves them goes on at their owner (the same fibers either
+      /// way, in fewer rounds of messages); false: only owned cells answer
+      /// and a streamline moves as soon as it needs a point outside them
+      /// (the earlier tracing, kept for comparisons).
+      bool                                trace_in_ghost_cells = true;
     };
 
     /// How evenly the seeds cover the cross-section.
@@ -98,6 +109,7 @@ namespace myocem::fibers
       double area_variation  = 0; ///< coefficient of variation of the seeds' Voronoi areas
       std::size_t samples    = 0; ///< lattice points of the section
       std::size_t tracing_rounds = 0; ///< of messages while the fibers were traced
+      std::size_t tracing_moves  = 0; ///< of streamlines from one rank to another, all ranks together
       dealii::Point<3>     plane_point;
       dealii::Tensor<1, 3> plane_normal;
     };
