@@ -61,7 +61,8 @@ namespace myocem::fibers
     /// The owned and ghost cells (level, index) by their bounding boxes.
     using CellEntry = std::pair<BoundingBox<3>, std::pair<int, int>>;
     RTree<CellEntry> cells;
-    /// Every rank's owned cells' bounding box (ranks without cells: none).
+    /// Every rank's boxes around its owned cells, one per coarse cell in
+    /// which it owns cells (ranks without cells: none).
     using RankEntry = std::pair<BoundingBox<3>, unsigned>;
     RTree<RankEntry>                             ranks;
     BoundingBox<3>                               body_box;
@@ -244,9 +245,14 @@ namespace myocem::fibers
     if (!has_muscle)
       throw InputError("the muscle mesh has no volume with a muscle tag");
 
-    // The cells of this rank and every rank's box.
-    std::vector<Field::CellEntry> entries;
-    std::vector<double>           corners{1e300, 1e300, 1e300, -1e300, -1e300, -1e300};
+    // The cells of this rank, and every rank's boxes: one around its owned
+    // cells in each coarse cell, so that a point near a rank's cells but
+    // outside the body is less often in another rank's box (a box per rank
+    // took a round of messages per bisection step of an exit through the
+    // surface). There are about as many as coarse cells, which every rank
+    // holds anyway.
+    std::vector<Field::CellEntry>                       entries;
+    std::map<types::coarse_cell_id, std::array<double, 6>> owned_boxes;
     for (const auto &cell : F.mesh.active_cell_iterators())
       if (cell->is_locally_owned() || cell->is_ghost())
         {
@@ -254,24 +260,32 @@ namespace myocem::fibers
           box.extend(1e-8 * cell->diameter());
           entries.emplace_back(box, std::make_pair(cell->level(), cell->index()));
           if (cell->is_locally_owned())
-            for (unsigned d = 0; d < 3; ++d)
-              {
-                corners[d]     = std::min(corners[d], box.lower_bound(d));
-                corners[d + 3] = std::max(corners[d + 3], box.upper_bound(d));
-              }
+            {
+              auto &c = owned_boxes.emplace(cell->id().get_coarse_cell_id(),
+                                            std::array<double, 6>{{1e300, 1e300, 1e300, -1e300, -1e300, -1e300}})
+                          .first->second;
+              for (unsigned d = 0; d < 3; ++d)
+                {
+                  c[d]     = std::min(c[d], box.lower_bound(d));
+                  c[d + 3] = std::max(c[d + 3], box.upper_bound(d));
+                }
+            }
         }
     F.cells = pack_rtree(entries);
+    std::vector<double> corners;
+    for (const auto &[tree, c] : owned_boxes)
+      corners.insert(corners.end(), c.begin(), c.end());
     std::vector<Field::RankEntry> rank_boxes;
     double                        lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
     const auto                    all   = Utilities::MPI::all_gather(comm, corners);
     for (unsigned r = 0; r < all.size(); ++r)
-      if (all[r][0] <= all[r][3])
+      for (std::size_t k = 0; k + 6 <= all[r].size(); k += 6)
         {
-          rank_boxes.emplace_back(BoundingBox<3>(std::make_pair(dealii::Point<3>(all[r][0], all[r][1], all[r][2]),
-                                                                dealii::Point<3>(all[r][3], all[r][4], all[r][5]))),
-                                  r);
+          const double *c = &all[r][k];
+          rank_boxes.emplace_back(
+            BoundingBox<3>(std::make_pair(dealii::Point<3>(c[0], c[1], c[2]), dealii::Point<3>(c[3], c[4], c[5]))), r);
           for (unsigned d = 0; d < 3; ++d)
-            lo[d] = std::min(lo[d], all[r][d]), hi[d] = std::max(hi[d], all[r][d + 3]);
+            lo[d] = std::min(lo[d], c[d]), hi[d] = std::max(hi[d], c[d + 3]);
         }
     F.ranks    = pack_rtree(rank_boxes);
     F.body_box = BoundingBox<3>(std::make_pair(dealii::Point<3>(lo[0], lo[1], lo[2]), dealii::Point<3>(hi[0], hi[1], hi[2])));
@@ -357,13 +371,16 @@ namespace myocem::fibers
               answered_by[i] = F.rank;
             continue;
           }
+        std::set<unsigned> near; // a rank may have several boxes there
         for (auto it = F.ranks.qbegin(boost::geometry::index::intersects(box_of(points[i]))); it != F.ranks.qend();
              ++it)
           if (it->second != F.rank)
-            {
-              asked[it->second].insert(asked[it->second].end(), {points[i][0], points[i][1], points[i][2]});
-              which[it->second].push_back(i);
-            }
+            near.insert(it->second);
+        for (const unsigned r : near)
+          {
+            asked[r].insert(asked[r].end(), {points[i][0], points[i][1], points[i][2]});
+            which[r].push_back(i);
+          }
       }
     // A rank answers where one of its owned cells holds the point: then
     // all such ranks give the same values (those of the lowest CellId).

@@ -273,8 +273,8 @@ TEST(LaplaceFibers, CatalogTracedInBlocksIsThatOfTheListOfAllFibers)
   if (dealii::Utilities::MPI::this_mpi_process(MPI_COMM_WORLD) == 0)
     std::printf("traced in %zu rounds of messages; the longest fiber has %zu nodes\n", rounds, longest);
   // (Without the moves: 263 to 265 rounds on 2 to 8 ranks; with them 2 to 14,
-  // most of them, on 4 and 8 ranks, the bisection steps of exits through the
-  // free surface.)
+  // and 2 to 3 since the ranks answer in their ghost cells and have a box
+  // per coarse cell.)
   EXPECT_LT(rounds, longest / 2);
   for (auto &f : all)
     f.type = 1;
