@@ -63,7 +63,8 @@ namespace myocem::fibers
    *    point-to-point messages in which all ranks take part: about one per
    *    passage through another rank's cells that goes farther than a cell
    *    from this rank's, and one per bisection step of an exit through the
-   *    surface near another rank's cells), each rank keeping the piece it
+   *    surface where the point outside lies in another rank's box around
+   *    its owned cells of a coarse cell), each rank keeping the piece it
    *    traced, and the pieces go to the block rank at the end;
    *  - the neuromuscular junction of each fiber where φ along it reaches
    *    0.5 + band (U − 1/2), U uniform from the seed;
