@@ -32,6 +32,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -163,13 +164,27 @@ namespace
     solver.solve_stretch(1.2);
     dealii::TimerOutput timer(MPI_COMM_WORLD, std::cout, dealii::TimerOutput::never, dealii::TimerOutput::wall_times);
     solver.set_timer(&timer);
+    // EXTRAPOLATE=1: Newton starts each step from the last two solutions
+    // extrapolated linearly in time, as the muscle study does by default
+    // (`Mechanics predictor = extrapolation`); otherwise from the last one.
+    const bool extrapolate = environment_number("EXTRAPOLATE", 0) != 0;
+    std::optional<dealii::TrilinosWrappers::MPI::Vector> previous;
     double   t          = 5;
     unsigned iterations = 0, steps = 0;
     for (auto _ : state)
       {
         t += 1;
         solver.set_active_stress([t](const dealii::Point<3> &x) { return twitch_gamma(x, t); });
-        iterations += solver.solve_stretch(1.2, newton_log());
+        if (!extrapolate)
+          iterations += solver.solve_stretch(1.2, newton_log());
+        else
+          {
+            const dealii::TrilinosWrappers::MPI::Vector at_t = solver.owned_solution();
+            if (previous)
+              solver.extrapolate(*previous, 1.0); // steps of 1 ms
+            iterations += solver.solve_end_displacement(0.2 * solver.specimen_length(), newton_log(), !previous);
+            previous = at_t;
+          }
         ++steps;
       }
     state.counters["newton_iterations_per_step"] = double(iterations) / steps;
