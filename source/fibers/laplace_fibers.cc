@@ -362,6 +362,7 @@ namespace myocem::fibers
     // What this rank cannot answer goes to the ranks whose cells come near.
     std::map<unsigned, std::vector<double>>      asked;
     std::map<unsigned, std::vector<std::size_t>> which;
+    std::vector<unsigned>                        near;
     for (std::size_t i = 0; i < points.size(); ++i)
       {
         if (F.local(points[i], out[i]))
@@ -371,11 +372,13 @@ namespace myocem::fibers
               answered_by[i] = F.rank;
             continue;
           }
-        std::set<unsigned> near; // a rank may have several boxes there
+        near.clear(); // a rank may have several boxes there: asked once
         for (auto it = F.ranks.qbegin(boost::geometry::index::intersects(box_of(points[i]))); it != F.ranks.qend();
              ++it)
           if (it->second != F.rank)
-            near.insert(it->second);
+            near.push_back(it->second);
+        std::sort(near.begin(), near.end());
+        near.erase(std::unique(near.begin(), near.end()), near.end());
         for (const unsigned r : near)
           {
             asked[r].insert(asked[r].end(), {points[i][0], points[i][1], points[i][2]});

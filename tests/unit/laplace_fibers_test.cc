@@ -434,10 +434,10 @@ TEST(LaplaceFibers, GhostCellsKeepTheFibersInFewerRounds)
   // on 3 and 4 ranks, where p4est cuts the spindle across the fibers and
   // every crossing needs a move). In the quarter annulus streamlines leave
   // through the free surface: the exit is found by bisection, a round per
-  // step where a point outside the body lies near another rank's cells, and
-  // a step that starts in a ghost cell goes on at the cell's owner, which
-  // asks for fewer of them (on 3 ranks 2 rounds; 9 when the ghost cell's
-  // rank asks).
+  // step where a point outside the body lies in another rank's box, and a
+  // step that starts in a ghost cell goes on at the cell's owner, which has
+  // fewer such boxes around it (on 3 ranks 2 rounds; 9 when the ghost
+  // cell's rank asks).
   myocem::mechanics::FusiformMuscle shape;
   shape.cells_along = 10;
   shape.refinements = 1;
