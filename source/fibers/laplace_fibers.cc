@@ -98,9 +98,30 @@ namespace myocem::fibers
         }
     }
 
+    /// The cells of this rank that hold a point (within 1e-10 in their unit
+    /// cell): how many, whether one is owned, and the one of lowest CellId,
+    /// which gives the point's values.
+    struct Holders
+    {
+      unsigned                               count = 0;
+      bool                                   owned = false;
+      Triangulation<3>::active_cell_iterator lowest;
+      dealii::Point<3>                       unit; ///< the point in lowest's unit cell
+    };
+    Holders holders(const dealii::Point<3> &X) const
+    {
+      Holders h;
+      for_cells_around(X, 1e-10, [&](const Triangulation<3>::active_cell_iterator &c, const dealii::Point<3> &u) {
+        h.owned = h.owned || c->is_locally_owned();
+        if (h.count++ == 0 || c->id() < h.lowest->id())
+          h.lowest = c, h.unit = u;
+      });
+      return h;
+    }
+
     /// How far inside its unit cell a point of a ghost cell must lie for
     /// this rank to answer it: then no other cell holds it within the
-    /// 1e-10 of local(), and its owner would answer from the same cell.
+    /// 1e-10 of holders(), and its owner would answer from the same cell.
     static constexpr double ghost_interior = 1e-6;
 
     /// The values at @p X if this rank can give them: X lies in one of its
@@ -113,55 +134,31 @@ namespace myocem::fibers
     /// that a streamline moves to the rank whose cells it has entered.
     bool local(const dealii::Point<3> &X, Value &v, const bool owned_only = false) const
     {
-      bool                                   owned = false, found = false;
-      unsigned                               n_found = 0;
-      Triangulation<3>::active_cell_iterator best;
-      dealii::Point<3>                       best_unit;
-      for_cells_around(X, 1e-10, [&](const Triangulation<3>::active_cell_iterator &c, const dealii::Point<3> &u) {
-        owned = owned || c->is_locally_owned();
-        ++n_found;
-        if (!found || c->id() < best->id())
-          best = c, best_unit = u, found = true;
-      });
-      if (!owned)
+      const Holders h = holders(X);
+      if (h.owned || (h.count == 1 && ghosts && !owned_only &&
+                      GeometryInfo<3>::is_inside_unit_cell(h.unit, -ghost_interior)))
         {
-          if (found &&
-              (owned_only || !ghosts || n_found > 1 ||
-               !GeometryInfo<3>::is_inside_unit_cell(best_unit, -ghost_interior)))
-            return false;
-          if (found)
-            return answer(best, best_unit, v);
-          for (auto it = ranks.qbegin(boost::geometry::index::intersects(box_of(X))); it != ranks.qend(); ++it)
-            if (it->second != rank)
-              return false;
-          v.where = Value::outside;
+          const auto [value, gradient] = evaluate(h.lowest, GeometryInfo<3>::project_to_unit_cell(h.unit));
+          v.where    = is_muscle(h.lowest->material_id()) ? Value::muscle : Value::body;
+          v.phi      = value;
+          v.gradient = gradient;
           return true;
         }
-      return answer(best, best_unit, v);
+      if (h.count > 0)
+        return false;
+      for (auto it = ranks.qbegin(boost::geometry::index::intersects(box_of(X))); it != ranks.qend(); ++it)
+        if (it->second != rank)
+          return false;
+      v.where = Value::outside;
+      return true;
     }
 
     /// The owner of the ghost cell of lowest CellId that holds @p X, if no
     /// owned cell of this rank holds it; else n_ranks.
     unsigned ghost_owner(const dealii::Point<3> &X) const
     {
-      bool                                   owned = false, found = false;
-      Triangulation<3>::active_cell_iterator best;
-      for_cells_around(X, 1e-10, [&](const Triangulation<3>::active_cell_iterator &c, const dealii::Point<3> &) {
-        owned = owned || c->is_locally_owned();
-        if (!found || c->id() < best->id())
-          best = c, found = true;
-      });
-      return found && !owned ? best->subdomain_id() : n_ranks;
-    }
-
-    /// The values from @p cell at its unit point @p unit.
-    bool answer(const Triangulation<3>::active_cell_iterator &cell, const dealii::Point<3> &unit, Value &v) const
-    {
-      const auto [value, gradient] = evaluate(cell, GeometryInfo<3>::project_to_unit_cell(unit));
-      v.where    = is_muscle(cell->material_id()) ? Value::muscle : Value::body;
-      v.phi      = value;
-      v.gradient = gradient;
-      return true;
+      const Holders h = holders(X);
+      return h.count > 0 && !h.owned ? h.lowest->subdomain_id() : n_ranks;
     }
 
     /// φ and ∇φ at the unit point @p unit of @p cell: the trilinear map's
