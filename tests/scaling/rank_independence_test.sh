@@ -5,7 +5,7 @@
 # a mesh spread over the ranks and every rank traces its block of the
 # seeds through the other ranks' cells, so a fault in the exchange of ∇φ,
 # in the order of the seeds or in the rounding of the nodes shows here.
-# On 3 and 4 ranks (oversubscribed) every key of summary.json but the
+# On 2, 3, 4 and 8 ranks (oversubscribed) every key of summary.json but the
 # per-rank costs (max_rank_*) must equal the 1-rank run's to 1e-10
 # (relative; 1e-14 absolute), and laplace_fibers.txt must be the same file.
 #   rank_independence_test.sh MYOCEM SOURCE_DIR WORK_DIR MPIEXEC
@@ -13,7 +13,7 @@ set -euo pipefail
 myocem=$1 source_dir=$2 work=$3 mpiexec=$4
 prm=$source_dir/tests/regression/fusiform_ramp_reduced.prm
 rm -rf "$work" && mkdir -p "$work"
-for n in 1 3 4; do
+for n in 1 2 3 4 8; do
   "$mpiexec" --allow-run-as-root --oversubscribe -np $n "$myocem" "$prm" -o "$work/ranks_$n" \
     > "$work/ranks_$n.log" 2>&1 || { cat "$work/ranks_$n.log"; exit 1; }
 done
@@ -22,7 +22,7 @@ import json, sys
 work = sys.argv[1]
 one = json.load(open(f"{work}/ranks_1/summary.json"))
 failed = []
-for n in (3, 4):
+for n in (2, 3, 4, 8):
     other = json.load(open(f"{work}/ranks_{n}/summary.json"))
     if set(other) != set(one):
         failed.append(f"{n} ranks: other keys ({sorted(set(other) ^ set(one))})")
