@@ -15,11 +15,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <memory>
-#include <cstdlib>
 #include <string>
-#include <filesystem>
 
 using namespace myocem;
 using namespace myocem::fibers;
